@@ -1,0 +1,113 @@
+//! The parametric optimal control problem, described stage by stage.
+
+use crate::{Layout, Sampler, Scalar};
+use std::ops::Range;
+
+/// The variables one stage function sees: `z_t`, `u_t` and `z_{t+1}`.
+///
+/// At the last node `t = N - 1` there is no control and no next state: `u` and `z_next`
+/// are empty. Every function of an [`Ocp`] reads only its stage, which keeps each
+/// derivative local to at most `2 nx + nu` variables.
+#[derive(Debug, Clone, Copy)]
+pub struct Stage<'a, D> {
+    /// Node index `t`.
+    pub t: usize,
+    /// States `z_t`.
+    pub z: &'a [D],
+    /// Controls `u_t` (empty at the last node).
+    pub u: &'a [D],
+    /// Next states `z_{t+1}` (empty at the last node).
+    pub z_next: &'a [D],
+}
+
+impl<'a, D> Stage<'a, D> {
+    /// Splits the window `layout.window(t)` of `w` into its parts.
+    pub fn from_window(layout: &Layout, t: usize, window: &'a [D]) -> Self {
+        let (z, rest) = window.split_at(layout.nx);
+        let (u, z_next) = rest.split_at(rest.len().min(layout.nu));
+        Self { t, z, u, z_next }
+    }
+}
+
+/// A block of general constraints, `rows` rows at each node of `nodes`.
+///
+/// Rows of the whole NLP come in block order, node by node inside a block, row by row
+/// inside a node: this is how `SPEC.md` section 4 lays them out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlockSpec {
+    /// Short name for tables and error messages (`"obstacles"`, `"thrust"`, ...).
+    pub name: &'static str,
+    /// Rows per node.
+    pub rows: usize,
+    /// Nodes the block applies to, in order.
+    pub nodes: Range<usize>,
+    /// Lower bound of each row (`f64::NEG_INFINITY` for none).
+    pub lower: Vec<f64>,
+    /// Upper bound of each row (`f64::INFINITY` for none; equal to `lower` for equalities).
+    pub upper: Vec<f64>,
+}
+
+/// A parametric optimal control problem with forward-Euler dynamics.
+///
+/// The transcription ([`crate::Nlp`]) adds what every problem shares: the stacking of
+/// `w`, the initial-state rows `z_0 - z_init(theta) = 0` and the dynamics rows
+/// `z_{t+1} - z_t - dt F(z_t, u_t) = 0`, in that order, before the problem's own
+/// [`blocks`](Ocp::blocks).
+///
+/// Functions generic over [`Scalar`] must be smooth and branch-free in the variables:
+/// the sparsity of the derivatives is detected from them at random points, and their
+/// derivatives come from evaluating them with dual numbers.
+pub trait Ocp: Send + Sync {
+    /// Name used in instance files (`"rover"`, `"pdg"`).
+    fn name(&self) -> &'static str;
+
+    /// States, controls and nodes.
+    fn layout(&self) -> Layout;
+
+    /// Final time `T_f`; the step is `dt = T_f / (N - 1)`.
+    fn final_time(&self) -> f64;
+
+    /// Names of the parameters `theta`, in order; their count is the length of `theta`.
+    fn theta_names(&self) -> Vec<String>;
+
+    /// Names of the states, in order.
+    fn state_names(&self) -> &'static [&'static str];
+
+    /// Names of the controls, in order.
+    fn control_names(&self) -> &'static [&'static str];
+
+    /// Continuous dynamics `dz = F(z, u; theta)`.
+    fn dynamics<D: Scalar>(&self, z: &[D], u: &[D], theta: &[f64], dz: &mut [D]);
+
+    /// The cost term of node `t` (the objective is the sum over all nodes).
+    fn stage_cost<D: Scalar>(&self, stage: &Stage<'_, D>, theta: &[f64]) -> D;
+
+    /// The problem's constraint blocks, in row order, after the initial-state and
+    /// dynamics rows.
+    fn blocks(&self) -> Vec<BlockSpec>;
+
+    /// Rows of block `block` (an index into [`blocks`](Ocp::blocks)) at `stage.t`.
+    fn constraint<D: Scalar>(&self, block: usize, stage: &Stage<'_, D>, theta: &[f64], out: &mut [D]);
+
+    /// Simple bounds of the states at node `t` (infinite where there is none).
+    fn state_bounds(&self, t: usize, lower: &mut [f64], upper: &mut [f64]);
+
+    /// Simple bounds of the controls (the same at every interval).
+    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+
+    /// The initial state `z_init(theta)`: the first `nx` parameters.
+    fn initial_state<'a>(&self, theta: &'a [f64]) -> &'a [f64] {
+        &theta[..self.layout().nx]
+    }
+
+    /// Draws one parameter vector from the problem's distribution.
+    fn sample_theta(&self, rng: &mut Sampler) -> Vec<f64>;
+
+    /// The problem's cold-start primal guess (its multipliers are zero).
+    fn cold_start(&self, theta: &[f64], w: &mut [f64]);
+
+    /// Number of parameters.
+    fn n_theta(&self) -> usize {
+        self.theta_names().len()
+    }
+}

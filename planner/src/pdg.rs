@@ -1,0 +1,189 @@
+//! Mars 3-DoF powered descent guidance of the paper (SPEC section 3).
+
+use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
+
+/// Constants of the powered-descent problem; [`Default`] is the SPEC's (paper
+/// Tables 2-3).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PdgParams {
+    /// Nodes `N` (21: `dt` = 1.5 s).
+    pub nodes: usize,
+    /// Final time `T_f` in s.
+    pub final_time: f64,
+    /// Mars gravity (pointing down `-z`), m/s^2.
+    pub gravity: f64,
+    /// Standard gravity for the specific impulse, m/s^2.
+    pub g0: f64,
+    /// Specific impulse, s.
+    pub isp: f64,
+    /// Dry mass, kg.
+    pub dry_mass: f64,
+    /// Thrust magnitude bounds, N.
+    pub thrust_min: f64,
+    /// Upper thrust magnitude bound (also the component bound), N.
+    pub thrust_max: f64,
+    /// Speed bound, m/s.
+    pub v_max: f64,
+    /// Cost scale `w_u`.
+    pub w_u: f64,
+}
+
+impl Default for PdgParams {
+    fn default() -> Self {
+        Self {
+            nodes: 21,
+            final_time: 30.0,
+            gravity: 3.72076,
+            g0: 9.80665,
+            isp: 225.0,
+            dry_mass: 2200.0,
+            thrust_min: 18e3,
+            thrust_max: 48e3,
+            v_max: 500.0,
+            w_u: 1e6,
+        }
+    }
+}
+
+/// Point-mass lander with a throttleable engine, landing at the origin at rest.
+///
+/// State `z = (r_x, r_y, r_z, v_x, v_y, v_z, m)`, control `u = T = (T_x, T_y, T_z)`,
+/// parameters `theta = z_init`.
+#[derive(Debug, Clone, Default)]
+pub struct Pdg {
+    /// The constants.
+    pub params: PdgParams,
+}
+
+/// Constant thrust of the straight-line cold start: the mean of the magnitude bounds.
+const COLD_THRUST: f64 = 33e3;
+
+impl Pdg {
+    /// The lander with the given constants.
+    pub fn new(params: PdgParams) -> Self {
+        Self { params }
+    }
+}
+
+impl Ocp for Pdg {
+    fn name(&self) -> &'static str {
+        "pdg"
+    }
+
+    fn layout(&self) -> Layout {
+        Layout { nx: 7, nu: 3, nodes: self.params.nodes }
+    }
+
+    fn final_time(&self) -> f64 {
+        self.params.final_time
+    }
+
+    fn theta_names(&self) -> Vec<String> {
+        ["r_x0", "r_y0", "r_z0", "v_x0", "v_y0", "v_z0", "m0"].iter().map(|s| s.to_string()).collect()
+    }
+
+    fn state_names(&self) -> &'static [&'static str] {
+        &["r_x", "r_y", "r_z", "v_x", "v_y", "v_z", "m"]
+    }
+
+    fn control_names(&self) -> &'static [&'static str] {
+        &["T_x", "T_y", "T_z"]
+    }
+
+    fn dynamics<D: Scalar>(&self, z: &[D], u: &[D], _theta: &[f64], dz: &mut [D]) {
+        let p = &self.params;
+        let inv_m = z[6].recip();
+        dz[0] = z[3];
+        dz[1] = z[4];
+        dz[2] = z[5];
+        dz[3] = u[0] * inv_m;
+        dz[4] = u[1] * inv_m;
+        dz[5] = u[2] * inv_m - p.gravity;
+        let thrust = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        dz[6] = -thrust / (p.isp * p.g0);
+    }
+
+    fn stage_cost<D: Scalar>(&self, s: &Stage<'_, D>, _theta: &[f64]) -> D {
+        let u = s.u;
+        if u.is_empty() {
+            return D::from(0.0);
+        }
+        let dt = self.params.final_time / (self.params.nodes - 1) as f64;
+        (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) * (dt / self.params.w_u)
+    }
+
+    fn blocks(&self) -> Vec<BlockSpec> {
+        let n = self.params.nodes;
+        let ratio = self.params.thrust_min / self.params.thrust_max;
+        vec![
+            BlockSpec { name: "speed", rows: 1, nodes: 0..n, lower: vec![f64::NEG_INFINITY], upper: vec![1.0] },
+            BlockSpec { name: "thrust", rows: 1, nodes: 0..n - 1, lower: vec![ratio * ratio], upper: vec![1.0] },
+            BlockSpec { name: "landing", rows: 6, nodes: n - 1..n, lower: vec![0.0; 6], upper: vec![0.0; 6] },
+        ]
+    }
+
+    fn constraint<D: Scalar>(&self, block: usize, s: &Stage<'_, D>, _theta: &[f64], out: &mut [D]) {
+        let p = &self.params;
+        match block {
+            0 => {
+                let v = &s.z[3..6];
+                out[0] = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) / (p.v_max * p.v_max);
+            }
+            1 => {
+                let u = s.u;
+                out[0] = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]) / (p.thrust_max * p.thrust_max);
+            }
+            _ => out.copy_from_slice(&s.z[..6]),
+        }
+    }
+
+    fn state_bounds(&self, t: usize, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(f64::NEG_INFINITY);
+        upper.fill(f64::INFINITY);
+        // Altitude at the inner nodes only: at the last node r_z = 0 is a row already.
+        if t + 1 < self.params.nodes {
+            lower[2] = 0.0;
+        }
+        lower[6] = self.params.dry_mass;
+    }
+
+    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(-self.params.thrust_max);
+        upper.fill(self.params.thrust_max);
+    }
+
+    /// Uniform over the SPEC's ranges, in the order of theta.
+    fn sample_theta(&self, rng: &mut Sampler) -> Vec<f64> {
+        vec![
+            rng.uniform(-2500.0, 2500.0),
+            rng.uniform(-2500.0, 2500.0),
+            rng.uniform(500.0, 2000.0),
+            rng.uniform(-80.0, 80.0),
+            rng.uniform(-80.0, 80.0),
+            rng.uniform(-100.0, 0.0),
+            rng.uniform(2200.0, 6600.0),
+        ]
+    }
+
+    /// Positions and velocities linear from `z_init` to zero, thrust `(0, 0, 33 kN)`,
+    /// mass propagated with that thrust.
+    fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
+        let p = &self.params;
+        let layout = self.layout();
+        let dt = p.final_time / (p.nodes - 1) as f64;
+        let last = (p.nodes - 1) as f64;
+        let mut m = theta[6];
+        for t in 0..p.nodes {
+            let s = 1.0 - t as f64 / last;
+            let z = &mut w[layout.states(t)];
+            for i in 0..6 {
+                z[i] = s * theta[i];
+            }
+            z[6] = m;
+            if t + 1 < p.nodes {
+                w[layout.controls(t)].copy_from_slice(&[0.0, 0.0, COLD_THRUST]);
+                m -= dt * COLD_THRUST / (p.isp * p.g0);
+            }
+        }
+    }
+}

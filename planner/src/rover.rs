@@ -1,0 +1,232 @@
+//! The Lunar surface rover of the paper (SPEC section 2).
+
+use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
+use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, FRAC_PI_8, PI};
+
+/// Constants of the rover problem; [`Default`] is the SPEC's (paper Table 1).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RoverParams {
+    /// Nodes `N` (61: `dt` = 0.5 s).
+    pub nodes: usize,
+    /// Final time `T_f` in s.
+    pub final_time: f64,
+    /// Number of obstacles (5); theta has `9 + 2 n_obstacles` numbers.
+    pub n_obstacles: usize,
+    /// Obstacle clearance radius `r_dist` in m.
+    pub r_dist: f64,
+    /// Wheelbase `L` in m.
+    pub wheelbase: f64,
+    /// Steering actuator lag rate `k1` in 1/s.
+    pub k1: f64,
+    /// Acceleration actuator lag rate `k2` in 1/s.
+    pub k2: f64,
+    /// Steering bound (states and controls), rad.
+    pub delta_max: f64,
+    /// Speed bound `[0, v_max]`, m/s.
+    pub v_max: f64,
+    /// Acceleration bound (states and controls), m/s^2.
+    pub a_max: f64,
+    /// Weight of the steering-rate (jerk) term.
+    pub w_jerk: f64,
+    /// Weight of the acceleration term.
+    pub w_acc: f64,
+}
+
+impl Default for RoverParams {
+    fn default() -> Self {
+        Self {
+            nodes: 61,
+            final_time: 30.0,
+            n_obstacles: 5,
+            r_dist: 0.075,
+            wheelbase: 2.7,
+            k1: 1.0,
+            k2: 1.0,
+            delta_max: FRAC_PI_2,
+            v_max: 0.2778,
+            a_max: 0.3,
+            w_jerk: 0.5,
+            w_acc: 1.0,
+        }
+    }
+}
+
+/// Kinematic bicycle with first-order steering and acceleration lag, driving to a goal
+/// pose among circular obstacles.
+///
+/// State `z = (x, y, xi, delta, v, a)`, control `u = (delta_in, a_in)`, parameters
+/// `theta = (z_init[6], x_g, y_g, xi_g, ox_1, oy_1, ..., ox_n, oy_n)`.
+#[derive(Debug, Clone, Default)]
+pub struct Rover {
+    /// The constants.
+    pub params: RoverParams,
+}
+
+const X: usize = 0;
+const Y: usize = 1;
+const XI: usize = 2;
+const DELTA: usize = 3;
+const V: usize = 4;
+const A: usize = 5;
+
+impl Rover {
+    /// The rover with the given constants.
+    pub fn new(params: RoverParams) -> Self {
+        Self { params }
+    }
+
+    /// The SPEC rover with another clearance radius.
+    pub fn with_r_dist(r_dist: f64) -> Self {
+        Self::new(RoverParams { r_dist, ..RoverParams::default() })
+    }
+
+    fn dt(&self) -> f64 {
+        self.params.final_time / (self.params.nodes - 1) as f64
+    }
+}
+
+impl Ocp for Rover {
+    fn name(&self) -> &'static str {
+        "rover"
+    }
+
+    fn layout(&self) -> Layout {
+        Layout { nx: 6, nu: 2, nodes: self.params.nodes }
+    }
+
+    fn final_time(&self) -> f64 {
+        self.params.final_time
+    }
+
+    fn theta_names(&self) -> Vec<String> {
+        let mut names: Vec<String> =
+            ["x0", "y0", "xi0", "delta0", "v0", "a0", "x_g", "y_g", "xi_g"].iter().map(|s| s.to_string()).collect();
+        for i in 1..=self.params.n_obstacles {
+            names.push(format!("ox_{i}"));
+            names.push(format!("oy_{i}"));
+        }
+        names
+    }
+
+    fn state_names(&self) -> &'static [&'static str] {
+        &["x", "y", "xi", "delta", "v", "a"]
+    }
+
+    fn control_names(&self) -> &'static [&'static str] {
+        &["delta_in", "a_in"]
+    }
+
+    fn dynamics<D: Scalar>(&self, z: &[D], u: &[D], _theta: &[f64], dz: &mut [D]) {
+        let p = &self.params;
+        let (sin_xi, cos_xi) = z[XI].sin_cos();
+        dz[X] = z[V] * cos_xi;
+        dz[Y] = z[V] * sin_xi;
+        dz[XI] = z[V] * z[DELTA].tan() / p.wheelbase;
+        dz[DELTA] = (u[0] - z[DELTA]) * p.k1;
+        dz[V] = z[A];
+        dz[A] = (u[1] - z[A]) * p.k2;
+    }
+
+    fn stage_cost<D: Scalar>(&self, s: &Stage<'_, D>, _theta: &[f64]) -> D {
+        let p = &self.params;
+        let acc = s.z[A] * s.z[A] * p.w_acc;
+        match s.z_next.get(DELTA) {
+            Some(&next) => {
+                let rate = next - s.z[DELTA];
+                acc + rate * rate * p.w_jerk
+            }
+            None => acc,
+        }
+    }
+
+    fn blocks(&self) -> Vec<BlockSpec> {
+        let n = self.params.nodes;
+        let k = self.params.n_obstacles;
+        vec![
+            BlockSpec {
+                name: "obstacles",
+                rows: k,
+                nodes: 1..n,
+                lower: vec![f64::NEG_INFINITY; k],
+                upper: vec![0.0; k],
+            },
+            BlockSpec { name: "goal", rows: 3, nodes: n - 1..n, lower: vec![0.0; 3], upper: vec![0.0; 3] },
+        ]
+    }
+
+    fn constraint<D: Scalar>(&self, block: usize, s: &Stage<'_, D>, theta: &[f64], out: &mut [D]) {
+        match block {
+            0 => {
+                let r2 = self.params.r_dist * self.params.r_dist;
+                for (i, o) in out.iter_mut().enumerate() {
+                    let dx = s.z[X] - theta[9 + 2 * i];
+                    let dy = s.z[Y] - theta[10 + 2 * i];
+                    *o = -(dx * dx + dy * dy) + r2;
+                }
+            }
+            _ => {
+                out[0] = s.z[X] - theta[6];
+                out[1] = s.z[Y] - theta[7];
+                out[2] = s.z[XI] - theta[8];
+            }
+        }
+    }
+
+    fn state_bounds(&self, _t: usize, lower: &mut [f64], upper: &mut [f64]) {
+        let p = &self.params;
+        lower.copy_from_slice(&[f64::NEG_INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY, -p.delta_max, 0.0, -p.a_max]);
+        upper.copy_from_slice(&[f64::INFINITY, f64::INFINITY, f64::INFINITY, p.delta_max, p.v_max, p.a_max]);
+    }
+
+    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        let p = &self.params;
+        lower.copy_from_slice(&[-p.delta_max, -p.a_max]);
+        upper.copy_from_slice(&[p.delta_max, p.a_max]);
+    }
+
+    /// SPEC section 2, in its draw order: x0, y0, xi0, delta0, v0, a0, goal distance,
+    /// bearing offset, goal-heading offset, then (along, cross) per obstacle.
+    fn sample_theta(&self, rng: &mut Sampler) -> Vec<f64> {
+        let p = &self.params;
+        let dt = self.dt();
+        let x0 = rng.uniform(-1.0, 1.0);
+        let y0 = rng.uniform(-1.0, 1.0);
+        let xi0 = rng.uniform(-PI, PI);
+        let delta0 = rng.uniform(-0.2, 0.2);
+        let v0 = rng.uniform(0.0, p.v_max);
+        // Keeps v_1 = v0 + dt a0 inside the speed bounds.
+        let a0 = rng.uniform((-0.1_f64).max(-v0 / dt), 0.1_f64.min((p.v_max - v0) / dt));
+        let d = rng.uniform(3.0, 6.0);
+        let beta = xi0 + rng.uniform(-FRAC_PI_4, FRAC_PI_4);
+        let xi_g = beta + rng.uniform(-FRAC_PI_8, FRAC_PI_8);
+        let (sb, cb) = beta.sin_cos();
+        let mut theta = vec![x0, y0, xi0, delta0, v0, a0, x0 + d * cb, y0 + d * sb, xi_g];
+        for _ in 0..p.n_obstacles {
+            let along = rng.uniform(0.15, 0.85) * d;
+            let cross = rng.uniform(-0.3, 0.3);
+            theta.push(x0 + along * cb - cross * sb);
+            theta.push(y0 + along * sb + cross * cb);
+        }
+        theta
+    }
+
+    /// Node 0 at `z_init`; then x, y, xi linear in t to the goal, delta = a = 0,
+    /// v = distance / T_f; controls zero.
+    fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
+        let layout = self.layout();
+        let (x0, y0, xi0) = (theta[0], theta[1], theta[2]);
+        let (xg, yg, xig) = (theta[6], theta[7], theta[8]);
+        let v = (xg - x0).hypot(yg - y0) / self.params.final_time;
+        w.fill(0.0);
+        w[layout.states(0)].copy_from_slice(&theta[..6]);
+        let last = (layout.nodes - 1) as f64;
+        for t in 1..layout.nodes {
+            let s = t as f64 / last;
+            let z = &mut w[layout.states(t)];
+            z[X] = x0 + s * (xg - x0);
+            z[Y] = y0 + s * (yg - y0);
+            z[XI] = xi0 + s * (xig - xi0);
+            z[V] = v;
+        }
+    }
+}
