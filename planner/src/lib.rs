@@ -40,7 +40,7 @@ pub use metrics::{KktReport, VIOLATION_TOLERANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};
 pub use ocp::{BlockSpec, Ocp, Stage};
 pub use pdg::{Pdg, PdgParams};
-pub use problem::{ProblemKind, UnknownProblem};
+pub use problem::{ProblemKind, ProblemTask, UnknownProblem};
 pub use rover::{Rover, RoverParams};
 pub use sampling::Sampler;
 pub use scalar::Scalar;

@@ -43,3 +43,23 @@ impl FromStr for ProblemKind {
         ProblemKind::ALL.into_iter().find(|k| k.name() == s).ok_or_else(|| UnknownProblem(s.to_string()))
     }
 }
+
+/// Work to do on whichever problem a [`ProblemKind`] names: a generic function in trait
+/// form, so that command-line code is written once for every problem.
+pub trait ProblemTask {
+    /// What the work returns.
+    type Output;
+    /// Does the work on `problem`.
+    fn run<P: crate::Ocp + Clone + 'static>(self, problem: P) -> Self::Output;
+}
+
+impl ProblemKind {
+    /// Runs `task` on this problem with the SPEC constants (and, for the rover, the given
+    /// clearance radius; `None` keeps the SPEC default).
+    pub fn run<T: ProblemTask>(self, r_dist: Option<f64>, task: T) -> T::Output {
+        match self {
+            ProblemKind::Rover => task.run(r_dist.map_or_else(crate::Rover::default, crate::Rover::with_r_dist)),
+            ProblemKind::Pdg => task.run(crate::Pdg::default()),
+        }
+    }
+}

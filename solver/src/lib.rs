@@ -1,1 +1,24 @@
-//! solver
+//! # toast-solver: IPOPT for toast-rt
+//!
+//! * [`Solver`]: IPOPT over the NLP of any [`toast_planner::Ocp`], built once and
+//!   re-solved for each new parameter vector, cold or warm-started from a full
+//!   primal-dual guess ([`WarmStart`]), with the settings of `SPEC.md` section 8
+//!   ([`SolverOptions`]).
+//! * The FFI to `ipopt-sys` is one private module, the only place in toast-rt with
+//!   `unsafe` code; its invariants are written at its top. (The `ipopt` crate is not
+//!   used: version 0.6 prints `dbg!` lines on every solve.)
+//! * The `toast-solver` binary: `sample`, `solve` and `bench` commands over instance
+//!   and solution files (`SPEC.md` section 5).
+#![deny(unsafe_code)]
+
+mod adapter;
+#[allow(unsafe_code)]
+mod ipopt;
+mod options;
+mod solver;
+pub mod stats;
+mod status;
+
+pub use options::{OptionsError, SolverOptions, WarmOptions};
+pub use solver::{Solution, SolveError, Solver, SolverError, WarmStart};
+pub use status::{SolveStatus, UnknownStatus};

@@ -1,0 +1,118 @@
+//! Feeds IPOPT from any planner OCP: the NLP callbacks over [`toast_planner::Nlp`].
+
+use crate::ipopt::{Callbacks, Sizes};
+use toast_planner::{Nlp, Ocp};
+
+/// An [`Nlp`] plus the starting point of the next solve.
+pub(crate) struct Adapter<P: Ocp> {
+    pub nlp: Nlp<P>,
+    pub start_w: Vec<f64>,
+    pub start_z_l: Vec<f64>,
+    pub start_z_u: Vec<f64>,
+    pub start_lambda: Vec<f64>,
+    /// IPOPT's iteration counter at its last callback.
+    pub iterations: usize,
+}
+
+impl<P: Ocp> Adapter<P> {
+    pub fn new(nlp: Nlp<P>) -> Self {
+        let (n, m) = (nlp.n_w(), nlp.n_g());
+        Self {
+            nlp,
+            start_w: vec![0.0; n],
+            start_z_l: vec![0.0; n],
+            start_z_u: vec![0.0; n],
+            start_lambda: vec![0.0; m],
+            iterations: 0,
+        }
+    }
+}
+
+fn all_finite(values: &[f64]) -> bool {
+    values.iter().all(|v| v.is_finite())
+}
+
+fn to_index(dst: &mut [i32], src: &[usize]) {
+    for (d, &s) in dst.iter_mut().zip(src) {
+        // Sizes were checked to fit an i32 when IPOPT asked for them.
+        *d = s as i32;
+    }
+}
+
+/// A non-finite value is reported as an evaluation error, which makes IPOPT shorten its
+/// step instead of carrying the NaN into its linear algebra (e.g. `tan` near 90 degrees
+/// of steering).
+impl<P: Ocp> Callbacks for Adapter<P> {
+    fn sizes(&self) -> Sizes {
+        Sizes {
+            n: self.nlp.n_w(),
+            m: self.nlp.n_g(),
+            nnz_jac: self.nlp.jacobian_nnz(),
+            nnz_hess: self.nlp.hessian_nnz(),
+        }
+    }
+
+    fn bounds(&self, x_l: &mut [f64], x_u: &mut [f64], g_l: &mut [f64], g_u: &mut [f64]) {
+        // IPOPT reads anything beyond +-1e19 as "no bound", infinities included.
+        let (wl, wu) = self.nlp.w_bounds();
+        let (gl, gu) = self.nlp.g_bounds();
+        x_l.copy_from_slice(wl);
+        x_u.copy_from_slice(wu);
+        g_l.copy_from_slice(gl);
+        g_u.copy_from_slice(gu);
+    }
+
+    fn starting_point(&self, x: Option<&mut [f64]>, z: Option<(&mut [f64], &mut [f64])>, lambda: Option<&mut [f64]>) {
+        if let Some(x) = x {
+            x.copy_from_slice(&self.start_w);
+        }
+        if let Some((z_l, z_u)) = z {
+            z_l.copy_from_slice(&self.start_z_l);
+            z_u.copy_from_slice(&self.start_z_u);
+        }
+        if let Some(lambda) = lambda {
+            lambda.copy_from_slice(&self.start_lambda);
+        }
+    }
+
+    fn objective(&mut self, x: &[f64]) -> Option<f64> {
+        Some(self.nlp.objective(x)).filter(|f| f.is_finite())
+    }
+
+    fn objective_gradient(&mut self, x: &[f64], grad: &mut [f64]) -> bool {
+        self.nlp.objective_gradient(x, grad);
+        all_finite(grad)
+    }
+
+    fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> bool {
+        self.nlp.constraints(x, g);
+        all_finite(g)
+    }
+
+    fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        let (r, c) = self.nlp.jacobian_structure();
+        to_index(rows, r);
+        to_index(cols, c);
+    }
+
+    fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> bool {
+        self.nlp.jacobian_values(x, values);
+        all_finite(values)
+    }
+
+    fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
+        let (r, c) = self.nlp.hessian_structure();
+        to_index(rows, r);
+        to_index(cols, c);
+    }
+
+    fn hessian_values(&mut self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) -> bool {
+        self.nlp.hessian_values(x, sigma, lambda, values);
+        all_finite(values)
+    }
+
+    fn iteration(&mut self, iteration: usize) -> bool {
+        self.iterations = iteration;
+        true
+    }
+}

@@ -1,0 +1,86 @@
+//! The subcommands, and what they share: errors, problem selection, IPOPT options.
+
+pub mod bench;
+pub mod sample;
+pub mod solve;
+
+use std::fmt::Display;
+use toast_planner::ProblemKind;
+use toast_solver::{SolverOptions, WarmOptions};
+
+/// Why a command failed, and its exit status.
+#[derive(Debug)]
+pub struct Failure {
+    /// 2 for bad input, 1 otherwise.
+    pub code: u8,
+    /// One line.
+    pub message: String,
+}
+
+impl Failure {
+    /// Bad input: exit 2.
+    pub fn input(message: impl Display) -> Self {
+        Self { code: 2, message: message.to_string() }
+    }
+
+    /// Anything else: exit 1.
+    pub fn internal(message: impl Display) -> Self {
+        Self { code: 1, message: message.to_string() }
+    }
+}
+
+/// Result of a command.
+pub type Outcome = Result<(), Failure>;
+
+/// Parses a problem name for clap.
+pub fn parse_problem(s: &str) -> Result<ProblemKind, String> {
+    s.parse().map_err(|e: toast_planner::UnknownProblem| e.to_string())
+}
+
+/// IPOPT settings shared by the commands that solve.
+#[derive(Debug, Clone, clap::Args)]
+pub struct IpoptArgs {
+    /// IPOPT convergence tolerance `tol`.
+    #[arg(long, default_value_t = 1e-8)]
+    pub tol: f64,
+    /// IPOPT iteration limit `max_iter`.
+    #[arg(long, default_value_t = 3000)]
+    pub max_iter: u32,
+    /// Initial barrier parameter `mu_init` of warm-started solves (the SPEC's 1e-6 when
+    /// absent). `solve` without --warm applies it to its cold solve.
+    #[arg(long)]
+    pub mu_init: Option<f64>,
+    /// Initial barrier parameter of cold solves (IPOPT's default 0.1 when absent).
+    #[arg(long)]
+    pub cold_mu_init: Option<f64>,
+    /// IPOPT print level: 0 is silent, 5 prints IPOPT's iteration log (to stdout).
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=12))]
+    pub print_level: u8,
+    /// Any other IPOPT option, as NAME=VALUE (repeatable), e.g. --ipopt mumps_pivot_order=5.
+    /// Write Number options with a decimal point (1.0, 1e-6).
+    #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = parse_option)]
+    pub extra: Vec<(String, String)>,
+}
+
+fn parse_option(s: &str) -> Result<(String, String), String> {
+    match s.split_once('=') {
+        Some((k, v)) if !k.trim().is_empty() && !v.trim().is_empty() => Ok((k.trim().into(), v.trim().into())),
+        _ => Err(format!("`{s}` is not NAME=VALUE")),
+    }
+}
+
+impl IpoptArgs {
+    /// The solver settings these flags describe.
+    pub fn options(&self) -> SolverOptions {
+        let defaults = WarmOptions::default();
+        SolverOptions {
+            tol: self.tol,
+            max_iter: self.max_iter,
+            print_level: self.print_level,
+            cold_mu_init: self.cold_mu_init,
+            warm: WarmOptions { mu_init: self.mu_init.unwrap_or(defaults.mu_init), ..defaults },
+            extra: self.extra.clone(),
+            ..SolverOptions::default()
+        }
+    }
+}

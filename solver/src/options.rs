@@ -1,0 +1,131 @@
+//! IPOPT settings of `SPEC.md` section 8, validated, with their defaults beside them.
+
+use serde::{Deserialize, Serialize};
+
+/// Settings of a [`crate::Solver`]. `Default` is the SPEC's.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SolverOptions {
+    /// IPOPT `tol` (1e-8).
+    pub tol: f64,
+    /// IPOPT `max_iter` (3000).
+    pub max_iter: u32,
+    /// IPOPT `linear_solver` (`mumps`).
+    pub linear_solver: String,
+    /// IPOPT `print_level` (0: silent; 5 is IPOPT's usual iteration log, on stdout).
+    pub print_level: u8,
+    /// `mu_init` of cold solves (`None`: IPOPT's default, 0.1).
+    pub cold_mu_init: Option<f64>,
+    /// Settings of warm-started solves.
+    pub warm: WarmOptions,
+    /// Further IPOPT options as `(name, value)`, applied last. A value that parses as an
+    /// integer is set as an Integer option, one that parses as a number as a Number
+    /// option (write `1.0`, not `1`, for a Number), anything else as a String option.
+    pub extra: Vec<(String, String)>,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        Self {
+            tol: 1e-8,
+            max_iter: 3000,
+            linear_solver: "mumps".into(),
+            print_level: 0,
+            cold_mu_init: None,
+            warm: WarmOptions::default(),
+            extra: Vec::new(),
+        }
+    }
+}
+
+/// IPOPT's warm-start options (`warm_start_init_point yes` plus these).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct WarmOptions {
+    /// `mu_init` (1e-6: start near the end of the barrier path).
+    pub mu_init: f64,
+    /// `warm_start_bound_push` (1e-9).
+    pub bound_push: f64,
+    /// `warm_start_bound_frac` (1e-9).
+    pub bound_frac: f64,
+    /// `warm_start_slack_bound_push` (1e-9).
+    pub slack_bound_push: f64,
+    /// `warm_start_slack_bound_frac` (1e-9).
+    pub slack_bound_frac: f64,
+    /// `warm_start_mult_bound_push` (1e-9).
+    pub mult_bound_push: f64,
+}
+
+impl Default for WarmOptions {
+    fn default() -> Self {
+        Self {
+            mu_init: 1e-6,
+            bound_push: 1e-9,
+            bound_frac: 1e-9,
+            slack_bound_push: 1e-9,
+            slack_bound_frac: 1e-9,
+            mult_bound_push: 1e-9,
+        }
+    }
+}
+
+/// A setting out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum OptionsError {
+    /// A numeric setting out of its range.
+    #[error("solver option `{name}` = {value} is out of range ({range})")]
+    OutOfRange {
+        /// IPOPT's option name.
+        name: &'static str,
+        /// The value.
+        value: f64,
+        /// The allowed range.
+        range: &'static str,
+    },
+    /// IPOPT refused an option.
+    #[error("IPOPT rejected option `{name}` = {value}")]
+    Rejected {
+        /// IPOPT's option name.
+        name: String,
+        /// The value, as text.
+        value: String,
+    },
+}
+
+impl SolverOptions {
+    /// Checks every setting against IPOPT's ranges.
+    pub fn validate(&self) -> Result<(), OptionsError> {
+        let positive = |name, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(OptionsError::OutOfRange { name, value, range: "finite, > 0" })
+            }
+        };
+        let fraction = |name, value: f64| {
+            if value > 0.0 && value <= 0.5 {
+                Ok(())
+            } else {
+                Err(OptionsError::OutOfRange { name, value, range: "0 < x <= 0.5" })
+            }
+        };
+        positive("tol", self.tol)?;
+        if let Some(mu) = self.cold_mu_init {
+            positive("mu_init", mu)?;
+        }
+        if self.print_level > 12 {
+            return Err(OptionsError::OutOfRange {
+                name: "print_level",
+                value: self.print_level.into(),
+                range: "0..=12",
+            });
+        }
+        let w = &self.warm;
+        positive("mu_init", w.mu_init)?;
+        positive("warm_start_bound_push", w.bound_push)?;
+        fraction("warm_start_bound_frac", w.bound_frac)?;
+        positive("warm_start_slack_bound_push", w.slack_bound_push)?;
+        fraction("warm_start_slack_bound_frac", w.slack_bound_frac)?;
+        positive("warm_start_mult_bound_push", w.mult_bound_push)
+    }
+}

@@ -1,0 +1,322 @@
+//! The reusable IPOPT solver of one problem: built once, re-solved for each new `theta`.
+
+use crate::adapter::Adapter;
+use crate::ipopt::{CreateError, IpoptApp, Outputs};
+use crate::{OptionsError, SolveStatus, SolverOptions};
+use std::time::{Duration, Instant};
+use toast_planner::files::SolutionFile;
+use toast_planner::{BuildError, Nlp, Ocp, ThetaError};
+
+/// IPOPT's own default `mu_init`, restored for cold solves.
+const IPOPT_DEFAULT_MU_INIT: f64 = 0.1;
+
+/// The result of a solve: a primal-dual point in the SPEC layout.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Solution {
+    /// How IPOPT ended.
+    pub status: SolveStatus,
+    /// Objective at `w`.
+    pub cost: f64,
+    /// IPOPT iterations.
+    pub iterations: usize,
+    /// Wall time of the IPOPT call, derivative evaluations included.
+    pub solve_time: Duration,
+    /// Final primal point (SPEC section 1 stacking).
+    pub w: Vec<f64>,
+    /// Constraint multipliers (`mult_g`, SPEC section 4 row order).
+    pub lambda: Vec<f64>,
+    /// Net bound multipliers `mult_x_U - mult_x_L`.
+    pub nu: Vec<f64>,
+}
+
+impl Solution {
+    /// The solution file of SPEC section 5.
+    pub fn to_file(&self) -> SolutionFile {
+        SolutionFile {
+            status: self.status.name().into(),
+            cost: self.cost,
+            iterations: self.iterations as u64,
+            solve_time_s: self.solve_time.as_secs_f64(),
+            w: self.w.clone(),
+            lambda: self.lambda.clone(),
+            nu: self.nu.clone(),
+        }
+    }
+}
+
+/// A full primal-dual guess for a warm-started solve.
+#[derive(Debug, Clone, Copy)]
+pub struct WarmStart<'a> {
+    /// Primal guess, length `n_w`.
+    pub w: &'a [f64],
+    /// Constraint multipliers, length `n_g`.
+    pub lambda: &'a [f64],
+    /// Net bound multipliers, length `n_w`; split by sign into IPOPT's `z_L`, `z_U`.
+    pub nu: &'a [f64],
+}
+
+impl<'a> WarmStart<'a> {
+    /// The warm start held by a solution.
+    pub fn from_solution(s: &'a Solution) -> Self {
+        Self { w: &s.w, lambda: &s.lambda, nu: &s.nu }
+    }
+}
+
+/// Why a [`Solver`] could not be built.
+#[derive(Debug, thiserror::Error)]
+pub enum SolverError {
+    /// The problem cannot be transcribed.
+    #[error(transparent)]
+    Build(#[from] BuildError),
+    /// A setting is out of range or IPOPT rejected it.
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+    /// IPOPT could not be set up.
+    #[error("{0}")]
+    Create(String),
+}
+
+impl From<CreateError> for SolverError {
+    fn from(e: CreateError) -> Self {
+        SolverError::Create(e.to_string())
+    }
+}
+
+/// Why a solve did not run.
+#[derive(Debug, thiserror::Error)]
+pub enum SolveError {
+    /// The parameters are refused.
+    #[error(transparent)]
+    Theta(#[from] ThetaError),
+    /// A warm-start vector has the wrong length.
+    #[error("warm start: {what} has {got} numbers, {problem} needs {expected}")]
+    WarmLength {
+        /// Problem name.
+        problem: &'static str,
+        /// `"w"`, `"lambda"` or `"nu"`.
+        what: &'static str,
+        /// Required length.
+        expected: usize,
+        /// Given length.
+        got: usize,
+    },
+    /// A warm-start number is NaN or infinite.
+    #[error("warm start: {what}[{index}] is {value}, not a finite number")]
+    WarmNonFinite {
+        /// `"w"`, `"lambda"` or `"nu"`.
+        what: &'static str,
+        /// Position.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A derivative callback panicked (a bug); IPOPT was stopped.
+    #[error("a derivative callback panicked (a bug in toast-rt); IPOPT was stopped")]
+    CallbackPanicked,
+    /// Switching between cold and warm settings failed.
+    #[error(transparent)]
+    Options(#[from] OptionsError),
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    Cold,
+    Warm,
+}
+
+/// IPOPT over the NLP of one [`Ocp`], built once and re-solved many times.
+///
+/// Every buffer (IPOPT's, the derivative tables, the solution) is allocated when the
+/// solver is built; a solve re-targets the NLP at a new `theta`, re-optimizes the same
+/// structure (IPOPT's `ReOptimizeTNLP`) and overwrites [`Solution`]. IPOPT prints
+/// nothing unless `print_level` asks; with Debian's reference BLAS and sequential MUMPS
+/// it runs on the calling thread only.
+pub struct Solver<P: Ocp> {
+    app: IpoptApp<Adapter<P>>,
+    adapter: Adapter<P>,
+    options: SolverOptions,
+    mode: Option<Mode>,
+    solution: Solution,
+    mult_x_l: Vec<f64>,
+    mult_x_u: Vec<f64>,
+}
+
+impl<P: Ocp> Solver<P> {
+    /// Builds the NLP of `problem` and an IPOPT application with `options`.
+    pub fn new(problem: P, options: SolverOptions) -> Result<Self, SolverError> {
+        options.validate()?;
+        let nlp = Nlp::new(problem)?;
+        let (n, m) = (nlp.n_w(), nlp.n_g());
+        let mut solver = Self {
+            app: IpoptApp::new()?,
+            adapter: Adapter::new(nlp),
+            options,
+            mode: None,
+            solution: Solution {
+                status: SolveStatus::InternalError,
+                cost: f64::NAN,
+                iterations: 0,
+                solve_time: Duration::ZERO,
+                w: vec![0.0; n],
+                lambda: vec![0.0; m],
+                nu: vec![0.0; n],
+            },
+            mult_x_l: vec![0.0; n],
+            mult_x_u: vec![0.0; n],
+        };
+        solver.apply_common_options()?;
+        Ok(solver)
+    }
+
+    /// The NLP (bounds, layout, derivatives) this solver feeds IPOPT from.
+    pub fn nlp(&self) -> &Nlp<P> {
+        &self.adapter.nlp
+    }
+
+    /// The settings.
+    pub fn options(&self) -> &SolverOptions {
+        &self.options
+    }
+
+    /// The last solution.
+    pub fn solution(&self) -> &Solution {
+        &self.solution
+    }
+
+    fn set_str(&mut self, name: &str, value: &str) -> Result<(), OptionsError> {
+        if self.app.set_str(name, value) {
+            Ok(())
+        } else {
+            Err(OptionsError::Rejected { name: name.into(), value: value.into() })
+        }
+    }
+
+    fn set_num(&mut self, name: &str, value: f64) -> Result<(), OptionsError> {
+        if self.app.set_num(name, value) {
+            Ok(())
+        } else {
+            Err(OptionsError::Rejected { name: name.into(), value: value.to_string() })
+        }
+    }
+
+    fn set_int(&mut self, name: &str, value: i32) -> Result<(), OptionsError> {
+        if self.app.set_int(name, value) {
+            Ok(())
+        } else {
+            Err(OptionsError::Rejected { name: name.into(), value: value.to_string() })
+        }
+    }
+
+    fn apply_common_options(&mut self) -> Result<(), OptionsError> {
+        let o = self.options.clone();
+        // print_level first: IPOPT reports rejected options at its print level.
+        self.set_int("print_level", i32::from(o.print_level))?;
+        self.set_str("sb", "yes")?; // no banner
+        self.set_num("tol", o.tol)?;
+        self.set_int("max_iter", i32::try_from(o.max_iter).unwrap_or(i32::MAX))?;
+        self.set_str("linear_solver", &o.linear_solver)?;
+        self.set_str("hessian_approximation", "exact")?;
+        // These only act when warm_start_init_point is yes.
+        self.set_num("warm_start_bound_push", o.warm.bound_push)?;
+        self.set_num("warm_start_bound_frac", o.warm.bound_frac)?;
+        self.set_num("warm_start_slack_bound_push", o.warm.slack_bound_push)?;
+        self.set_num("warm_start_slack_bound_frac", o.warm.slack_bound_frac)?;
+        self.set_num("warm_start_mult_bound_push", o.warm.mult_bound_push)?;
+        for (name, value) in &o.extra {
+            if let Ok(i) = value.parse::<i32>() {
+                self.set_int(name, i)?;
+            } else if let Ok(x) = value.parse::<f64>() {
+                self.set_num(name, x)?;
+            } else {
+                self.set_str(name, value)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn apply_mode(&mut self, mode: Mode) -> Result<(), OptionsError> {
+        if self.mode == Some(mode) {
+            return Ok(());
+        }
+        self.mode = None;
+        match mode {
+            Mode::Cold => {
+                self.set_str("warm_start_init_point", "no")?;
+                self.set_num("mu_init", self.options.cold_mu_init.unwrap_or(IPOPT_DEFAULT_MU_INIT))?;
+            }
+            Mode::Warm => {
+                self.set_str("warm_start_init_point", "yes")?;
+                self.set_num("mu_init", self.options.warm.mu_init)?;
+            }
+        }
+        self.mode = Some(mode);
+        Ok(())
+    }
+
+    /// Solves for `theta` from the problem's cold start (multipliers zero).
+    pub fn solve_cold(&mut self, theta: &[f64]) -> Result<&Solution, SolveError> {
+        self.adapter.nlp.set_theta(theta)?;
+        let a = &mut self.adapter;
+        a.nlp.cold_start(&mut a.start_w);
+        a.start_lambda.fill(0.0);
+        a.start_z_l.fill(0.0);
+        a.start_z_u.fill(0.0);
+        self.apply_mode(Mode::Cold)?;
+        self.run()
+    }
+
+    /// Solves for `theta` warm-started from a full primal-dual guess.
+    pub fn solve_warm(&mut self, theta: &[f64], warm: WarmStart<'_>) -> Result<&Solution, SolveError> {
+        let nlp = &self.adapter.nlp;
+        let problem = nlp.problem().name();
+        for (what, v, expected) in
+            [("w", warm.w, nlp.n_w()), ("lambda", warm.lambda, nlp.n_g()), ("nu", warm.nu, nlp.n_w())]
+        {
+            if v.len() != expected {
+                return Err(SolveError::WarmLength { problem, what, expected, got: v.len() });
+            }
+            if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(SolveError::WarmNonFinite { what, index, value });
+            }
+        }
+        self.adapter.nlp.set_theta(theta)?;
+        let a = &mut self.adapter;
+        a.start_w.copy_from_slice(warm.w);
+        a.start_lambda.copy_from_slice(warm.lambda);
+        for ((l, u), &n) in a.start_z_l.iter_mut().zip(a.start_z_u.iter_mut()).zip(warm.nu) {
+            *l = (-n).max(0.0);
+            *u = n.max(0.0);
+        }
+        self.apply_mode(Mode::Warm)?;
+        self.run()
+    }
+
+    fn run(&mut self) -> Result<&Solution, SolveError> {
+        self.adapter.iterations = 0;
+        let s = &mut self.solution;
+        let started = Instant::now();
+        let outcome = self.app.solve(
+            &mut self.adapter,
+            Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u },
+        );
+        s.solve_time = started.elapsed();
+        if outcome.panicked {
+            return Err(SolveError::CallbackPanicked);
+        }
+        if !outcome.copied {
+            // IPOPT stopped before it had a point (e.g. a rejected option): report the
+            // starting point with zero multipliers, under IPOPT's status.
+            s.w.copy_from_slice(&self.adapter.start_w);
+            s.lambda.fill(0.0);
+            self.mult_x_l.fill(0.0);
+            self.mult_x_u.fill(0.0);
+        }
+        for ((nu, &l), &u) in s.nu.iter_mut().zip(&self.mult_x_l).zip(&self.mult_x_u) {
+            *nu = u - l;
+        }
+        s.status = SolveStatus::from_code(outcome.status);
+        s.iterations = self.adapter.iterations;
+        s.cost = self.adapter.nlp.objective(&s.w);
+        Ok(&self.solution)
+    }
+}
