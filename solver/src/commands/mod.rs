@@ -41,7 +41,7 @@ pub fn parse_problem(s: &str) -> Result<ProblemKind, String> {
 #[derive(Debug, Clone, clap::Args)]
 pub struct IpoptArgs {
     /// IPOPT convergence tolerance `tol`.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value = "1e-8")]
     pub tol: f64,
     /// IPOPT iteration limit `max_iter`.
     #[arg(long, default_value_t = 3000)]

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Sets up a fresh Debian (bookworm) machine for toast-rt: the Debian packages, IPOPT 3.14
+# with MUMPS 5.7 (scripts/build-ipopt.sh, into .deps/), and the release build.
+# Idempotent: run it again after a pull. Needs Rust (rustup) already installed.
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+
+PACKAGES=(gcc g++ gfortran make cmake pkg-config libclang-dev curl ca-certificates liblapack-dev libblas-dev)
+missing=()
+for p in "${PACKAGES[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -gt 0 ]; then
+  SUDO=""
+  [ "$(id -u)" -eq 0 ] || SUDO=sudo
+  echo "setup: installing ${missing[*]}" >&2
+  $SUDO apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+command -v cargo >/dev/null || { echo "setup: error: cargo not found; install Rust from https://rustup.rs" >&2; exit 1; }
+
+scripts/build-ipopt.sh
+cargo build --release --locked --workspace
+echo "setup: done; binaries in target/release (toast-solver)" >&2
