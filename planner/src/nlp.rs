@@ -135,6 +135,8 @@ pub struct Nlp<P: Ocp> {
     jac_const: Vec<f64>,
     /// Gradient terms of the objective that depend on `theta` only.
     grad_const: Vec<f64>,
+    /// Per-row values of the second derivatives that depend on `theta` only.
+    hess_coef: Vec<f64>,
     cold: Vec<f64>,
 }
 
@@ -264,6 +266,7 @@ impl<P: Ocp> Nlp<P> {
             Sparsity::detect(&eval, cost_units, constraint_units)
         };
         let jac_const = vec![0.0; sparsity.jac_rows.len()];
+        let hess_coef = vec![0.0; sparsity.n_hess_coef];
         let mut nlp = Nlp {
             problem,
             layout,
@@ -278,6 +281,7 @@ impl<P: Ocp> Nlp<P> {
             theta_names,
             jac_const,
             grad_const: vec![0.0; n_w],
+            hess_coef,
             cold: vec![0.0; n_w],
         };
         nlp.set_theta(&theta).expect("a problem's own sample is a valid theta");
@@ -399,6 +403,9 @@ impl<P: Ocp> Nlp<P> {
         for unit in &s.constraint_units {
             accumulate_jacobian(&eval, s, unit, unit.constant.clone(), &self.cold, &mut self.jac_const);
         }
+        for unit in s.cost_units.iter().chain(&s.constraint_units) {
+            constant_second_derivatives(&eval, s, unit, &self.cold, &mut self.hess_coef);
+        }
         Ok(())
     }
 
@@ -466,10 +473,11 @@ impl<P: Ocp> Nlp<P> {
         let s = &self.sparsity;
         let sigma = [sigma];
         for unit in &s.cost_units {
-            accumulate_hessian(&eval, s, unit, w, &sigma, values);
+            accumulate_hessian(&eval, s, unit, w, &sigma, &self.hess_coef, values);
         }
         for unit in &s.constraint_units {
-            accumulate_hessian(&eval, s, unit, w, &lambda[unit.row_offset..unit.row_offset + unit.rows], values);
+            let weights = &lambda[unit.row_offset..unit.row_offset + unit.rows];
+            accumulate_hessian(&eval, s, unit, w, weights, &self.hess_coef, values);
         }
     }
 
@@ -527,9 +535,30 @@ fn accumulate_jacobian<E: UnitEval>(
     }
 }
 
-/// Adds `sum_r weight_r * d2 g_r / dw_a dw_b` of `unit` at `w` into the Hessian slots
-/// (one hyper-dual evaluation per structural entry). Skips units whose weights are all
-/// zero.
+/// Stores the per-row values of the constant second derivatives of `unit` (any point
+/// will do; `w` is one where the functions are defined).
+fn constant_second_derivatives<E: UnitEval>(eval: &E, s: &Sparsity, unit: &Unit, w: &[f64], coef: &mut [f64]) {
+    let window = &w[unit.window.clone()];
+    let mut x = [HyperDual64::from(0.0); MAX_WINDOW];
+    for (d, &v) in x.iter_mut().zip(window) {
+        *d = HyperDual64::from(v);
+    }
+    let mut out = [HyperDual64::from(0.0); MAX_ROWS];
+    for e in &s.hess_entries[unit.hess_const.clone()] {
+        x[e.a].eps1 = 1.0;
+        x[e.b].eps2 = 1.0;
+        eval.eval(unit, &x[..window.len()], &mut out[..unit.rows]);
+        x[e.a].eps1 = 0.0;
+        x[e.b].eps2 = 0.0;
+        for (c, o) in coef[e.coef..e.coef + unit.rows].iter_mut().zip(&out[..unit.rows]) {
+            *c = o.eps1eps2;
+        }
+    }
+}
+
+/// Adds `sum_r weight_r * d2 g_r / dw_a dw_b` of `unit` at `w` into the Hessian slots:
+/// one hyper-dual evaluation per varying entry, a weighted sum of cached values per
+/// constant one. Skips units whose weights are all zero.
 #[inline]
 fn accumulate_hessian<E: UnitEval>(
     eval: &E,
@@ -537,9 +566,16 @@ fn accumulate_hessian<E: UnitEval>(
     unit: &Unit,
     w: &[f64],
     weights: &[f64],
+    coef: &[f64],
     values: &mut [f64],
 ) {
-    if unit.hess.is_empty() || weights.iter().all(|&l| l == 0.0) {
+    if weights.iter().all(|&l| l == 0.0) {
+        return;
+    }
+    for e in &s.hess_entries[unit.hess_const.clone()] {
+        values[e.nz] += coef[e.coef..e.coef + unit.rows].iter().zip(weights).map(|(c, &l)| l * c).sum::<f64>();
+    }
+    if unit.hess.is_empty() {
         return;
     }
     let window = &w[unit.window.clone()];

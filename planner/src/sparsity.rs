@@ -8,7 +8,10 @@
 //! Each Jacobian column is also classified: *varying* if some second derivative in that
 //! column is nonzero, *constant* otherwise. Constant entries depend on `theta` only and
 //! are computed once per `theta`; a Jacobian evaluation then differentiates along the
-//! few varying columns only (three of fourteen for a rover dynamics stage).
+//! few varying columns only (three of fourteen for a rover dynamics stage). Second
+//! derivatives are classified the same way: an entry whose value is the same at every
+//! detection point (a quadratic cost, an obstacle's squared distance) is computed once per
+//! `theta` and only weighted by the multipliers at each evaluation.
 
 use crate::Scalar;
 use crate::sampling::Sampler;
@@ -46,13 +49,18 @@ pub(crate) struct Unit {
     pub varying: Range<usize>,
     /// Columns whose entries depend on `theta` only (into [`Sparsity::columns`]).
     pub constant: Range<usize>,
-    /// Lower-triangle second-derivative entries (into [`Sparsity::hess_entries`]).
+    /// Lower-triangle second-derivative entries that vary with `w` (into
+    /// [`Sparsity::hess_entries`]).
     pub hess: Range<usize>,
+    /// Second-derivative entries that depend on `theta` only (into
+    /// [`Sparsity::hess_entries`]); their per-row values live at `coef .. coef + rows`
+    /// of the NLP's coefficient cache.
+    pub hess_const: Range<usize>,
 }
 
 impl Unit {
     pub fn new(func: Func, t: usize, window: Range<usize>, rows: usize, row_offset: usize) -> Self {
-        Self { func, t, window, rows, row_offset, varying: 0..0, constant: 0..0, hess: 0..0 }
+        Self { func, t, window, rows, row_offset, varying: 0..0, constant: 0..0, hess: 0..0, hess_const: 0..0 }
     }
 }
 
@@ -77,6 +85,8 @@ pub(crate) struct HessEntry {
     pub a: usize,
     pub b: usize,
     pub nz: usize,
+    /// For a constant entry: where its per-row values start in the coefficient cache.
+    pub coef: usize,
 }
 
 /// Evaluates a unit on its window, for any number type.
@@ -96,6 +106,8 @@ pub(crate) struct Sparsity {
     pub jac_cols: Vec<usize>,
     pub hess_rows: Vec<usize>,
     pub hess_cols: Vec<usize>,
+    /// Length of the coefficient cache of the constant second derivatives.
+    pub n_hess_coef: usize,
 }
 
 /// Which local entries of one unit are structurally nonzero.
@@ -107,6 +119,8 @@ struct LocalPattern {
     varying: Vec<bool>,
     /// `hess[a * width + b]`, `a >= b`, union over the rows.
     hess: Vec<bool>,
+    /// `hess_const[a * width + b]`: the same value at every point, for every row.
+    hess_const: Vec<bool>,
 }
 
 fn is_nonzero(x: f64) -> bool {
@@ -121,14 +135,17 @@ fn detect_local<E: UnitEval>(eval: &E, unit: &Unit, stream: u64) -> LocalPattern
         jac: vec![false; rows * width],
         varying: vec![false; rows * width],
         hess: vec![false; width * width],
+        hess_const: vec![true; width * width],
     };
+    // Second derivatives at the first point, to compare the others with.
+    let mut first = vec![0.0; rows * width * width];
     let mut rng = Sampler::for_sample(0x5EED_5BA5, stream);
     let mut point = [0.0; MAX_WINDOW];
     let mut dual = [Dual64::from(0.0); MAX_WINDOW];
     let mut dual_out = [Dual64::from(0.0); MAX_ROWS];
     let mut hyper = [HyperDual64::from(0.0); MAX_WINDOW];
     let mut hyper_out = [HyperDual64::from(0.0); MAX_ROWS];
-    for _ in 0..DETECTION_POINTS {
+    for point_index in 0..DETECTION_POINTS {
         // Magnitudes in [0.2, 1) of either sign: away from the zeros and poles of the
         // usual elementary functions, so that an exact zero is a structural one.
         for x in point.iter_mut().take(width) {
@@ -156,10 +173,18 @@ fn detect_local<E: UnitEval>(eval: &E, unit: &Unit, stream: u64) -> LocalPattern
                 hyper[b].eps2 = 1.0;
                 eval.eval(unit, &hyper[..width], &mut hyper_out[..rows]);
                 for (r, out) in hyper_out[..rows].iter().enumerate() {
-                    if is_nonzero(out.eps1eps2) {
+                    let v = out.eps1eps2;
+                    if is_nonzero(v) {
                         pattern.hess[a * width + b] = true;
                         pattern.varying[r * width + a] = true;
                         pattern.varying[r * width + b] = true;
+                    }
+                    let k = r * width * width + a * width + b;
+                    if point_index == 0 {
+                        first[k] = v;
+                    }
+                    if !v.is_finite() || v != first[k] {
+                        pattern.hess_const[a * width + b] = false;
                     }
                 }
             }
@@ -183,6 +208,7 @@ impl Sparsity {
             jac_cols: Vec::new(),
             hess_rows: Vec::new(),
             hess_cols: Vec::new(),
+            n_hess_coef: 0,
         };
         let mut hess_keys: BTreeMap<(usize, usize), usize> = BTreeMap::new();
         let mut stream = 0u64;
@@ -229,17 +255,27 @@ impl Sparsity {
                         unit.constant = range;
                     }
                 }
-                let first = s.hess_entries.len();
-                for a in 0..p.width {
-                    for b in 0..=a {
-                        if p.hess[a * p.width + b] {
-                            hess_keys.insert((start + a, start + b), 0);
-                            // Global slot filled in below, once all keys are known.
-                            s.hess_entries.push(HessEntry { a, b, nz: usize::MAX });
+                for constant in [false, true] {
+                    let first = s.hess_entries.len();
+                    for a in 0..p.width {
+                        for b in 0..=a {
+                            let k = a * p.width + b;
+                            if p.hess[k] && p.hess_const[k] == constant {
+                                hess_keys.insert((start + a, start + b), 0);
+                                let coef = if constant { s.n_hess_coef } else { usize::MAX };
+                                s.n_hess_coef += if constant { unit.rows } else { 0 };
+                                // Global slot filled in below, once all keys are known.
+                                s.hess_entries.push(HessEntry { a, b, nz: usize::MAX, coef });
+                            }
                         }
                     }
+                    let range = first..s.hess_entries.len();
+                    if constant {
+                        unit.hess_const = range;
+                    } else {
+                        unit.hess = range;
+                    }
                 }
-                unit.hess = first..s.hess_entries.len();
             }
         }
         for (k, (key, nz)) in hess_keys.iter_mut().enumerate() {
@@ -250,7 +286,7 @@ impl Sparsity {
         for is_cost in [true, false] {
             let units = if is_cost { &s.cost_units } else { &s.constraint_units };
             for unit in units {
-                for e in &mut s.hess_entries[unit.hess.clone()] {
+                for e in &mut s.hess_entries[unit.hess.start..unit.hess_const.end] {
                     e.nz = hess_keys[&(unit.window.start + e.a, unit.window.start + e.b)];
                 }
             }
