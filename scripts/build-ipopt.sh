@@ -39,8 +39,12 @@ fi
 for tool in gcc g++ gfortran make ar curl sha256sum tar; do
   command -v "$tool" >/dev/null || die "$tool is missing (apt-get install gcc g++ gfortran make curl)"
 done
-LAPACK_A=$(gcc -print-file-name=liblapack.a)
-BLAS_A=$(gcc -print-file-name=libblas.a)
+# The reference implementations by their real paths, not through the libblas.a /
+# liblapack.a alternatives (which OpenBLAS or BLIS may have taken over): the build is the
+# same on every machine. (Static OpenBLAS measured no faster on these small systems.)
+MULTIARCH=$(gcc -print-multiarch)
+LAPACK_A=/usr/lib/$MULTIARCH/lapack/liblapack.a
+BLAS_A=/usr/lib/$MULTIARCH/blas/libblas.a
 GFORTRAN_A=$(gfortran -print-file-name=libgfortran.a)
 QUADMATH_A=$(gfortran -print-file-name=libquadmath.a)
 for a in "$LAPACK_A" "$BLAS_A" "$GFORTRAN_A" "$QUADMATH_A"; do
