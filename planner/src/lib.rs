@@ -17,9 +17,11 @@
 //! * [`rollout`](Nlp::rollout), [`lagrangian`](Nlp::lagrangian),
 //!   [`violations`](Nlp::violations): what the predictor, the losses and the evaluation
 //!   tables need.
-//! * [`files`]: the instance and solution JSON files of `SPEC.md` section 5.
+//! * [`files`]: the instance and solution JSON files of `SPEC.md` section 5;
+//!   [`dataset`]: the safetensors datasets of solved instances.
 #![forbid(unsafe_code)]
 
+pub mod dataset;
 pub mod files;
 mod lagrangian;
 mod layout;

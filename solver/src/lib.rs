@@ -7,11 +7,13 @@
 //! * The FFI to `ipopt-sys` is one private module, the only place in toast-rt with
 //!   `unsafe` code; its invariants are written at its top. (The `ipopt` crate is not
 //!   used: version 0.6 prints `dbg!` lines on every solve.)
-//! * The `toast-solver` binary: `sample`, `solve` and `bench` commands over instance
+//! * [`dataset`]: generation of datasets of solved instances in worker processes.
+//! * The `toast-solver` binary: `sample`, `solve`, `bench` and `dataset` commands over instance
 //!   and solution files (`SPEC.md` section 5).
 #![deny(unsafe_code)]
 
 mod adapter;
+pub mod dataset;
 #[allow(unsafe_code)]
 mod ipopt;
 mod options;

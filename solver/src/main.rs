@@ -28,6 +28,9 @@ enum Command {
     Sample(commands::sample::Args),
     Solve(commands::solve::Args),
     Bench(commands::bench::Args),
+    Dataset(commands::dataset::Args),
+    #[command(hide = true)]
+    DatasetWorker(commands::dataset::WorkerArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,11 +39,15 @@ fn main() -> ExitCode {
         Command::Sample(args) => commands::sample::run(args),
         Command::Solve(args) => commands::solve::run(args),
         Command::Bench(args) => commands::bench::run(args),
+        Command::Dataset(args) => commands::dataset::run(args),
+        Command::DatasetWorker(args) => commands::dataset::run_worker_command(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(failure) => {
-            eprintln!("toast-solver: error: {}", failure.message.replace('\n', "; "));
+            if !failure.message.is_empty() {
+                eprintln!("toast-solver: error: {}", failure.message.replace('\n', "; "));
+            }
             ExitCode::from(failure.code)
         }
     }

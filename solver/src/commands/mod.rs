@@ -1,6 +1,7 @@
 //! The subcommands, and what they share: errors, problem selection, IPOPT options.
 
 pub mod bench;
+pub mod dataset;
 pub mod sample;
 pub mod solve;
 

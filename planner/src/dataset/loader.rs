@@ -1,0 +1,72 @@
+//! Opening a dataset directory: what the trainer and `dataset info` read.
+
+use super::{DatasetError, DatasetMeta, Records, chunk_file_name, plan_chunks};
+use std::path::Path;
+
+/// A dataset read into memory: its description and every record, sorted by index.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// `dataset.json`.
+    pub meta: DatasetMeta,
+    /// All records of the shards present, sorted by sample index.
+    pub records: Records,
+    /// Chunks of the present shards that are not on disk (an unfinished run).
+    pub missing_chunks: usize,
+}
+
+impl Dataset {
+    /// Reads `dir/dataset.json` and every chunk it plans; a chunk that is absent counts
+    /// as missing, one that is damaged is an error.
+    pub fn open(dir: &Path) -> Result<Self, DatasetError> {
+        let meta = DatasetMeta::read(dir)?;
+        let l = &meta.layout;
+        let mut records = Records::new(l.n_theta, l.n_w, l.n_g);
+        let mut missing_chunks = 0;
+        for shard in meta.shard_list() {
+            for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
+                let path = dir.join(chunk_file_name(shard, plan.number));
+                if !path.exists() {
+                    missing_chunks += 1;
+                    continue;
+                }
+                let (chunk, _) = Records::read(&path, l.n_theta, l.n_w, l.n_g)?;
+                if chunk.index != plan.indices {
+                    return Err(DatasetError::Corrupt {
+                        path,
+                        message: "holds other sample indices than planned".into(),
+                    });
+                }
+                records.extend(&chunk);
+            }
+        }
+        // Chunks of a shard are in index order; shards interleave.
+        let mut order: Vec<usize> = (0..records.len()).collect();
+        order.sort_by_key(|&k| records.index[k]);
+        let mut sorted = Records::new(l.n_theta, l.n_w, l.n_g);
+        for k in order {
+            sorted.index.push(records.index[k]);
+            sorted.theta.extend_from_slice(records.theta_of(k));
+            sorted.w.extend_from_slice(records.w_of(k));
+            sorted.lambda.extend_from_slice(records.lambda_of(k));
+            sorted.nu.extend_from_slice(records.nu_of(k));
+            sorted.cost.push(records.cost[k]);
+            sorted.iterations.push(records.iterations[k]);
+            sorted.solve_time_s.push(records.solve_time_s[k]);
+            sorted.status.push(records.status[k]);
+        }
+        Ok(Self { meta, records: sorted, missing_chunks })
+    }
+
+    /// Whether sample `index` is in the test split.
+    pub fn is_test(&self, index: u64) -> bool {
+        self.meta.split.test_indices.binary_search(&index).is_ok()
+    }
+
+    /// Positions (into `records`) of the records with status `code`, split into
+    /// (train, test).
+    pub fn split_with_status(&self, code: i32) -> (Vec<usize>, Vec<usize>) {
+        (0..self.records.len())
+            .filter(|&k| self.records.status[k] == code)
+            .partition(|&k| !self.is_test(self.records.index[k]))
+    }
+}

@@ -1,0 +1,153 @@
+//! `dataset.json`: what a dataset holds and how it was made.
+
+use super::{DatasetError, Shard};
+use crate::{BlockInfo, Nlp, Ocp};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Format tag written in every `dataset.json`.
+pub const FORMAT: &str = "toast-rt dataset 1";
+
+/// What decides the content of a dataset: the same settings give the same records.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Settings {
+    /// `"rover"` or `"pdg"`.
+    pub problem: String,
+    /// Rover clearance radius (absent for PDG).
+    pub r_dist: Option<f64>,
+    /// Samples of the whole dataset (all shards), indices `0..samples`.
+    pub samples: u64,
+    /// Sampling seed.
+    pub seed: u64,
+    /// Records per chunk file.
+    pub chunk_size: u64,
+    /// The solver's settings (IPOPT options), as the solver serializes them.
+    pub solver: serde_json::Value,
+}
+
+/// Dimensions and row layout of the stored vectors (SPEC sections 1 and 4).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LayoutInfo {
+    /// States per node.
+    pub nx: usize,
+    /// Controls per interval.
+    pub nu: usize,
+    /// Nodes.
+    pub nodes: usize,
+    /// Length of theta.
+    pub n_theta: usize,
+    /// Length of w and nu.
+    pub n_w: usize,
+    /// Length of lambda.
+    pub n_g: usize,
+    /// Names of the parameters.
+    pub theta_names: Vec<String>,
+    /// Names of the states.
+    pub state_names: Vec<String>,
+    /// Names of the controls.
+    pub control_names: Vec<String>,
+    /// Blocks of g: `(name, first row, rows per node, first node, end node)`.
+    pub blocks: Vec<(String, usize, usize, usize, usize)>,
+}
+
+impl LayoutInfo {
+    /// The layout of an NLP.
+    pub fn of<P: Ocp>(nlp: &Nlp<P>) -> Self {
+        let p = nlp.problem();
+        let l = nlp.layout();
+        Self {
+            nx: l.nx,
+            nu: l.nu,
+            nodes: l.nodes,
+            n_theta: nlp.n_theta(),
+            n_w: nlp.n_w(),
+            n_g: nlp.n_g(),
+            theta_names: p.theta_names(),
+            state_names: p.state_names().iter().map(|s| s.to_string()).collect(),
+            control_names: p.control_names().iter().map(|s| s.to_string()).collect(),
+            blocks: nlp
+                .blocks()
+                .iter()
+                .map(|b: &BlockInfo| (b.name.to_string(), b.row_offset, b.rows, b.nodes.start, b.nodes.end))
+                .collect(),
+        }
+    }
+}
+
+/// The fixed train/test split, by sample index.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Split {
+    /// How the test indices are chosen.
+    pub rule: String,
+    /// Share of the samples in the test split.
+    pub test_fraction: f64,
+    /// The test indices, sorted (every other index is in the training split).
+    pub test_indices: Vec<u64>,
+}
+
+/// The content of `dataset.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DatasetMeta {
+    /// [`FORMAT`].
+    pub format: String,
+    /// What decides the records.
+    pub settings: Settings,
+    /// Dimensions and row order.
+    pub layout: LayoutInfo,
+    /// Number of shards the indices are divided into.
+    pub shard_count: u64,
+    /// The shards this directory holds (sorted).
+    pub shards: Vec<u64>,
+    /// The fixed 80:20 split.
+    pub split: Split,
+    /// Names of the status codes in the `status` tensor.
+    pub status_codes: BTreeMap<i32, String>,
+    /// Version (and git commit, when built from a checkout) of the generating code.
+    pub code_version: String,
+}
+
+impl DatasetMeta {
+    /// Reads `dir/dataset.json`.
+    pub fn read(dir: &Path) -> Result<Self, DatasetError> {
+        let path = dir.join("dataset.json");
+        let text = std::fs::read_to_string(&path).map_err(|source| DatasetError::Io { path: path.clone(), source })?;
+        let meta: DatasetMeta = serde_json::from_str(&text)
+            .map_err(|e| DatasetError::Meta { path: path.clone(), message: e.to_string() })?;
+        if meta.format != FORMAT {
+            return Err(DatasetError::Meta { path, message: format!("format `{}`, expected `{FORMAT}`", meta.format) });
+        }
+        Ok(meta)
+    }
+
+    /// Writes `dir/dataset.json` atomically.
+    pub fn write(&self, dir: &Path) -> Result<(), DatasetError> {
+        let path = dir.join("dataset.json");
+        crate::files::write_json(&path, self).map_err(|e| DatasetError::Io { path, source: std::io::Error::other(e) })
+    }
+
+    /// The shards present, as `Shard`s.
+    pub fn shard_list(&self) -> Vec<Shard> {
+        self.shards.iter().map(|&index| Shard { index, count: self.shard_count }).collect()
+    }
+
+    /// Names the first way in which `other` was made differently (settings, layout,
+    /// sharding, code aside), or `None` when both hold records of the same dataset.
+    pub fn difference(&self, other: &DatasetMeta) -> Option<String> {
+        let (a, b) = (&self.settings, &other.settings);
+        let field = |name: &str, x: String, y: String| (x != y).then(|| format!("{name}: {x} here, {y} requested"));
+        field("problem", a.problem.clone(), b.problem.clone())
+            .or_else(|| field("r_dist", format!("{:?}", a.r_dist), format!("{:?}", b.r_dist)))
+            .or_else(|| field("samples", a.samples.to_string(), b.samples.to_string()))
+            .or_else(|| field("seed", a.seed.to_string(), b.seed.to_string()))
+            .or_else(|| field("chunk size", a.chunk_size.to_string(), b.chunk_size.to_string()))
+            .or_else(|| field("solver options", a.solver.to_string(), b.solver.to_string()))
+            .or_else(|| (self.layout != other.layout).then(|| "the row layout differs (another code version?)".into()))
+            .or_else(|| field("shard count", self.shard_count.to_string(), other.shard_count.to_string()))
+            .or_else(|| (self.split != other.split).then(|| "the train/test split differs".into()))
+    }
+}

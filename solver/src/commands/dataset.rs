@@ -1,0 +1,511 @@
+//! `toast-solver dataset`: generate, merge and inspect datasets of solved instances.
+
+use super::{Failure, IpoptArgs, Outcome, parse_problem};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, Shard, chunk_file_name, plan_chunks};
+use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
+use toast_solver::dataset::{DatasetRequest, Progress, generate, prepare, run_worker};
+use toast_solver::stats::Summary;
+
+/// Generate a dataset: sample theta per SPEC, solve each sample cold, keep every record.
+///
+/// Records (solved or not: theta, status, cost, iterations, IPOPT time, and for solved
+/// ones the optimum w, lambda, nu) are written in safetensors chunks with a dataset.json
+/// beside them. Parallel over worker processes (--jobs). Each chunk file is complete or
+/// absent: kill the run at any moment and the same command resumes where it stopped,
+/// giving the same records as an uninterrupted run. --shard i/n generates the indices
+/// with index % n == i, for n machines; `dataset merge` joins the shards.
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct Args {
+    #[command(subcommand)]
+    action: Option<Action>,
+    #[command(flatten)]
+    generate: GenerateArgs,
+}
+
+#[derive(Debug, clap::Subcommand)]
+enum Action {
+    Merge(MergeArgs),
+    Info(InfoArgs),
+}
+
+#[derive(Debug, clap::Args)]
+struct GenerateArgs {
+    /// Problem: rover or pdg.
+    #[arg(long, value_parser = parse_problem, required = true)]
+    problem: Option<ProblemKind>,
+    /// Samples of the whole dataset (indices 0..samples, over all shards).
+    #[arg(long, required = true)]
+    samples: Option<u64>,
+    /// Sampling seed (sample i is a pure function of seed and i).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output directory (created; an existing one is resumed if its settings match).
+    #[arg(long, required = true)]
+    out: Option<PathBuf>,
+    /// Worker processes (one IPOPT each); default: every core this process may use.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Generate only shard i of n: the sample indices with index % n == i.
+    #[arg(long, default_value = "0/1", value_parser = parse_shard)]
+    shard: Shard,
+    /// Records per chunk file (at most one chunk per worker is lost when killed).
+    #[arg(long, default_value_t = 64)]
+    chunk_size: u64,
+    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
+    #[arg(long)]
+    r_dist: Option<f64>,
+    #[command(flatten)]
+    ipopt: IpoptArgs,
+}
+
+/// Join the shards of one dataset, generated in several directories, into one.
+///
+/// Refuses directories made with other settings, shards present twice, and unfinished
+/// shards.
+#[derive(Debug, clap::Args)]
+struct MergeArgs {
+    /// Output directory (must not hold a dataset yet).
+    #[arg(long)]
+    out: PathBuf,
+    /// The shard directories.
+    #[arg(required = true, num_args = 1..)]
+    dirs: Vec<PathBuf>,
+}
+
+/// Counts, solve rate, status histogram, iteration and time statistics, split sizes.
+#[derive(Debug, clap::Args)]
+struct InfoArgs {
+    /// The dataset directory.
+    dir: PathBuf,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
+    /// Also check every stored optimum: stationarity of the SPEC Lagrangian, primal
+    /// feasibility and L = f (exit 1 if any fails).
+    #[arg(long)]
+    check: bool,
+}
+
+/// The hidden worker process (`dataset-worker --dir DIR`), started by the coordinator.
+#[derive(Debug, clap::Args)]
+pub struct WorkerArgs {
+    #[arg(long)]
+    dir: PathBuf,
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    s.parse().map_err(|e: DatasetError| e.to_string())
+}
+
+fn dataset_failure(e: DatasetError) -> Failure {
+    match e {
+        DatasetError::Io { .. } => Failure::internal(e),
+        _ => Failure::input(e),
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Outcome {
+    match args.action {
+        Some(Action::Merge(m)) => merge(m),
+        Some(Action::Info(i)) => info(i),
+        None => generate_command(args.generate),
+    }
+}
+
+/// Runs a worker process.
+pub fn run_worker_command(args: WorkerArgs) -> Outcome {
+    let stdin = std::io::stdin();
+    let stdout = std::io::stdout();
+    match run_worker(&args.dir, &mut stdin.lock(), &mut stdout.lock()) {
+        Ok(()) => Ok(()),
+        // The coordinator is gone (killed, interrupted): stop quietly.
+        Err(toast_solver::dataset::WorkerError::Coordinator(_)) => Err(Failure { code: 3, message: String::new() }),
+        Err(e) => Err(Failure::internal(e)),
+    }
+}
+
+fn generate_command(a: GenerateArgs) -> Outcome {
+    let (Some(problem), Some(samples), Some(out)) = (a.problem, a.samples, a.out.clone()) else {
+        return Err(Failure::input("dataset needs --problem, --samples and --out"));
+    };
+    if a.r_dist.is_some() && problem != ProblemKind::Rover {
+        return Err(Failure::input("--r-dist applies to the rover only"));
+    }
+    if samples == 0 || a.chunk_size == 0 {
+        return Err(Failure::input("--samples and --chunk-size must be at least 1"));
+    }
+    let options = a.ipopt.options();
+    options.validate().map_err(Failure::input)?;
+    let request = DatasetRequest {
+        problem,
+        r_dist: a.r_dist,
+        samples,
+        seed: a.seed,
+        chunk_size: a.chunk_size,
+        options,
+        shard: a.shard,
+    };
+    let prepared = prepare(&out, &request).map_err(dataset_failure)?;
+    for why in &prepared.removed {
+        eprintln!("dataset: {why}; regenerating it");
+    }
+    let planned: u64 = prepared.done.iter().chain(&prepared.todo).map(|c| c.indices.len() as u64).sum();
+    if prepared.todo.is_empty() {
+        eprintln!(
+            "dataset: {} is complete: {planned} samples of shard {} in {} chunks",
+            out.display(),
+            a.shard,
+            prepared.done.len()
+        );
+        return Ok(());
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = a.jobs.unwrap_or(cores).max(1);
+    let exe = std::env::current_exe().map_err(|e| Failure::internal(format!("cannot find my own executable: {e}")))?;
+    let resumed: u64 = prepared.done.iter().map(|c| c.indices.len() as u64).sum();
+    if resumed > 0 {
+        eprintln!("dataset: resuming {}: {resumed} of {planned} samples already done", out.display());
+    }
+    let mut reporter = Reporter::new(prepared.todo.iter().map(|c| c.indices.len() as u64).sum(), problem.name());
+    let report = generate(&out, &prepared, jobs, &exe, |p| reporter.update(p)).map_err(dataset_failure)?;
+    reporter.finish();
+    let p = report.progress;
+    let rate = p.done as f64 / report.elapsed.as_secs_f64().max(1e-9);
+    eprintln!(
+        "dataset: {} samples solved in {:.1} s ({:.1}% converged), {rate:.2} solves/s with {} worker processes on {cores} cores; {} chunks written, {} reused",
+        p.done,
+        report.elapsed.as_secs_f64(),
+        100.0 * p.solved as f64 / p.done.max(1) as f64,
+        report.workers,
+        report.chunks_written,
+        report.chunks_reused
+    );
+    if report.failures.is_empty() {
+        Ok(())
+    } else {
+        for f in &report.failures {
+            eprintln!("dataset: {f}");
+        }
+        Err(Failure::internal(format!(
+            "{} chunk(s) not written; rerun the same command to finish",
+            report.failures.len()
+        )))
+    }
+}
+
+/// A progress bar on a terminal, a line every ten seconds otherwise.
+struct Reporter {
+    bar: Option<ProgressBar>,
+    total: u64,
+    last_line: Instant,
+    last: Progress,
+}
+
+impl Reporter {
+    fn new(total: u64, problem: &str) -> Self {
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = ProgressBar::new(total);
+            if let Ok(style) = ProgressStyle::with_template(
+                "{prefix} [{bar:30}] {pos}/{len} {msg} {per_sec} elapsed {elapsed} eta {eta}",
+            ) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar.set_prefix(format!("dataset {problem}"));
+            bar
+        });
+        Self { bar, total, last_line: Instant::now(), last: Progress::default() }
+    }
+
+    fn update(&mut self, p: &Progress) {
+        self.last = *p;
+        let solved = 100.0 * p.solved as f64 / p.done.max(1) as f64;
+        match &self.bar {
+            Some(bar) => {
+                bar.set_position(p.done);
+                bar.set_message(format!("({solved:.1}% solved)"));
+            }
+            None if self.last_line.elapsed().as_secs() >= 10 => {
+                self.last_line = Instant::now();
+                let rate = p.done as f64 / p.elapsed_s.max(1e-9);
+                let left = (self.total - p.done) as f64 / rate.max(1e-9);
+                eprintln!(
+                    "dataset: {}/{} samples, {solved:.1}% solved, {rate:.2} solves/s, about {:.0} s left",
+                    p.done, self.total, left
+                );
+            }
+            None => {}
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+fn merge(m: MergeArgs) -> Outcome {
+    if m.out.join("dataset.json").exists() {
+        return Err(Failure::input(format!("{} already holds a dataset; merge into a new directory", m.out.display())));
+    }
+    let mut metas: Vec<(PathBuf, DatasetMeta)> = Vec::new();
+    for dir in &m.dirs {
+        metas.push((dir.clone(), DatasetMeta::read(dir).map_err(dataset_failure)?));
+    }
+    let (first_dir, first) = &metas[0];
+    let mut owner: BTreeMap<u64, &Path> = BTreeMap::new();
+    for (dir, meta) in &metas {
+        if let Some(diff) = first.difference(meta) {
+            return Err(Failure::input(format!(
+                "{} and {} were made with other settings ({diff})",
+                first_dir.display(),
+                dir.display()
+            )));
+        }
+        for &shard in &meta.shards {
+            if let Some(other) = owner.insert(shard, dir) {
+                return Err(Failure::input(format!(
+                    "shard {shard}/{} is in both {} and {}",
+                    meta.shard_count,
+                    other.display(),
+                    dir.display()
+                )));
+            }
+        }
+        let opened = Dataset::open(dir).map_err(dataset_failure)?;
+        if opened.missing_chunks > 0 {
+            return Err(Failure::input(format!(
+                "{} is unfinished ({} chunks missing); rerun its dataset command first",
+                dir.display(),
+                opened.missing_chunks
+            )));
+        }
+    }
+    std::fs::create_dir_all(&m.out).map_err(|e| Failure::internal(format!("{}: {e}", m.out.display())))?;
+    let mut merged = first.clone();
+    merged.shards = owner.keys().copied().collect();
+    let mut versions: Vec<&str> = metas.iter().map(|(_, meta)| meta.code_version.as_str()).collect();
+    versions.dedup();
+    merged.code_version = versions.join("; ");
+    for (dir, meta) in &metas {
+        for shard in meta.shard_list() {
+            for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
+                let name = chunk_file_name(shard, plan.number);
+                let (from, to) = (dir.join(&name), m.out.join(&name));
+                if std::fs::hard_link(&from, &to).is_err() {
+                    std::fs::copy(&from, &to).map_err(|e| Failure::internal(format!("{}: {e}", from.display())))?;
+                }
+            }
+        }
+    }
+    merged.write(&m.out).map_err(dataset_failure)?;
+    let complete = merged.shards.len() as u64 == merged.shard_count;
+    eprintln!(
+        "dataset merge: {} holds shards {:?} of {}{}",
+        m.out.display(),
+        merged.shards,
+        merged.shard_count,
+        if complete { " (complete)" } else { "" }
+    );
+    Ok(())
+}
+
+#[derive(Debug, Serialize)]
+struct InfoReport {
+    problem: String,
+    samples_planned: u64,
+    records: usize,
+    missing_chunks: usize,
+    shards: Vec<u64>,
+    shard_count: u64,
+    solved: usize,
+    solve_rate: f64,
+    statuses: BTreeMap<String, usize>,
+    iterations_all: Option<Summary>,
+    time_s_all: Option<Summary>,
+    iterations_solved: Option<Summary>,
+    time_s_solved: Option<Summary>,
+    split: SplitSizes,
+    check: Option<CheckReport>,
+    code_version: String,
+}
+
+#[derive(Debug, Serialize)]
+struct SplitSizes {
+    train_samples: usize,
+    test_samples: usize,
+    train_solved: usize,
+    test_solved: usize,
+}
+
+#[derive(Debug, Serialize)]
+struct CheckReport {
+    checked: usize,
+    failed: Vec<u64>,
+    max_stationarity: f64,
+    max_primal: f64,
+    max_lagrangian_gap: f64,
+}
+
+struct Check<'a>(&'a Dataset);
+
+impl ProblemTask for Check<'_> {
+    type Output = Result<CheckReport, String>;
+
+    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
+        let d = self.0;
+        let r = &d.records;
+        let mut nlp = Nlp::new(problem).map_err(|e| e.to_string())?;
+        let mut scratch = nlp.scratch();
+        let pairs = (nlp.n_g() + nlp.n_w()) as f64;
+        let mut report = CheckReport {
+            checked: 0,
+            failed: Vec::new(),
+            max_stationarity: 0.0,
+            max_primal: 0.0,
+            max_lagrangian_gap: 0.0,
+        };
+        for k in 0..r.len() {
+            if !matches!(r.status[k], 0 | 1) {
+                continue;
+            }
+            nlp.set_theta(r.theta_of(k)).map_err(|e| e.to_string())?;
+            let kkt = nlp.kkt(r.w_of(k), r.lambda_of(k), r.nu_of(k), &mut scratch);
+            report.checked += 1;
+            report.max_stationarity = report.max_stationarity.max(kkt.stationarity);
+            report.max_primal = report.max_primal.max(kkt.primal);
+            report.max_lagrangian_gap = report.max_lagrangian_gap.max(kkt.lagrangian_gap);
+            if !(kkt.stationarity <= 1e-6 && kkt.primal <= 1e-6 && kkt.lagrangian_gap <= 1e-8 * pairs) {
+                report.failed.push(r.index[k]);
+            }
+        }
+        Ok(report)
+    }
+}
+
+fn info(a: InfoArgs) -> Outcome {
+    let d = Dataset::open(&a.dir).map_err(dataset_failure)?;
+    let r = &d.records;
+    let meta = &d.meta;
+    let name = |code: i32| meta.status_codes.get(&code).cloned().unwrap_or_else(|| format!("code {code}"));
+    let mut statuses = BTreeMap::new();
+    for &s in &r.status {
+        *statuses.entry(name(s)).or_insert(0) += 1;
+    }
+    let solved: Vec<usize> = (0..r.len()).filter(|&k| matches!(r.status[k], 0 | 1)).collect();
+    let col = |ks: &[usize], f: &dyn Fn(usize) -> f64| Summary::of(&ks.iter().map(|&k| f(k)).collect::<Vec<_>>());
+    let all: Vec<usize> = (0..r.len()).collect();
+    let test_all = all.iter().filter(|&&k| d.is_test(r.index[k])).count();
+    let test_solved = solved.iter().filter(|&&k| d.is_test(r.index[k])).count();
+    let planned: u64 = meta.shard_list().iter().map(|s| s.indices(meta.settings.samples).count() as u64).sum();
+    let check = if a.check {
+        let kind: ProblemKind = meta.settings.problem.parse().map_err(Failure::input)?;
+        Some(kind.run(meta.settings.r_dist, Check(&d)).map_err(Failure::internal)?)
+    } else {
+        None
+    };
+    let report = InfoReport {
+        problem: meta.settings.problem.clone(),
+        samples_planned: planned,
+        records: r.len(),
+        missing_chunks: d.missing_chunks,
+        shards: meta.shards.clone(),
+        shard_count: meta.shard_count,
+        solved: solved.len(),
+        solve_rate: solved.len() as f64 / r.len().max(1) as f64,
+        statuses,
+        iterations_all: col(&all, &|k| r.iterations[k] as f64),
+        time_s_all: col(&all, &|k| r.solve_time_s[k]),
+        iterations_solved: col(&solved, &|k| r.iterations[k] as f64),
+        time_s_solved: col(&solved, &|k| r.solve_time_s[k]),
+        split: SplitSizes {
+            train_samples: r.len() - test_all,
+            test_samples: test_all,
+            train_solved: solved.len() - test_solved,
+            test_solved,
+        },
+        check,
+        code_version: meta.code_version.clone(),
+    };
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?);
+    } else {
+        print_info(&a.dir, &report, meta);
+    }
+    match &report.check {
+        Some(c) if !c.failed.is_empty() => Err(Failure::internal(format!(
+            "{} stored optima fail the KKT check: indices {:?}",
+            c.failed.len(),
+            c.failed
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
+    let s = &meta.settings;
+    println!(
+        "dataset {}: {} (seed {}, {} samples, chunks of {})",
+        dir.display(),
+        r.problem,
+        s.seed,
+        s.samples,
+        s.chunk_size
+    );
+    println!(
+        "records: {} of {} planned for shards {:?} of {}{}",
+        r.records,
+        r.samples_planned,
+        r.shards,
+        r.shard_count,
+        if r.missing_chunks > 0 {
+            format!(" ({} chunks missing: unfinished)", r.missing_chunks)
+        } else {
+            String::new()
+        }
+    );
+    println!("solved: {} ({:.1}%)", r.solved, 100.0 * r.solve_rate);
+    for (status, n) in &r.statuses {
+        println!("  {status:<34} {n}");
+    }
+    let line = |what: &str, x: &Option<Summary>, scale: f64, unit: &str| {
+        if let Some(x) = x {
+            println!(
+                "{what:<22} median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}  p99 {:.2}{unit}  max {:.2}{unit}",
+                x.median * scale,
+                x.mean * scale,
+                x.p90 * scale,
+                x.p99 * scale,
+                x.max * scale
+            );
+        }
+    };
+    line("iterations (solved)", &r.iterations_solved, 1.0, "");
+    line("IPOPT time (solved)", &r.time_s_solved, 1e3, " ms");
+    line("iterations (all)", &r.iterations_all, 1.0, "");
+    line("IPOPT time (all)", &r.time_s_all, 1e3, " ms");
+    let sp = &r.split;
+    println!(
+        "split (80:20 by sample index): train {} ({} solved), test {} ({} solved)",
+        sp.train_samples, sp.train_solved, sp.test_samples, sp.test_solved
+    );
+    if let Some(c) = &r.check {
+        println!(
+            "KKT check of {} optima: {} failed; max stationarity {:.1e}, max primal violation {:.1e}, max |L - f|/|f| {:.1e}",
+            c.checked,
+            c.failed.len(),
+            c.max_stationarity,
+            c.max_primal,
+            c.max_lagrangian_gap
+        );
+    }
+    println!("made by {}", r.code_version);
+}
