@@ -38,7 +38,7 @@ mod sparsity;
 
 pub use layout::Layout;
 pub use metrics::{DualSignReport, Violations};
-pub use metrics::{KktReport, VIOLATION_TOLERANCE};
+pub use metrics::{KktReport, LAGRANGIAN_GAP_TOLERANCE, VIOLATION_TOLERANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};
 pub use ocp::{BlockSpec, Ocp, Stage};
 pub use pdg::{Pdg, PdgParams};

@@ -83,9 +83,19 @@ pub struct KktReport {
     pub stationarity: f64,
     /// Largest violation of any row (dynamics included) or bound.
     pub primal: f64,
-    /// `|L(w, lambda, nu) - f(w)|` divided by `max(1, |f|)`: zero by complementarity.
+    /// `|L(w, lambda, nu) - f(w)|`, zero by complementarity, divided by
+    /// `max(1, |f|) + K + sum_k |m_k| max(1, |b_k|)` over the `K` terms of `L` with a
+    /// finite bound `b_k` and multiplier `m_k`. At an IPOPT optimum each term
+    /// `m_k (value_k - b_k)` is at most about `tol` (an inactive pair sits at the final
+    /// barrier parameter) plus `|m_k|` times IPOPT's bound relaxation
+    /// `bound_relax_factor * max(1, |b_k|)` (an active pair may end anywhere in that
+    /// margin): this ratio is then about 1e-8 at most.
     pub lagrangian_gap: f64,
 }
+
+/// The largest [`KktReport::lagrangian_gap`] of an IPOPT optimum at `tol` 1e-8 with the
+/// default `bound_relax_factor` 1e-8.
+pub const LAGRANGIAN_GAP_TOLERANCE: f64 = 2e-8;
 
 impl<P: Ocp> Nlp<P> {
     /// Constraint satisfaction of `w` (SPEC section 7).
@@ -150,6 +160,14 @@ impl<P: Ocp> Nlp<P> {
 
         let f = self.objective(w);
         let l = self.lagrangian(w, lambda, nu, scratch);
-        KktReport { stationarity, primal, lagrangian_gap: (l - f).abs() / f.abs().max(1.0) }
+        // One plus the multiplier's weight for each term of L with a finite bound.
+        let weight = |m: f64, lower: f64, upper: f64| {
+            let b = if m >= 0.0 { upper } else { lower };
+            if b.is_finite() { 1.0 + m.abs() * b.abs().max(1.0) } else { 0.0 }
+        };
+        let scale = f.abs().max(1.0)
+            + (0..self.n_g()).map(|i| weight(lambda[i], g_lower[i], g_upper[i])).sum::<f64>()
+            + (0..n_w).map(|j| weight(nu[j], w_lower[j], w_upper[j])).sum::<f64>();
+        KktReport { stationarity, primal, lagrangian_gap: (l - f).abs() / scale }
     }
 }

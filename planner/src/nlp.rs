@@ -1,6 +1,6 @@
 //! The NLP transcription of an [`Ocp`] with exact sparse derivatives.
 
-use crate::sparsity::{Func, MAX_ROWS, MAX_WINDOW, Sparsity, Unit, UnitEval};
+use crate::sparsity::{Func, HessEntry, MAX_ROWS, MAX_WINDOW, Sparsity, Unit, UnitEval};
 use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
 use num_dual::{Dual64, HyperDual64};
 use std::ops::Range;
@@ -535,25 +535,40 @@ fn accumulate_jacobian<E: UnitEval>(
     }
 }
 
-/// Stores the per-row values of the constant second derivatives of `unit` (any point
-/// will do; `w` is one where the functions are defined).
-fn constant_second_derivatives<E: UnitEval>(eval: &E, s: &Sparsity, unit: &Unit, w: &[f64], coef: &mut [f64]) {
+/// Evaluates `unit` at `w` once per entry of `entries`, seeded with hyper-dual
+/// directions on its `(a, b)` pair, and hands each entry its rows' second derivatives.
+#[inline]
+fn each_second_derivative<E: UnitEval>(
+    eval: &E,
+    unit: &Unit,
+    w: &[f64],
+    entries: &[HessEntry],
+    mut f: impl FnMut(&HessEntry, &[HyperDual64]),
+) {
     let window = &w[unit.window.clone()];
     let mut x = [HyperDual64::from(0.0); MAX_WINDOW];
     for (d, &v) in x.iter_mut().zip(window) {
         *d = HyperDual64::from(v);
     }
     let mut out = [HyperDual64::from(0.0); MAX_ROWS];
-    for e in &s.hess_entries[unit.hess_const.clone()] {
+    for e in entries {
         x[e.a].eps1 = 1.0;
         x[e.b].eps2 = 1.0;
         eval.eval(unit, &x[..window.len()], &mut out[..unit.rows]);
         x[e.a].eps1 = 0.0;
         x[e.b].eps2 = 0.0;
-        for (c, o) in coef[e.coef..e.coef + unit.rows].iter_mut().zip(&out[..unit.rows]) {
+        f(e, &out[..unit.rows]);
+    }
+}
+
+/// Stores the per-row values of the constant second derivatives of `unit` (any point
+/// will do; `w` is one where the functions are defined).
+fn constant_second_derivatives<E: UnitEval>(eval: &E, s: &Sparsity, unit: &Unit, w: &[f64], coef: &mut [f64]) {
+    each_second_derivative(eval, unit, w, &s.hess_entries[unit.hess_const.clone()], |e, out| {
+        for (c, o) in coef[e.coef..e.coef + unit.rows].iter_mut().zip(out) {
             *c = o.eps1eps2;
         }
-    }
+    });
 }
 
 /// Adds `sum_r weight_r * d2 g_r / dw_a dw_b` of `unit` at `w` into the Hessian slots:
@@ -575,21 +590,7 @@ fn accumulate_hessian<E: UnitEval>(
     for e in &s.hess_entries[unit.hess_const.clone()] {
         values[e.nz] += coef[e.coef..e.coef + unit.rows].iter().zip(weights).map(|(c, &l)| l * c).sum::<f64>();
     }
-    if unit.hess.is_empty() {
-        return;
-    }
-    let window = &w[unit.window.clone()];
-    let mut x = [HyperDual64::from(0.0); MAX_WINDOW];
-    for (d, &v) in x.iter_mut().zip(window) {
-        *d = HyperDual64::from(v);
-    }
-    let mut out = [HyperDual64::from(0.0); MAX_ROWS];
-    for e in &s.hess_entries[unit.hess.clone()] {
-        x[e.a].eps1 = 1.0;
-        x[e.b].eps2 = 1.0;
-        eval.eval(unit, &x[..window.len()], &mut out[..unit.rows]);
-        x[e.a].eps1 = 0.0;
-        x[e.b].eps2 = 0.0;
-        values[e.nz] += out[..unit.rows].iter().zip(weights).map(|(o, &l)| l * o.eps1eps2).sum::<f64>();
-    }
+    each_second_derivative(eval, unit, w, &s.hess_entries[unit.hess.clone()], |e, out| {
+        values[e.nz] += out.iter().zip(weights).map(|(o, &l)| l * o.eps1eps2).sum::<f64>();
+    });
 }

@@ -161,6 +161,27 @@ unsafe fn slice_mut<'a, T>(ptr: *mut T, len: i32, expected: usize) -> Option<&'a
     Some(unsafe { std::slice::from_raw_parts_mut(ptr, expected) })
 }
 
+/// The structure call of the Jacobian or the Hessian: fills the two index arrays.
+///
+/// # Safety
+/// As for [`slice_mut`], for both arrays, which must not overlap.
+unsafe fn structure(
+    rows: *mut sys::CNLP_Index,
+    cols: *mut sys::CNLP_Index,
+    nele: sys::CNLP_Index,
+    nnz: usize,
+    fill: impl FnOnce(&mut [i32], &mut [i32]),
+) -> bool {
+    // SAFETY: per this function's contract.
+    match unsafe { (slice_mut(rows, nele, nnz), slice_mut(cols, nele, nnz)) } {
+        (Some(r), Some(c)) => {
+            fill(r, c);
+            true
+        }
+        _ => false,
+    }
+}
+
 unsafe extern "C" fn sizes_cb<C: Callbacks>(
     n: *mut sys::CNLP_Index,
     m: *mut sys::CNLP_Index,
@@ -338,13 +359,7 @@ unsafe extern "C" fn eval_jac_g_cb<C: Callbacks>(
         let nnz = s.sizes.nnz_jac;
         if values.is_null() {
             // SAFETY: the structure call: two distinct index arrays of `nele` (invariant 3).
-            match unsafe { (slice_mut(rows, nele, nnz), slice_mut(cols, nele, nnz)) } {
-                (Some(r), Some(c)) => {
-                    s.callbacks.jacobian_structure(r, c);
-                    true
-                }
-                _ => false,
-            }
+            unsafe { structure(rows, cols, nele, nnz, |r, c| s.callbacks.jacobian_structure(r, c)) }
         } else {
             // SAFETY: the value call: `n` numbers at `x`, `nele` values (invariant 3).
             match unsafe { (slice(x, n, s.sizes.n), slice_mut(values, nele, nnz)) } {
@@ -376,13 +391,7 @@ unsafe extern "C" fn eval_h_cb<C: Callbacks>(
         let nnz = s.sizes.nnz_hess;
         if values.is_null() {
             // SAFETY: the structure call: two distinct index arrays of `nele` (invariant 3).
-            match unsafe { (slice_mut(rows, nele, nnz), slice_mut(cols, nele, nnz)) } {
-                (Some(r), Some(c)) => {
-                    s.callbacks.hessian_structure(r, c);
-                    true
-                }
-                _ => false,
-            }
+            unsafe { structure(rows, cols, nele, nnz, |r, c| s.callbacks.hessian_structure(r, c)) }
         } else {
             // SAFETY: the value call: `n` numbers at `x`, `m` multipliers, `nele` values
             // (invariant 3).

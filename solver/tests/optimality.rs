@@ -1,7 +1,7 @@
 //! At the optimum IPOPT returns: KKT conditions in the SPEC's sign convention, the
 //! Lagrangian identity, rollout consistency, and one-to-three-iteration warm starts.
 
-use toast_planner::{Ocp, Pdg, Rover, Sampler};
+use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Ocp, Pdg, Rover, Sampler};
 use toast_solver::{Solver, SolverOptions, WarmStart};
 
 struct Tally {
@@ -25,10 +25,8 @@ fn check_optima<P: Ocp + Clone>(problem: P, seed: u64, count: u64) -> Tally {
         let name = problem.name();
         assert!(kkt.stationarity <= 1e-6, "{name} {i}: stationarity {:e}", kkt.stationarity);
         assert!(kkt.primal <= 1e-6, "{name} {i}: primal infeasibility {:e}", kkt.primal);
-        // Each of the n_g + n_w complementarity products is of the order of the final
-        // barrier parameter (~tol), so their sum is bounded by ~tol per pair.
-        let pairs = (nlp.n_g() + nlp.n_w()) as f64;
-        assert!(kkt.lagrangian_gap <= 1e-8 * pairs, "{name} {i}: |L - f| / |f| = {:e}", kkt.lagrangian_gap);
+        // L = f up to IPOPT's bound relaxation (see KktReport::lagrangian_gap).
+        assert!(kkt.lagrangian_gap <= LAGRANGIAN_GAP_TOLERANCE, "{name} {i}: L - f gap {:e}", kkt.lagrangian_gap);
         assert_eq!(nlp.dual_signs(&cold.lambda, &cold.nu).wrong, 0, "{name} {i}: wrong-signed multipliers");
         assert!((cold.cost - nlp.objective(&cold.w)).abs() <= 1e-12 * cold.cost.abs().max(1.0));
 

@@ -8,7 +8,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, Shard, chunk_file_name, plan_chunks};
-use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
+use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Ocp, ProblemKind, ProblemTask};
 use toast_solver::dataset::{DatasetRequest, Progress, generate, prepare, run_worker};
 use toast_solver::stats::Summary;
 
@@ -56,7 +56,7 @@ struct GenerateArgs {
     #[arg(long, default_value = "0/1", value_parser = parse_shard)]
     shard: Shard,
     /// Records per chunk file (at most one chunk per worker is lost when killed).
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = 32)]
     chunk_size: u64,
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
@@ -87,8 +87,9 @@ struct InfoArgs {
     /// Print the report as JSON.
     #[arg(long)]
     json: bool,
-    /// Also check every stored optimum: stationarity of the SPEC Lagrangian, primal
-    /// feasibility and L = f (exit 1 if any fails).
+    /// Also check every stored optimum: stationarity of the SPEC Lagrangian (1e-6, scaled
+    /// by the largest term), primal feasibility (1e-6) and L = f (up to IPOPT's bound
+    /// relaxation); exit 1 if any fails.
     #[arg(long)]
     check: bool,
 }
@@ -365,7 +366,6 @@ impl ProblemTask for Check<'_> {
         let r = &d.records;
         let mut nlp = Nlp::new(problem).map_err(|e| e.to_string())?;
         let mut scratch = nlp.scratch();
-        let pairs = (nlp.n_g() + nlp.n_w()) as f64;
         let mut report = CheckReport {
             checked: 0,
             failed: Vec::new(),
@@ -383,7 +383,7 @@ impl ProblemTask for Check<'_> {
             report.max_stationarity = report.max_stationarity.max(kkt.stationarity);
             report.max_primal = report.max_primal.max(kkt.primal);
             report.max_lagrangian_gap = report.max_lagrangian_gap.max(kkt.lagrangian_gap);
-            if !(kkt.stationarity <= 1e-6 && kkt.primal <= 1e-6 && kkt.lagrangian_gap <= 1e-8 * pairs) {
+            if !(kkt.stationarity <= 1e-6 && kkt.primal <= 1e-6 && kkt.lagrangian_gap <= LAGRANGIAN_GAP_TOLERANCE) {
                 report.failed.push(r.index[k]);
             }
         }
@@ -499,7 +499,7 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
     );
     if let Some(c) = &r.check {
         println!(
-            "KKT check of {} optima: {} failed; max stationarity {:.1e}, max primal violation {:.1e}, max |L - f|/|f| {:.1e}",
+            "KKT check of {} optima: {} failed; max stationarity {:.1e}, max primal violation {:.1e}, max L - f gap {:.1e}",
             c.checked,
             c.failed.len(),
             c.max_stationarity,
