@@ -41,7 +41,7 @@ def main():
     for k in solved:
         x, lam, nu, theta = data["w"][k], data["lambda"][k], data["nu"][k], data["theta"][k]
         f, grad, g, jac = (np.array(v) for v in funcs(x, theta))
-        grad, g = grad.ravel(), g.ravel()
+        f, grad, g = float(f.ravel()[0]), grad.ravel(), g.ravel()
         jt_lam = jac.T @ lam
         scale = max(1.0, np.abs(grad).max(), np.abs(jt_lam).max(), np.abs(nu).max())
         stat = np.abs(grad + jt_lam + nu).max() / scale
