@@ -109,6 +109,7 @@ pub struct Scratch {
     pub(crate) g: Vec<f64>,
     pub(crate) jac: Vec<f64>,
     pub(crate) grad: Vec<f64>,
+    pub(crate) hess: Vec<f64>,
 }
 
 /// The NLP of `SPEC.md` section 1 for one [`Ocp`], with exact sparse derivatives.
@@ -364,7 +365,12 @@ impl<P: Ocp> Nlp<P> {
 
     /// Fresh scratch buffers for this NLP.
     pub fn scratch(&self) -> Scratch {
-        Scratch { g: vec![0.0; self.n_g()], jac: vec![0.0; self.jacobian_nnz()], grad: vec![0.0; self.n_w()] }
+        Scratch {
+            g: vec![0.0; self.n_g()],
+            jac: vec![0.0; self.jacobian_nnz()],
+            grad: vec![0.0; self.n_w()],
+            hess: vec![0.0; self.hessian_nnz()],
+        }
     }
 
     /// Checks a parameter vector without changing anything.
@@ -485,6 +491,41 @@ impl<P: Ocp> Nlp<P> {
     /// parameters.
     pub fn step(&self, z: &[f64], u: &[f64], next: &mut [f64]) {
         euler_step(&self.problem, self.dt, z, u, &self.theta, next);
+    }
+
+    /// The Jacobians of one Euler step at `(z, u)`: `a = d next / d z` (`nx x nx`) and
+    /// `b = d next / d u` (`nx x nu`), row-major, by one dual evaluation per input.
+    pub fn step_jacobians(&self, z: &[f64], u: &[f64], a: &mut [f64], b: &mut [f64]) {
+        let (nx, nu) = (self.layout.nx, self.layout.nu);
+        let mut zd = [Dual64::from(0.0); MAX_ROWS];
+        let mut ud = [Dual64::from(0.0); MAX_ROWS];
+        let mut out = [Dual64::from(0.0); MAX_ROWS];
+        for (d, &v) in zd.iter_mut().zip(z) {
+            *d = Dual64::from(v);
+        }
+        for (d, &v) in ud.iter_mut().zip(u) {
+            *d = Dual64::from(v);
+        }
+        for k in 0..nx + nu {
+            if k < nx {
+                zd[k].eps = 1.0;
+            } else {
+                ud[k - nx].eps = 1.0;
+            }
+            euler_step(&self.problem, self.dt, &zd[..nx], &ud[..nu], &self.theta, &mut out[..nx]);
+            for (r, o) in out[..nx].iter().enumerate() {
+                if k < nx {
+                    a[r * nx + k] = o.eps;
+                } else {
+                    b[r * nu + k - nx] = o.eps;
+                }
+            }
+            if k < nx {
+                zd[k].eps = 0.0;
+            } else {
+                ud[k - nx].eps = 0.0;
+            }
+        }
     }
 }
 
