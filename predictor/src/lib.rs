@@ -1,10 +1,15 @@
 //! # toast-predictor: networks, losses, training and real-time inference
 //!
-//! The learned half of TOAST. Offline, it trains networks (LSTM, feedforward,
-//! transformer) that map a problem's parameters `theta` to controls and dual multipliers,
-//! with the five losses of `SPEC.md` section 6; the states come from rolling the
-//! predicted controls out through the planner's dynamics. Online, its `serve` process
-//! answers each problem with a primal-dual warm start for the solver.
+//! The learned half of TOAST: a network maps the normalized parameters `theta` of a
+//! problem to its controls and dual multipliers; the states come from rolling the
+//! controls out through the planner's dynamics; the losses of `SPEC.md` section 6 know
+//! the problem's Lagrangian.
 //!
-//! Not built yet: this crate marks the folder's role until the learning issue lands.
+//! * [`outputs`]: the fixed map between network outputs and the SPEC layout.
+//! * [`normalize`]: min-max scaling fit on the training split.
+//! * [`losses`]: the five losses with exact gradients, from the planner.
 #![forbid(unsafe_code)]
+
+pub mod losses;
+pub mod normalize;
+pub mod outputs;

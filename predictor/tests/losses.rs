@@ -1,0 +1,103 @@
+//! Every loss's gradient (the "custom backward" the trainer feeds into the graph) against
+//! central finite differences, on both problems.
+
+use toast_planner::dataset::LayoutInfo;
+use toast_planner::{Nlp, Ocp, Pdg, Rover, Sampler};
+use toast_predictor::losses::{LossKind, LossSettings, LossWorkspace};
+use toast_predictor::normalize::Normalization;
+use toast_predictor::outputs::OutputMap;
+
+/// A synthetic optimum (rolled-out random controls, multipliers away from zero) and a
+/// prediction near it: the losses need no true optimum to be differentiated.
+fn case<P: Ocp + Clone>(
+    problem: P,
+    seed: u64,
+) -> (LossWorkspace<P>, OutputMap, Normalization, Vec<f64>, toast_predictor::losses::Target, Vec<f64>) {
+    let mut nlp = Nlp::new(problem).unwrap();
+    let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(seed, 0));
+    nlp.set_theta(&theta).unwrap();
+    let layout = nlp.layout();
+    let map = OutputMap::new(&nlp);
+    let info = LayoutInfo::of(&nlp);
+    let mut rng = Sampler::for_sample(seed, 1);
+    let (lo, hi) = nlp.w_bounds();
+    let controls: Vec<f64> =
+        (0..layout.intervals()).flat_map(|t| layout.controls(t)).map(|j| 0.3 * rng.uniform(lo[j], hi[j])).collect();
+    let mut w = vec![0.0; nlp.n_w()];
+    nlp.rollout(&controls, &mut w);
+    let mut away = |s: f64| {
+        let m = rng.uniform(0.2, 1.0) * s;
+        if rng.uniform(0.0, 1.0) < 0.5 { -m } else { m }
+    };
+    let lambda: Vec<f64> = (0..nlp.n_g()).map(|_| away(1.0)).collect();
+    let nu: Vec<f64> = (0..nlp.n_w()).map(|_| away(0.3)).collect();
+    let norm = Normalization::fit(&info, &map, std::iter::once((&theta[..], &w[..], &lambda[..], &nu[..])), None);
+    let mut ws = LossWorkspace::new(nlp);
+    let target = ws.target(&map, &theta, &w, &lambda, &nu, None);
+    // The prediction: every element moved a little, multipliers keeping their signs.
+    let pred: Vec<f64> =
+        target
+            .pred
+            .iter()
+            .enumerate()
+            .map(|(k, &x)| {
+                if k < map.n_controls() { x * (1.0 + 0.2 * rng.uniform(-1.0, 1.0)) } else { x * rng.uniform(0.5, 1.5) }
+            })
+            .collect();
+    (ws, map, norm, theta, target, pred)
+}
+
+fn check<P: Ocp + Clone>(problem: P, kind: LossKind) {
+    let (mut ws, map, norm, theta, target, pred) = case(problem, 41);
+    let settings = LossSettings { kind, beta_l: 0.1, beta_grad: 0.01 };
+    let mut grad = vec![0.0; map.n_pred()];
+    let value = ws.loss(&settings, &norm, &map, &theta, &pred, &target, &mut grad);
+    assert!(value.is_finite() && value > 0.0, "{kind}: loss {value}");
+    let scale = grad.iter().fold(0.0_f64, |m, g| m.max(g.abs()));
+    let mut p = pred.clone();
+    let mut scratch = vec![0.0; map.n_pred()];
+    // Every control, and every 7th multiplier (all of them would take long on the rover).
+    let checked: Vec<usize> = (0..map.n_pred()).filter(|&k| k < map.n_controls() || k % 7 == 0).collect();
+    let name = ws.nlp.problem().name();
+    for &k in &checked {
+        let h = 1e-5 * pred[k].abs().max(1e-3);
+        p[k] = pred[k] + h;
+        let lp = ws.loss(&settings, &norm, &map, &theta, &p, &target, &mut scratch);
+        p[k] = pred[k] - h;
+        let lm = ws.loss(&settings, &norm, &map, &theta, &p, &target, &mut scratch);
+        p[k] = pred[k];
+        let fd = (lp - lm) / (2.0 * h);
+        let rounding = 8.0 * f64::EPSILON * lp.abs().max(lm.abs()) / h;
+        let tol = 1e-5 * scale + 1e-5 * grad[k].abs() + rounding;
+        assert!(
+            (grad[k] - fd).abs() <= tol,
+            "{name} {kind}: dloss/dp[{k}] exact {:e} fd {fd:e} (tol {tol:e})",
+            grad[k]
+        );
+    }
+}
+
+#[test]
+fn loss_gradients_match_finite_differences_on_the_rover() {
+    for kind in LossKind::ALL {
+        check(Rover::default(), kind);
+    }
+}
+
+#[test]
+fn loss_gradients_match_finite_differences_on_pdg() {
+    for kind in LossKind::ALL {
+        check(Pdg::default(), kind);
+    }
+}
+
+#[test]
+fn a_perfect_prediction_has_zero_mse_and_lagrangian_loss() {
+    let (mut ws, map, norm, theta, target, _) = case(Rover::default(), 42);
+    let mut grad = vec![0.0; map.n_pred()];
+    for kind in [LossKind::Mse, LossKind::PrimalMse, LossKind::Lagrangian, LossKind::LagrangianMse] {
+        let settings = LossSettings { kind, beta_l: 0.1, beta_grad: 0.01 };
+        let v = ws.loss(&settings, &norm, &map, &theta, &target.pred, &target, &mut grad);
+        assert!(v.abs() < 1e-20, "{kind}: {v}");
+    }
+}
