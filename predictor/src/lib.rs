@@ -10,6 +10,10 @@
 //! * [`losses`]: the five losses with exact gradients, from the planner.
 #![forbid(unsafe_code)]
 
+pub mod infer;
 pub mod losses;
+pub mod model_file;
+pub mod net;
 pub mod normalize;
 pub mod outputs;
+pub mod train;

@@ -1,0 +1,161 @@
+//! Model files: `NAME.safetensors` (the weights, f32, by parameter name) and `NAME.json`
+//! (everything else needed to use them: problem, network shape, loss, normalization,
+//! output map, dataset fingerprint, training history).
+
+use crate::losses::LossSettings;
+use crate::net::NetShape;
+use crate::normalize::Normalization;
+use crate::outputs::OutputMap;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use toast_planner::dataset::{DatasetMeta, LayoutInfo};
+
+/// Format tag of model descriptions.
+pub const MODEL_FORMAT: &str = "toast-rt model 1";
+
+/// One epoch of training.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochRecord {
+    /// Epoch number, from 1.
+    pub epoch: usize,
+    /// Mean training loss over the epoch.
+    pub train_loss: f64,
+    /// Mean validation loss after the epoch.
+    pub val_loss: f64,
+    /// Wall time of the epoch, s.
+    pub seconds: f64,
+}
+
+/// How the model was trained.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TrainingRecord {
+    /// Epochs run.
+    pub epochs: usize,
+    /// Batch size.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// Seed of the initialization and the shuffles.
+    pub seed: u64,
+    /// Cap on the training samples, if any.
+    pub max_samples: Option<usize>,
+    /// Training samples used.
+    pub train_samples: usize,
+    /// Validation samples (held out of the training split).
+    pub val_samples: usize,
+    /// The epoch whose weights were kept (lowest validation loss).
+    pub best_epoch: usize,
+    /// Per-epoch losses.
+    pub history: Vec<EpochRecord>,
+    /// Training throughput, samples per second (forward, loss, backward, update).
+    pub samples_per_second: f64,
+    /// Threads the loss computation used.
+    pub threads: usize,
+}
+
+/// The dataset a model was trained on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetRef {
+    /// Where it was.
+    pub path: PathBuf,
+    /// Hash of its settings, layout and split.
+    pub fingerprint: String,
+    /// Its sample count and seed.
+    pub samples: u64,
+    /// Its seed.
+    pub seed: u64,
+}
+
+/// `NAME.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelFile {
+    /// [`MODEL_FORMAT`].
+    pub format: String,
+    /// The model's name (`<problem>-<arch>-<loss>` by convention).
+    pub name: String,
+    /// `"rover"` or `"pdg"`.
+    pub problem: String,
+    /// Rover clearance radius the data used.
+    pub r_dist: Option<f64>,
+    /// Network sizes.
+    pub net: NetShape,
+    /// The training loss.
+    pub loss: LossSettings,
+    /// Multiplier clipping of the paper's ablation, if used.
+    pub dual_clip: Option<f64>,
+    /// Scaling of inputs and outputs.
+    pub normalization: Normalization,
+    /// Network outputs to SPEC layout.
+    pub output_map: OutputMap,
+    /// The problem's layout.
+    pub layout: LayoutInfo,
+    /// The training data.
+    pub dataset: DatasetRef,
+    /// The training run.
+    pub training: TrainingRecord,
+    /// Version of the training code.
+    pub code_version: String,
+}
+
+/// A model file that cannot be used.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// A file is missing or unreadable.
+    #[error("{}: cannot read: {source}", path.display())]
+    Read {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// The description is not valid.
+    #[error("{}: not a toast-rt model description: {message}", path.display())]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+    /// The weights are missing a tensor, or have another shape.
+    #[error("{}: {message}", path.display())]
+    Weights {
+        /// The weights file.
+        path: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// `models/NAME` to `models/NAME.json` and `models/NAME.safetensors`.
+pub fn model_paths(stem: &Path) -> (PathBuf, PathBuf) {
+    let s = stem.to_string_lossy();
+    let s = s.strip_suffix(".json").or_else(|| s.strip_suffix(".safetensors")).unwrap_or(&s);
+    (PathBuf::from(format!("{s}.json")), PathBuf::from(format!("{s}.safetensors")))
+}
+
+impl ModelFile {
+    /// Reads `NAME.json`.
+    pub fn read(path: &Path) -> Result<Self, ModelError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ModelError::Read { path: path.into(), source })?;
+        let m: ModelFile =
+            serde_json::from_str(&text).map_err(|e| ModelError::Parse { path: path.into(), message: e.to_string() })?;
+        if m.format != MODEL_FORMAT {
+            return Err(ModelError::Parse { path: path.into(), message: format!("format `{}`, expected `{MODEL_FORMAT}`", m.format) });
+        }
+        if m.output_map.n_pred() != m.normalization.pred_min.len() || m.normalization.theta_min.len() != m.layout.n_theta {
+            return Err(ModelError::Parse { path: path.into(), message: "normalization and layout disagree".into() });
+        }
+        Ok(m)
+    }
+}
+
+/// A stable fingerprint of a dataset's settings, layout and split (FNV-1a, 64 bits).
+pub fn fingerprint(meta: &DatasetMeta) -> String {
+    let text = serde_json::to_string(&(&meta.settings, &meta.layout, &meta.split, meta.shard_count, &meta.shards)).unwrap_or_default();
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}

@@ -1,0 +1,163 @@
+//! The three TOAST networks in candle, for training.
+//!
+//! candle 0.11 is pinned because it trains the rover LSTM fastest on a CPU of the
+//! candidates measured (0.78 s per step at batch 64, against 1.9 s for burn 0.20),
+//! reads and writes safetensors, and has a CUDA backend behind this crate's `cuda`
+//! feature. Its pitfalls are avoided here: weights come from our own seeded generator
+//! (its CPU device cannot be seeded), the layers are written from differentiable
+//! primitives (`ops::sigmoid`, `ops::softmax`, `ops::layer_norm_slow`; the fused
+//! `LayerNorm`, `softmax_last_dim` and `sdpa` have no backward), and a test checks that
+//! every parameter receives a gradient.
+//!
+//! Parameter names and shapes are the contract with the real-time inference in
+//! [`crate::infer`], which loads the same safetensors file.
+
+mod ff;
+mod lstm;
+mod params;
+mod transformer;
+
+pub use params::Params;
+pub use transformer::positional_encoding;
+
+use candle_core::{Result, Tensor};
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Arch {
+    /// LSTM, theta fed at every step (the paper's rover network).
+    Lstm,
+    /// Feedforward (the paper's appendix baseline).
+    Ff,
+    /// Transformer encoder, one token per control step (the paper's PDG network).
+    Transformer,
+}
+
+impl Arch {
+    /// Every architecture.
+    pub const ALL: [Arch; 3] = [Arch::Lstm, Arch::Ff, Arch::Transformer];
+
+    /// Its name on the command line and in model names.
+    pub fn name(self) -> &'static str {
+        match self {
+            Arch::Lstm => "lstm",
+            Arch::Ff => "ff",
+            Arch::Transformer => "transformer",
+        }
+    }
+}
+
+impl fmt::Display for Arch {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for Arch {
+    type Err = String;
+
+    fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
+        Arch::ALL.into_iter().find(|a| a.name() == s).ok_or_else(|| format!("unknown architecture `{s}` (known: lstm, ff, transformer)"))
+    }
+}
+
+/// Sizes of a network.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NetShape {
+    /// The architecture.
+    pub arch: Arch,
+    /// Inputs: the length of theta.
+    pub inputs: usize,
+    /// Control steps (sequence length).
+    pub steps: usize,
+    /// Outputs per step.
+    pub width: usize,
+    /// Hidden size (d_model for the transformer).
+    pub hidden: usize,
+    /// Layers.
+    pub layers: usize,
+    /// Attention heads (transformer only).
+    pub heads: usize,
+}
+
+impl NetShape {
+    /// The paper's sizes: 3 layers of 128, 4 heads.
+    pub fn paper(arch: Arch, inputs: usize, steps: usize, width: usize) -> Self {
+        Self { arch, inputs, steps, width, hidden: 128, layers: 3, heads: 4 }
+    }
+}
+
+/// A network: normalized theta `[batch, inputs]` to outputs `[batch, steps * width]`.
+pub enum Network {
+    /// Feedforward.
+    Ff(ff::Ff),
+    /// LSTM.
+    Lstm(lstm::Lstm),
+    /// Transformer encoder.
+    Transformer(transformer::Transformer),
+}
+
+impl Network {
+    /// A new network with weights drawn from `params`' seeded generator.
+    pub fn new(shape: NetShape, params: &mut Params) -> Result<Self> {
+        Ok(match shape.arch {
+            Arch::Ff => Network::Ff(ff::Ff::new(shape, params)?),
+            Arch::Lstm => Network::Lstm(lstm::Lstm::new(shape, params)?),
+            Arch::Transformer => Network::Transformer(transformer::Transformer::new(shape, params)?),
+        })
+    }
+
+    /// The forward pass.
+    pub fn forward(&self, theta: &Tensor) -> Result<Tensor> {
+        match self {
+            Network::Ff(n) => n.forward(theta),
+            Network::Lstm(n) => n.forward(theta),
+            Network::Transformer(n) => n.forward(theta),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use candle_core::Device;
+
+    #[test]
+    fn every_parameter_receives_a_gradient() {
+        let dev = Device::Cpu;
+        for arch in Arch::ALL {
+            let shape = NetShape { arch, inputs: 5, steps: 4, width: 3, hidden: 8, layers: 2, heads: 2 };
+            let mut params = Params::new(&dev, 7);
+            let net = Network::new(shape, &mut params).unwrap();
+            let theta = Tensor::from_vec((0..10).map(|i| i as f32 / 10.0).collect::<Vec<_>>(), (2, 5), &dev).unwrap();
+            let out = net.forward(&theta).unwrap();
+            assert_eq!(out.dims(), &[2, 12]);
+            // A loss that depends on every output, with weights that differ per output.
+            let w = Tensor::from_vec((0..24).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<_>>(), (2, 12), &dev).unwrap();
+            let loss = (out * w).unwrap().sqr().unwrap().sum_all().unwrap();
+            let grads = loss.backward().unwrap();
+            for (name, var) in params.named() {
+                let g = grads.get(var.as_tensor()).unwrap_or_else(|| panic!("{arch}: no gradient for {name}"));
+                let norm = g.sqr().unwrap().sum_all().unwrap().to_scalar::<f32>().unwrap();
+                assert!(norm > 0.0 && norm.is_finite(), "{arch}: zero gradient for {name}");
+            }
+        }
+    }
+
+    #[test]
+    fn initialization_is_seeded() {
+        let dev = Device::Cpu;
+        let shape = NetShape { arch: Arch::Lstm, inputs: 3, steps: 2, width: 2, hidden: 4, layers: 1, heads: 1 };
+        let (mut a, mut b, mut c) = (Params::new(&dev, 1), Params::new(&dev, 1), Params::new(&dev, 2));
+        Network::new(shape, &mut a).unwrap();
+        Network::new(shape, &mut b).unwrap();
+        Network::new(shape, &mut c).unwrap();
+        let v = |p: &Params| p.named()[0].1.as_tensor().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        assert_eq!(v(&a), v(&b));
+        assert_ne!(v(&a), v(&c));
+    }
+}

@@ -1,0 +1,285 @@
+//! Training: the network forward in candle, the TOAST loss and its exact gradient from
+//! the planner, Adam, the best checkpoint by validation loss.
+
+use crate::losses::{LossSettings, LossWorkspace, Target};
+use crate::model_file::{DatasetRef, EpochRecord, MODEL_FORMAT, ModelFile, TrainingRecord, fingerprint};
+use crate::net::{Arch, NetShape, Network, Params};
+use crate::normalize::Normalization;
+use crate::outputs::OutputMap;
+use candle_core::{Device, Tensor};
+use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Instant;
+use toast_planner::dataset::{Dataset, LayoutInfo};
+use toast_planner::{Nlp, Ocp, Sampler};
+
+/// What to train.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// Architecture.
+    pub arch: Arch,
+    /// Loss and its weights.
+    pub loss: LossSettings,
+    /// Epochs.
+    pub epochs: usize,
+    /// Batch size.
+    pub batch: usize,
+    /// Adam learning rate.
+    pub lr: f64,
+    /// Seed of the initialization, the validation hold-out and the shuffles.
+    pub seed: u64,
+    /// Use at most this many training samples.
+    pub max_samples: Option<usize>,
+    /// Clip multipliers to `[-c, c]` (the paper's ablation).
+    pub dual_clip: Option<f64>,
+    /// Hidden size (d_model).
+    pub hidden: usize,
+    /// Layers.
+    pub layers: usize,
+    /// Attention heads.
+    pub heads: usize,
+    /// Share of the training split held out for validation.
+    pub val_fraction: f64,
+    /// Threads for the loss computation.
+    pub threads: usize,
+}
+
+/// Why training cannot run.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The dataset does not fit this problem or has too few solved samples.
+    #[error("{0}")]
+    Data(String),
+    /// The framework failed.
+    #[error("candle: {0}")]
+    Candle(#[from] candle_core::Error),
+}
+
+/// A trained model: its description and its best weights.
+pub struct Trained {
+    /// `NAME.json`.
+    pub model: ModelFile,
+    /// The weights, by parameter name.
+    pub weights: HashMap<String, Tensor>,
+}
+
+impl Trained {
+    /// Writes `NAME.json` and `NAME.safetensors` (weights first, description last, each
+    /// atomically).
+    pub fn save(&self, json: &Path, weights: &Path) -> Result<(), String> {
+        if let Some(dir) = json.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+        let tmp = weights.with_extension("safetensors.tmp");
+        candle_core::safetensors::save(&self.weights, &tmp).map_err(|e| format!("{}: {e}", tmp.display()))?;
+        std::fs::rename(&tmp, weights).map_err(|e| format!("{}: {e}", weights.display()))?;
+        toast_planner::files::write_json(json, &self.model).map_err(|e| e.to_string())
+    }
+}
+
+struct Sample {
+    theta: Vec<f64>,
+    theta_norm: Vec<f32>,
+    target: Target,
+}
+
+/// Mean loss of `batch` and, unless `grads` is `None`, the gradient of the mean with
+/// respect to the predictions (in `grads`, row-major).
+fn batch_loss<P: Ocp + Clone>(
+    workspaces: &mut [LossWorkspace<P>],
+    settings: &LossSettings,
+    norm: &Normalization,
+    map: &OutputMap,
+    samples: &[&Sample],
+    preds: &[f64],
+    grads: Option<&mut [f64]>,
+) -> f64 {
+    let n = map.n_pred();
+    let b = samples.len();
+    let mut local = vec![0.0; if grads.is_some() { 0 } else { b * n }];
+    let grads = match grads {
+        Some(g) => g,
+        None => &mut local,
+    };
+    let per = b.div_ceil(workspaces.len());
+    let total: f64 = std::thread::scope(|scope| {
+        let handles: Vec<_> = workspaces
+            .iter_mut()
+            .zip(samples.chunks(per).zip(preds.chunks(per * n)).zip(grads.chunks_mut(per * n)))
+            .map(|(ws, ((ss, ps), gs))| {
+                scope.spawn(move || {
+                    ss.iter()
+                        .zip(ps.chunks(n).zip(gs.chunks_mut(n)))
+                        .map(|(s, (p, g))| ws.loss(settings, norm, map, &s.theta, p, &s.target, g))
+                        .sum::<f64>()
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("loss thread")).sum()
+    });
+    for g in grads.iter_mut() {
+        *g /= b as f64;
+    }
+    total / b as f64
+}
+
+fn to_f64(t: &Tensor) -> candle_core::Result<Vec<f64>> {
+    Ok(t.flatten_all()?.to_vec1::<f32>()?.into_iter().map(f64::from).collect())
+}
+
+/// Trains a network on the solved training records of `dataset` for `problem`,
+/// calling `on_epoch` after every epoch.
+pub fn train<P: Ocp + Clone>(
+    problem: P,
+    dataset: &Dataset,
+    dataset_dir: &Path,
+    name: &str,
+    o: &TrainOptions,
+    mut on_epoch: impl FnMut(&EpochRecord, usize),
+) -> Result<Trained, TrainError> {
+    let nlp = Nlp::new(problem).map_err(|e| TrainError::Data(e.to_string()))?;
+    let layout = LayoutInfo::of(&nlp);
+    let meta = &dataset.meta;
+    if meta.settings.problem != nlp.problem().name() || meta.layout != layout {
+        return Err(TrainError::Data(format!(
+            "{} holds a {} dataset whose layout differs from this build's {} problem",
+            dataset_dir.display(),
+            meta.settings.problem,
+            nlp.problem().name()
+        )));
+    }
+    let map = OutputMap::new(&nlp);
+    let (mut train_idx, _) = dataset.split_with_status(0);
+    // A seeded shuffle, then the validation hold-out, then the cap.
+    let mut rng = Sampler::for_sample(o.seed, 0x7A11);
+    for i in (1..train_idx.len()).rev() {
+        let j = ((rng.uniform(0.0, 1.0) * (i + 1) as f64) as usize).min(i);
+        train_idx.swap(i, j);
+    }
+    if let Some(m) = o.max_samples {
+        train_idx.truncate(m);
+    }
+    let n_val = ((train_idx.len() as f64 * o.val_fraction).round() as usize).max(1);
+    if train_idx.len() < n_val + 1 {
+        return Err(TrainError::Data(format!("{} has only {} solved training samples", dataset_dir.display(), train_idx.len())));
+    }
+    let val_idx = train_idx.split_off(train_idx.len() - n_val);
+    let r = &dataset.records;
+    let norm = Normalization::fit(
+        &layout,
+        &map,
+        train_idx.iter().map(|&k| (r.theta_of(k), r.w_of(k), r.lambda_of(k), r.nu_of(k))),
+        o.dual_clip,
+    );
+    let threads = o.threads.max(1);
+    let mut workspaces: Vec<LossWorkspace<P>> = (0..threads).map(|_| LossWorkspace::new(nlp.clone())).collect();
+    let mut make = |idx: &[usize]| -> Vec<Sample> {
+        idx.iter()
+            .map(|&k| {
+                let theta = r.theta_of(k).to_vec();
+                let mut theta_norm = vec![0.0f32; theta.len()];
+                norm.theta(&theta, &mut theta_norm);
+                let target = workspaces[0].target(&map, &theta, r.w_of(k), r.lambda_of(k), r.nu_of(k), o.dual_clip);
+                Sample { theta, theta_norm, target }
+            })
+            .collect()
+    };
+    let train_set = make(&train_idx);
+    let val_set = make(&val_idx);
+
+    let dev = Device::Cpu;
+    let shape = NetShape { arch: o.arch, inputs: layout.n_theta, steps: map.steps, width: map.width, hidden: o.hidden, layers: o.layers, heads: o.heads };
+    let mut params = Params::new(&dev, o.seed);
+    let net = Network::new(shape, &mut params)?;
+    let mut opt = AdamW::new(params.vars(), ParamsAdamW { lr: o.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+    let slots = Tensor::from_vec(map.slot.iter().map(|&s| s as u32).collect::<Vec<_>>(), map.n_pred(), &dev)?;
+    let to_t = |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &dev);
+    let (pmin, pscale) = (to_t(&norm.pred_min)?, to_t(&norm.pred_scale)?);
+    let predict = |batch: &[&Sample]| -> candle_core::Result<Tensor> {
+        let x: Vec<f32> = batch.iter().flat_map(|s| s.theta_norm.iter().copied()).collect();
+        let x = Tensor::from_vec(x, (batch.len(), layout.n_theta), &dev)?;
+        net.forward(&x)?.index_select(&slots, 1)?.broadcast_mul(&pscale)?.broadcast_add(&pmin)
+    };
+    let evaluate = |workspaces: &mut [LossWorkspace<P>], set: &[Sample]| -> candle_core::Result<f64> {
+        let mut total = 0.0;
+        for chunk in set.chunks(o.batch.max(1)) {
+            let refs: Vec<&Sample> = chunk.iter().collect();
+            let p = to_f64(&predict(&refs)?.detach())?;
+            total += chunk.len() as f64 * batch_loss(workspaces, &o.loss, &norm, &map, &refs, &p, None);
+        }
+        Ok(total / set.len() as f64)
+    };
+
+    let mut history = Vec::new();
+    let mut best: Option<(f64, usize, HashMap<String, Tensor>)> = None;
+    let mut order: Vec<usize> = (0..train_set.len()).collect();
+    let started = Instant::now();
+    let mut seen = 0usize;
+    let batches_per_epoch = train_set.len().div_ceil(o.batch.max(1));
+    for epoch in 1..=o.epochs {
+        let t0 = Instant::now();
+        let mut shuffle = Sampler::for_sample(o.seed, epoch as u64);
+        for i in (1..order.len()).rev() {
+            let j = ((shuffle.uniform(0.0, 1.0) * (i + 1) as f64) as usize).min(i);
+            order.swap(i, j);
+        }
+        let mut total = 0.0;
+        for (b, chunk) in order.chunks(o.batch.max(1)).enumerate() {
+            let refs: Vec<&Sample> = chunk.iter().map(|&k| &train_set[k]).collect();
+            let pred = predict(&refs)?;
+            let p = to_f64(&pred)?;
+            let mut g = vec![0.0; p.len()];
+            total += chunk.len() as f64 * batch_loss(&mut workspaces, &o.loss, &norm, &map, &refs, &p, Some(&mut g));
+            let g = Tensor::from_vec(g.iter().map(|&x| x as f32).collect::<Vec<_>>(), pred.dims(), &dev)?;
+            // The surrogate sum(grad * prediction) has the loss's gradient.
+            let surrogate = (pred * g)?.sum_all()?;
+            opt.backward_step(&surrogate)?;
+            seen += chunk.len();
+            on_epoch(&EpochRecord { epoch, train_loss: f64::NAN, val_loss: f64::NAN, seconds: 0.0 }, (epoch - 1) * batches_per_epoch + b + 1);
+        }
+        let train_loss = total / train_set.len() as f64;
+        let val_loss = evaluate(&mut workspaces, &val_set)?;
+        let record = EpochRecord { epoch, train_loss, val_loss, seconds: t0.elapsed().as_secs_f64() };
+        on_epoch(&record, epoch * batches_per_epoch);
+        if best.as_ref().is_none_or(|(v, _, _)| val_loss < *v || v.is_nan()) {
+            best = Some((val_loss, epoch, params.snapshot()?));
+        }
+        history.push(record);
+    }
+    let elapsed = started.elapsed().as_secs_f64();
+    let (_, best_epoch, weights) = best.ok_or_else(|| TrainError::Data("no epoch ran (--epochs 0?)".into()))?;
+    let model = ModelFile {
+        format: MODEL_FORMAT.into(),
+        name: name.into(),
+        problem: nlp.problem().name().into(),
+        r_dist: meta.settings.r_dist,
+        net: shape,
+        loss: o.loss,
+        dual_clip: o.dual_clip,
+        normalization: norm,
+        output_map: map,
+        layout,
+        dataset: DatasetRef {
+            path: dataset_dir.into(),
+            fingerprint: fingerprint(meta),
+            samples: meta.settings.samples,
+            seed: meta.settings.seed,
+        },
+        training: TrainingRecord {
+            epochs: o.epochs,
+            batch: o.batch,
+            lr: o.lr,
+            seed: o.seed,
+            max_samples: o.max_samples,
+            train_samples: train_set.len(),
+            val_samples: val_set.len(),
+            best_epoch,
+            history,
+            samples_per_second: seen as f64 / elapsed.max(1e-9),
+            threads,
+        },
+        code_version: format!("toast-predictor {}", env!("CARGO_PKG_VERSION")),
+    };
+    Ok(Trained { model, weights })
+}
