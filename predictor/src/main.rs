@@ -1,1 +1,39 @@
-fn main() {}
+//! `toast-predictor`: train TOAST networks and predict warm starts with them.
+//!
+//! Exit status: 0 on success, 2 for bad input (a one-line message names the file and
+//! what is wrong), 1 for anything else.
+#![forbid(unsafe_code)]
+
+mod commands;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+/// Networks that predict the controls and multipliers of the TOAST problems (SPEC.md),
+/// trained with the constraint-informed losses, and their warm starts for IPOPT.
+#[derive(Parser)]
+#[command(name = "toast-predictor", version, max_term_width = 100)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Train(commands::train::Args),
+    Predict(commands::predict::Args),
+}
+
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Train(args) => commands::train::run(args),
+        Command::Predict(args) => commands::predict::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(failure) => {
+            eprintln!("toast-predictor: error: {}", failure.message.replace('\n', "; "));
+            ExitCode::from(failure.code)
+        }
+    }
+}

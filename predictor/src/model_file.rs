@@ -140,9 +140,14 @@ impl ModelFile {
         let m: ModelFile =
             serde_json::from_str(&text).map_err(|e| ModelError::Parse { path: path.into(), message: e.to_string() })?;
         if m.format != MODEL_FORMAT {
-            return Err(ModelError::Parse { path: path.into(), message: format!("format `{}`, expected `{MODEL_FORMAT}`", m.format) });
+            return Err(ModelError::Parse {
+                path: path.into(),
+                message: format!("format `{}`, expected `{MODEL_FORMAT}`", m.format),
+            });
         }
-        if m.output_map.n_pred() != m.normalization.pred_min.len() || m.normalization.theta_min.len() != m.layout.n_theta {
+        if m.output_map.n_pred() != m.normalization.pred_min.len()
+            || m.normalization.theta_min.len() != m.layout.n_theta
+        {
             return Err(ModelError::Parse { path: path.into(), message: "normalization and layout disagree".into() });
         }
         Ok(m)
@@ -151,7 +156,8 @@ impl ModelFile {
 
 /// A stable fingerprint of a dataset's settings, layout and split (FNV-1a, 64 bits).
 pub fn fingerprint(meta: &DatasetMeta) -> String {
-    let text = serde_json::to_string(&(&meta.settings, &meta.layout, &meta.split, meta.shard_count, &meta.shards)).unwrap_or_default();
+    let text = serde_json::to_string(&(&meta.settings, &meta.layout, &meta.split, meta.shard_count, &meta.shards))
+        .unwrap_or_default();
     let mut h: u64 = 0xcbf29ce484222325;
     for b in text.bytes() {
         h ^= u64::from(b);

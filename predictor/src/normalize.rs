@@ -4,7 +4,12 @@ use crate::outputs::OutputMap;
 use serde::{Deserialize, Serialize};
 use toast_planner::dataset::LayoutInfo;
 
-/// Offsets and scales: normalized = (raw - min) / scale, per element.
+/// Offsets and scales, per element: `(raw - min) / scale` is in `[0, 1]` over the
+/// training split. The losses' MSE is taken in these units (SPEC section 6). Networks see
+/// inputs scaled to `[-1, 1]` and emit outputs `y` read as `mean + scale y / 2`, centred
+/// on the training mean: a freshly initialized network (outputs near zero) then predicts
+/// typical values, not the lower bounds (a rover steering at -90 degrees) nor the middle
+/// of a skewed range (obstacle multipliers, mostly zero, reach 1e3).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Normalization {
     /// Per parameter.
@@ -15,6 +20,8 @@ pub struct Normalization {
     pub pred_min: Vec<f64>,
     /// Per element of a prediction vector.
     pub pred_scale: Vec<f64>,
+    /// Per element of a prediction vector: the mean of its group.
+    pub pred_mean: Vec<f64>,
     /// Per element of w (states and controls), for the primal MSE.
     pub w_scale: Vec<f64>,
 }
@@ -23,18 +30,31 @@ pub struct Normalization {
 struct Range {
     lo: Vec<f64>,
     hi: Vec<f64>,
+    sum: Vec<f64>,
+    count: Vec<f64>,
 }
 
 impl Range {
     fn new(groups: usize) -> Self {
-        Self { lo: vec![f64::INFINITY; groups], hi: vec![f64::NEG_INFINITY; groups] }
+        Self {
+            lo: vec![f64::INFINITY; groups],
+            hi: vec![f64::NEG_INFINITY; groups],
+            sum: vec![0.0; groups],
+            count: vec![0.0; groups],
+        }
     }
 
     fn add(&mut self, group: usize, x: f64) {
         if x.is_finite() {
             self.lo[group] = self.lo[group].min(x);
             self.hi[group] = self.hi[group].max(x);
+            self.sum[group] += x;
+            self.count[group] += 1.0;
         }
+    }
+
+    fn mean(&self, group: usize) -> f64 {
+        if self.count[group] > 0.0 { self.sum[group] / self.count[group] } else { 0.0 }
     }
 
     fn min_scale(&self, group: usize) -> (f64, f64) {
@@ -105,29 +125,35 @@ impl Normalization {
         let stride = layout.nx + layout.nu;
         let mut pred_min = Vec::with_capacity(map.n_pred());
         let mut pred_scale = Vec::with_capacity(map.n_pred());
-        for k in 0..map.n_controls() {
-            let (m, s) = w.min_scale(layout.nx + k % layout.nu);
+        let mut pred_mean = Vec::with_capacity(map.n_pred());
+        let mut push = |r: &Range, g: usize| {
+            let (m, s) = r.min_scale(g);
             pred_min.push(m);
             pred_scale.push(s);
+            pred_mean.push(r.mean(g));
+        };
+        for k in 0..map.n_controls() {
+            push(&w, layout.nx + k % layout.nu);
         }
         for i in 0..layout.n_g {
-            let (m, s) = lambda.min_scale(groups.lambda[i]);
-            pred_min.push(m);
-            pred_scale.push(s);
+            push(&lambda, groups.lambda[i]);
         }
         for j in 0..layout.n_w {
-            let (m, s) = nu.min_scale(j % stride);
-            pred_min.push(m);
-            pred_scale.push(s);
+            push(&nu, j % stride);
         }
         let w_scale = (0..layout.n_w).map(|j| w.min_scale(groups.w[j]).1).collect();
-        Self { theta_min, theta_scale, pred_min, pred_scale, w_scale }
+        Self { theta_min, theta_scale, pred_min, pred_scale, pred_mean, w_scale }
     }
 
-    /// Normalized parameters.
+    /// Network inputs: the parameters scaled to `[-1, 1]`.
     pub fn theta(&self, theta: &[f64], out: &mut [f32]) {
         for (k, o) in out.iter_mut().enumerate() {
-            *o = ((theta[k] - self.theta_min[k]) / self.theta_scale[k]) as f32;
+            *o = (2.0 * (theta[k] - self.theta_min[k]) / self.theta_scale[k] - 1.0) as f32;
         }
+    }
+
+    /// Element `k` of a prediction from the network's output `y`.
+    pub fn prediction(&self, k: usize, y: f32) -> f64 {
+        self.pred_mean[k] + 0.5 * self.pred_scale[k] * f64::from(y)
     }
 }

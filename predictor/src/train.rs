@@ -162,7 +162,11 @@ pub fn train<P: Ocp + Clone>(
     }
     let n_val = ((train_idx.len() as f64 * o.val_fraction).round() as usize).max(1);
     if train_idx.len() < n_val + 1 {
-        return Err(TrainError::Data(format!("{} has only {} solved training samples", dataset_dir.display(), train_idx.len())));
+        return Err(TrainError::Data(format!(
+            "{} has only {} solved training samples",
+            dataset_dir.display(),
+            train_idx.len()
+        )));
     }
     let val_idx = train_idx.split_off(train_idx.len() - n_val);
     let r = &dataset.records;
@@ -189,13 +193,23 @@ pub fn train<P: Ocp + Clone>(
     let val_set = make(&val_idx);
 
     let dev = Device::Cpu;
-    let shape = NetShape { arch: o.arch, inputs: layout.n_theta, steps: map.steps, width: map.width, hidden: o.hidden, layers: o.layers, heads: o.heads };
+    let shape = NetShape {
+        arch: o.arch,
+        inputs: layout.n_theta,
+        steps: map.steps,
+        width: map.width,
+        hidden: o.hidden,
+        layers: o.layers,
+        heads: o.heads,
+    };
     let mut params = Params::new(&dev, o.seed);
     let net = Network::new(shape, &mut params)?;
     let mut opt = AdamW::new(params.vars(), ParamsAdamW { lr: o.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
     let slots = Tensor::from_vec(map.slot.iter().map(|&s| s as u32).collect::<Vec<_>>(), map.n_pred(), &dev)?;
     let to_t = |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &dev);
-    let (pmin, pscale) = (to_t(&norm.pred_min)?, to_t(&norm.pred_scale)?);
+    // prediction = mean + scale y / 2 (see Normalization::prediction).
+    let phalf: Vec<f64> = norm.pred_scale.iter().map(|s| 0.5 * s).collect();
+    let (pmin, pscale) = (to_t(&norm.pred_mean)?, to_t(&phalf)?);
     let predict = |batch: &[&Sample]| -> candle_core::Result<Tensor> {
         let x: Vec<f32> = batch.iter().flat_map(|s| s.theta_norm.iter().copied()).collect();
         let x = Tensor::from_vec(x, (batch.len(), layout.n_theta), &dev)?;
@@ -236,7 +250,10 @@ pub fn train<P: Ocp + Clone>(
             let surrogate = (pred * g)?.sum_all()?;
             opt.backward_step(&surrogate)?;
             seen += chunk.len();
-            on_epoch(&EpochRecord { epoch, train_loss: f64::NAN, val_loss: f64::NAN, seconds: 0.0 }, (epoch - 1) * batches_per_epoch + b + 1);
+            on_epoch(
+                &EpochRecord { epoch, train_loss: f64::NAN, val_loss: f64::NAN, seconds: 0.0 },
+                (epoch - 1) * batches_per_epoch + b + 1,
+            );
         }
         let train_loss = total / train_set.len() as f64;
         let val_loss = evaluate(&mut workspaces, &val_set)?;

@@ -30,7 +30,10 @@ struct Lin {
 
 impl Lin {
     fn load(weights: &Weights, name: &str, inputs: usize, outputs: usize) -> Result<Self, ModelError> {
-        Ok(Self { w: weights.matrix(&format!("{name}.weight"), outputs, inputs)?, b: weights.vector(&format!("{name}.bias"), outputs)? })
+        Ok(Self {
+            w: weights.matrix(&format!("{name}.weight"), outputs, inputs)?,
+            b: weights.vector(&format!("{name}.bias"), outputs)?,
+        })
     }
 
     /// `out = W x + b` for every column of `x`.
@@ -57,7 +60,13 @@ impl Ff {
             inputs = s.hidden;
         }
         let head = Lin::load(w, "ff.head", inputs, s.steps * s.width)?;
-        Ok(Self { layers, head, a: DVector::zeros(s.hidden.max(s.inputs)), b: DVector::zeros(s.hidden), out: DVector::zeros(s.steps * s.width) })
+        Ok(Self {
+            layers,
+            head,
+            a: DVector::zeros(s.hidden.max(s.inputs)),
+            b: DVector::zeros(s.hidden),
+            out: DVector::zeros(s.steps * s.width),
+        })
     }
 
     fn forward(&mut self, x: &[f32], out: &mut [f32]) {
@@ -154,7 +163,8 @@ impl Lstm {
                 let g = self.gates.as_slice();
                 let (c, h) = (self.c.as_mut_slice(), self.h.as_mut_slice());
                 for j in 0..hn {
-                    let (i, f, gg, o) = (sigmoid(g[j]), sigmoid(g[hn + j]), g[2 * hn + j].tanh(), sigmoid(g[3 * hn + j]));
+                    let (i, f, gg, o) =
+                        (sigmoid(g[j]), sigmoid(g[hn + j]), g[2 * hn + j].tanh(), sigmoid(g[3 * hn + j]));
                     c[j] = f * c[j] + i * gg;
                     h[j] = o * c[j].tanh();
                 }
@@ -218,7 +228,9 @@ impl Transformer {
         let mut layers = Vec::new();
         for k in 0..s.layers {
             let n = |x: &str| format!("transformer.l{k}.{x}");
-            let norm = |x: &str| -> Result<_, ModelError> { Ok((w.vector(&format!("{}.alpha", n(x)), d)?, w.vector(&format!("{}.beta", n(x)), d)?)) };
+            let norm = |x: &str| -> Result<_, ModelError> {
+                Ok((w.vector(&format!("{}.alpha", n(x)), d)?, w.vector(&format!("{}.beta", n(x)), d)?))
+            };
             layers.push(TfLayer {
                 q: Lin::load(w, &n("q"), d, d)?,
                 k: Lin::load(w, &n("k"), d, d)?,

@@ -38,7 +38,11 @@ impl<P: Ocp> Predictor<P> {
         if model.problem != nlp.problem().name() || model.layout != toast_planner::dataset::LayoutInfo::of(&nlp) {
             return Err(ModelError::Parse {
                 path: json,
-                message: format!("is a {} model, not one of this build's {} problem", model.problem, nlp.problem().name()),
+                message: format!(
+                    "is a {} model, not one of this build's {} problem",
+                    model.problem,
+                    nlp.problem().name()
+                ),
             });
         }
         let engine = Engine::load(&model.net, &Weights::read(&weights)?)?;
@@ -71,7 +75,7 @@ impl<P: Ocp> Predictor<P> {
         self.engine.forward(&self.theta_norm, &mut self.out);
         let norm = &self.model.normalization;
         for (k, p) in self.pred.iter_mut().enumerate() {
-            *p = norm.pred_min[k] + norm.pred_scale[k] * f64::from(self.out[self.model.output_map.slot[k]]);
+            *p = norm.prediction(k, self.out[self.model.output_map.slot[k]]);
         }
         let (u, lambda, nu) = self.model.output_map.split(&self.pred);
         self.nlp.rollout(u, &mut self.w);

@@ -16,7 +16,8 @@ impl Weights {
     /// Reads the file.
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let bytes = std::fs::read(path).map_err(|source| ModelError::Read { path: path.into(), source })?;
-        SafeTensors::deserialize(&bytes).map_err(|e| ModelError::Weights { path: path.into(), message: e.to_string() })?;
+        SafeTensors::deserialize(&bytes)
+            .map_err(|e| ModelError::Weights { path: path.into(), message: e.to_string() })?;
         Ok(Self { path: path.into(), bytes })
     }
 

@@ -56,7 +56,8 @@ impl Lstm {
         for (k, layer) in self.layers.iter().enumerate() {
             if k > 0 {
                 let seq = Tensor::stack(&outputs, 1)?.reshape((batch * self.steps, h))?;
-                let p = seq.matmul(&layer.w_ih.t()?)?.broadcast_add(&layer.bias)?.reshape((batch, self.steps, 4 * h))?;
+                let p =
+                    seq.matmul(&layer.w_ih.t()?)?.broadcast_add(&layer.bias)?.reshape((batch, self.steps, 4 * h))?;
                 projected = (0..self.steps).map(|t| p.narrow(1, t, 1)?.squeeze(1)).collect::<Result<_>>()?;
             }
             let mut hs = Tensor::zeros((batch, h), theta.dtype(), theta.device())?;
@@ -65,7 +66,8 @@ impl Lstm {
             for x in &projected {
                 let gates = (x + hs.matmul(&layer.w_hh.t()?)?)?;
                 let chunks = gates.chunk(4, D::Minus1)?;
-                let (i, f, g, o) = (sigmoid(&chunks[0])?, sigmoid(&chunks[1])?, chunks[2].tanh()?, sigmoid(&chunks[3])?);
+                let (i, f, g, o) =
+                    (sigmoid(&chunks[0])?, sigmoid(&chunks[1])?, chunks[2].tanh()?, sigmoid(&chunks[3])?);
                 cs = ((f * &cs)? + (i * g)?)?;
                 hs = (o * cs.tanh()?)?;
                 outputs.push(hs.clone());

@@ -61,7 +61,10 @@ impl FromStr for Arch {
     type Err = String;
 
     fn from_str(s: &str) -> std::result::Result<Self, Self::Err> {
-        Arch::ALL.into_iter().find(|a| a.name() == s).ok_or_else(|| format!("unknown architecture `{s}` (known: lstm, ff, transformer)"))
+        Arch::ALL
+            .into_iter()
+            .find(|a| a.name() == s)
+            .ok_or_else(|| format!("unknown architecture `{s}` (known: lstm, ff, transformer)"))
     }
 }
 
@@ -137,7 +140,8 @@ mod tests {
             let out = net.forward(&theta).unwrap();
             assert_eq!(out.dims(), &[2, 12]);
             // A loss that depends on every output, with weights that differ per output.
-            let w = Tensor::from_vec((0..24).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<_>>(), (2, 12), &dev).unwrap();
+            let w =
+                Tensor::from_vec((0..24).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<_>>(), (2, 12), &dev).unwrap();
             let loss = (out * w).unwrap().sqr().unwrap().sum_all().unwrap();
             let grads = loss.backward().unwrap();
             for (name, var) in params.named() {

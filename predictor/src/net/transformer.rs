@@ -14,7 +14,10 @@ struct Norm {
 
 impl Norm {
     fn new(params: &mut Params, name: &str, d: usize) -> Result<Self> {
-        Ok(Self { alpha: params.constant(&format!("{name}.alpha"), &[d], 1.0)?, beta: params.constant(&format!("{name}.beta"), &[d], 0.0)? })
+        Ok(Self {
+            alpha: params.constant(&format!("{name}.alpha"), &[d], 1.0)?,
+            beta: params.constant(&format!("{name}.beta"), &[d], 0.0)?,
+        })
     }
 
     fn forward(&self, x: &Tensor) -> Result<Tensor> {

@@ -1,0 +1,67 @@
+//! `toast-predictor predict`.
+
+use super::{Failure, Outcome};
+use std::path::PathBuf;
+use std::time::Instant;
+use toast_planner::files::{SolutionFile, read_instance, write_json};
+use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_predictor::infer::Predictor;
+
+/// Predict a warm start for one instance and print it as a solution JSON (SPEC.md
+/// section 5): w is the rollout of the predicted controls, lambda and nu the predicted
+/// multipliers, status "Predicted", iterations 0, solve_time_s the prediction's wall
+/// time. Usable as `toast-solver solve --warm`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Model stem: reads MODEL.json and MODEL.safetensors.
+    #[arg(long)]
+    model: PathBuf,
+    /// Instance file.
+    #[arg(long)]
+    instance: PathBuf,
+    /// Also write the prediction to this file.
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+struct Predict<'a> {
+    args: &'a Args,
+    theta: Vec<f64>,
+}
+
+impl ProblemTask for Predict<'_> {
+    type Output = Outcome;
+
+    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+        let a = self.args;
+        let mut predictor = Predictor::load(&a.model, problem).map_err(Failure::input)?;
+        let started = Instant::now();
+        predictor.predict(&self.theta).map_err(|e| Failure::input(format!("{}: {e}", a.instance.display())))?;
+        let elapsed = started.elapsed().as_secs_f64();
+        let file = SolutionFile {
+            status: "Predicted".into(),
+            cost: predictor.nlp().objective(&predictor.w),
+            iterations: 0,
+            solve_time_s: elapsed,
+            w: predictor.w.clone(),
+            lambda: predictor.lambda.clone(),
+            nu: predictor.nu.clone(),
+        };
+        if let Some(out) = &a.out {
+            write_json(out, &file).map_err(Failure::internal)?;
+        }
+        println!("{}", serde_json::to_string(&file).map_err(Failure::internal)?);
+        Ok(())
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Outcome {
+    let inst = read_instance(&args.instance).map_err(Failure::input)?;
+    let kind: ProblemKind =
+        inst.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", args.instance.display())))?;
+    if kind == ProblemKind::Pdg && inst.r_dist.is_some() {
+        return Err(Failure::input(format!("{}: r_dist applies to the rover only", args.instance.display())));
+    }
+    kind.run(inst.r_dist, Predict { args: &args, theta: inst.theta })
+}

@@ -1,0 +1,166 @@
+//! `toast-predictor train`.
+
+use super::{Failure, Outcome};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use toast_planner::dataset::Dataset;
+use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_predictor::losses::{LossKind, LossSettings};
+use toast_predictor::model_file::model_paths;
+use toast_predictor::net::Arch;
+use toast_predictor::train::{TrainOptions, train};
+
+/// Train a network on a dataset's solved training samples.
+///
+/// The network maps normalized theta to the controls and multipliers; the states are the
+/// rollout of the clipped controls; the loss is one of SPEC.md section 6. A tenth of the
+/// training split is held out for validation and the epoch with the lowest validation
+/// loss is kept. Seeded and reproducible. Writes OUT.safetensors (weights) and OUT.json
+/// (problem, architecture, loss, hyper-parameters, normalization, dataset fingerprint,
+/// losses per epoch).
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Dataset directory (from `toast-solver dataset`).
+    #[arg(long)]
+    data: PathBuf,
+    /// Network: lstm, ff or transformer.
+    #[arg(long, value_parser = |s: &str| s.parse::<Arch>())]
+    arch: Arch,
+    /// Loss: mse, primal-mse, lagrangian, lagrangian-grad or lagrangian-mse.
+    #[arg(long, value_parser = |s: &str| s.parse::<LossKind>())]
+    loss: LossKind,
+    /// Epochs.
+    #[arg(long, default_value_t = 50)]
+    epochs: usize,
+    /// Batch size.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// Adam learning rate.
+    #[arg(long, default_value = "1e-3")]
+    lr: f64,
+    /// Seed of the initialization, the validation hold-out and the batch order.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Output stem: writes OUT.safetensors and OUT.json (e.g. models/rover-lstm-mse).
+    #[arg(long)]
+    out: PathBuf,
+    /// Use at most this many training samples (quick runs).
+    #[arg(long)]
+    max_samples: Option<usize>,
+    /// Weight of (L* - L_hat)^2 in lagrangian-grad and lagrangian-mse.
+    #[arg(long, default_value = "0.1")]
+    beta_l: f64,
+    /// Weight of |grad_w L_hat|^2 in lagrangian-grad.
+    #[arg(long, default_value = "0.01")]
+    beta_grad: f64,
+    /// Clip the multipliers to [-C, C] (the paper's ablation; off by default).
+    #[arg(long, value_name = "C")]
+    dual_clip: Option<f64>,
+    /// Hidden size (d_model of the transformer).
+    #[arg(long, default_value_t = 128)]
+    hidden: usize,
+    /// Layers.
+    #[arg(long, default_value_t = 3)]
+    layers: usize,
+    /// Attention heads (transformer).
+    #[arg(long, default_value_t = 4)]
+    heads: usize,
+    /// Threads for the loss computation (default: the cores this process may use).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+struct Run<'a> {
+    args: &'a Args,
+    dataset: Dataset,
+}
+
+impl ProblemTask for Run<'_> {
+    type Output = Outcome;
+
+    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+        let a = self.args;
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let options = TrainOptions {
+            arch: a.arch,
+            loss: LossSettings { kind: a.loss, beta_l: a.beta_l, beta_grad: a.beta_grad },
+            epochs: a.epochs,
+            batch: a.batch,
+            lr: a.lr,
+            seed: a.seed,
+            max_samples: a.max_samples,
+            dual_clip: a.dual_clip,
+            hidden: a.hidden,
+            layers: a.layers,
+            heads: a.heads,
+            val_fraction: 0.1,
+            threads: a.threads.unwrap_or(cores),
+        };
+        let name = a.out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let tty = std::io::stderr().is_terminal();
+        let bar = ProgressBar::hidden();
+        let mut started = false;
+        let trained = train(problem, &self.dataset, &a.data, &name, &options, |record, done| {
+            if !started {
+                started = true;
+                if tty {
+                    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                }
+                if let Ok(style) =
+                    ProgressStyle::with_template("train {prefix} [{bar:30}] epoch {msg} {elapsed} (eta {eta})")
+                {
+                    bar.set_style(style.progress_chars("=> "));
+                }
+                bar.set_prefix(name.clone());
+            }
+            bar.set_position(done as u64);
+            if record.train_loss.is_finite() {
+                let line = format!(
+                    "{}/{}: train loss {:.4e}, validation loss {:.4e}, {:.1} s",
+                    record.epoch, a.epochs, record.train_loss, record.val_loss, record.seconds
+                );
+                if tty {
+                    bar.println(&line);
+                } else {
+                    eprintln!("train {name}: epoch {line}");
+                }
+                bar.set_message(format!("{}/{} (val {:.3e})", record.epoch, a.epochs, record.val_loss));
+            }
+        })
+        .map_err(|e| match e {
+            toast_predictor::train::TrainError::Data(m) => Failure::input(m),
+            other => Failure::internal(other),
+        })?;
+        bar.finish_and_clear();
+        let (json, weights) = model_paths(&a.out);
+        trained.save(&json, &weights).map_err(Failure::internal)?;
+        let t = &trained.model.training;
+        eprintln!(
+            "train {name}: kept epoch {} (validation loss {:.4e}); {} training / {} validation samples, {:.1} samples/s on {} loss threads; wrote {} and {}",
+            t.best_epoch,
+            t.history[t.best_epoch - 1].val_loss,
+            t.train_samples,
+            t.val_samples,
+            t.samples_per_second,
+            t.threads,
+            json.display(),
+            weights.display()
+        );
+        Ok(())
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Outcome {
+    if args.epochs == 0 || args.batch == 0 || !(args.lr > 0.0) || args.hidden == 0 || args.layers == 0 {
+        return Err(Failure::input("--epochs, --batch, --lr, --hidden and --layers must be positive"));
+    }
+    if args.arch == Arch::Transformer && (args.heads == 0 || args.hidden % args.heads != 0) {
+        return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));
+    }
+    let dataset = Dataset::open(&args.data).map_err(Failure::input)?;
+    let kind: ProblemKind = dataset.meta.settings.problem.parse().map_err(Failure::input)?;
+    let r_dist = dataset.meta.settings.r_dist;
+    kind.run(r_dist, Run { args: &args, dataset })
+}
