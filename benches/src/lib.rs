@@ -36,3 +36,67 @@ pub fn typical_point<P: Ocp>(nlp: &mut Nlp<P>, index: u64) -> Vec<f64> {
     }
     w
 }
+
+/// Writes an untrained model of the paper's size for `problem` under `stem` (its
+/// `.json` and `.safetensors`): random weights, normalization fit on a few rollouts.
+/// Inference costs the same whatever the weights.
+pub fn untrained_model<P: Ocp + Clone>(
+    problem: P,
+    arch: toast_predictor::net::Arch,
+    stem: &std::path::Path,
+) -> std::path::PathBuf {
+    use toast_planner::dataset::LayoutInfo;
+    use toast_predictor::model_file::*;
+    use toast_predictor::net::{NetShape, Network, Params};
+    use toast_predictor::normalize::Normalization;
+    use toast_predictor::outputs::OutputMap;
+    let mut nlp = Nlp::new(problem).expect("problem transcribes");
+    let layout = LayoutInfo::of(&nlp);
+    let map = OutputMap::new(&nlp);
+    let mut samples = Vec::new();
+    for i in 0..8 {
+        let w = typical_point(&mut nlp, i);
+        let theta = nlp.theta().to_vec();
+        samples.push((theta, w, vec![0.5; nlp.n_g()], vec![0.1; nlp.n_w()]));
+    }
+    let norm =
+        Normalization::fit(&layout, &map, samples.iter().map(|(t, w, l, n)| (&t[..], &w[..], &l[..], &n[..])), None);
+    let shape = NetShape::paper(arch, layout.n_theta, map.steps, map.width);
+    let mut params = Params::new(&candle_core::Device::Cpu, 0);
+    Network::new(shape, &mut params).expect("network builds");
+    let model = ModelFile {
+        format: MODEL_FORMAT.into(),
+        name: "untrained".into(),
+        problem: nlp.problem().name().into(),
+        r_dist: None,
+        net: shape,
+        loss: toast_predictor::losses::LossSettings {
+            kind: toast_predictor::losses::LossKind::Mse,
+            beta_l: 0.1,
+            beta_grad: 0.01,
+        },
+        dual_clip: None,
+        normalization: norm,
+        output_map: map,
+        layout,
+        dataset: DatasetRef { path: "none".into(), fingerprint: "0".into(), samples: 0, seed: 0 },
+        training: TrainingRecord {
+            epochs: 0,
+            batch: 0,
+            lr: 0.0,
+            seed: 0,
+            max_samples: None,
+            train_samples: 0,
+            val_samples: 0,
+            best_epoch: 0,
+            history: vec![],
+            samples_per_second: 0.0,
+            threads: 1,
+        },
+        code_version: "bench".into(),
+    };
+    let (json, weights) = model_paths(stem);
+    candle_core::safetensors::save(&params.snapshot().expect("weights"), &weights).expect("weights written");
+    std::fs::write(&json, serde_json::to_string(&model).expect("json")).expect("json written");
+    json
+}

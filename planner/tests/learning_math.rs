@@ -2,6 +2,8 @@
 //! rollout's vector-Jacobian product, the exact gradient of the SPEC Lagrangian, and the
 //! Hessian- and Jacobian-vector products.
 
+#![allow(clippy::needless_range_loop)] // finite differences walk indices
+
 use toast_planner::{Nlp, Ocp, Pdg, Rover, Sampler};
 
 fn setup<P: Ocp>(problem: P, seed: u64) -> (Nlp<P>, Sampler) {
@@ -50,7 +52,7 @@ fn check_rollout_vjp<P: Ocp>(problem: P) {
         let fd = (p - m) / (2.0 * h);
         assert!(close(grad[k], fd, scale), "{}: d/du[{k}] exact {:e} fd {:e}", nlp.problem().name(), grad[k], fd);
     }
-    assert!(grad.iter().any(|&g| g == 0.0), "no clipped control had a zero gradient");
+    assert!(grad.contains(&0.0), "no clipped control had a zero gradient");
 }
 
 #[test]

@@ -142,6 +142,7 @@ impl<P: Ocp> LossWorkspace<P> {
 
     /// The loss of one prediction (raw units) and, into `grad`, its gradient with
     /// respect to the prediction vector.
+    #[allow(clippy::too_many_arguments)] // the loss's inputs, each of its own kind
     pub fn loss(
         &mut self,
         settings: &LossSettings,
@@ -201,8 +202,8 @@ impl<P: Ocp> LossWorkspace<P> {
                 self.d_w[j] += c * dw[j];
                 self.d_nu[j] += c * dn[j];
             }
-            for i in 0..n_g {
-                self.d_lambda[i] += c * dl[i];
+            for (d, &l) in self.d_lambda.iter_mut().zip(dl.iter()) {
+                *d += c * l;
             }
         }
         if beta_grad > 0.0 {

@@ -84,9 +84,7 @@ impl Groups {
         let w = (0..layout.n_w).map(|j| j % stride).collect();
         let mut lambda = vec![0; layout.n_g];
         for (b, (_, offset, rows, first, end)) in layout.blocks.iter().enumerate() {
-            for i in *offset..offset + rows * (end - first) {
-                lambda[i] = b;
-            }
+            lambda[*offset..offset + rows * (end - first)].fill(b);
         }
         Self { w, lambda, n_w_groups: stride, n_lambda_groups: layout.blocks.len() }
     }

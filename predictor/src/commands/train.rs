@@ -153,7 +153,8 @@ impl ProblemTask for Run<'_> {
 
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
-    if args.epochs == 0 || args.batch == 0 || !(args.lr > 0.0) || args.hidden == 0 || args.layers == 0 {
+    let lr_ok = args.lr.is_finite() && args.lr > 0.0;
+    if args.epochs == 0 || args.batch == 0 || !lr_ok || args.hidden == 0 || args.layers == 0 {
         return Err(Failure::input("--epochs, --batch, --lr, --hidden and --layers must be positive"));
     }
     if args.arch == Arch::Transformer && (args.heads == 0 || args.hidden % args.heads != 0) {

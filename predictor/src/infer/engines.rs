@@ -6,14 +6,12 @@
 //! known (the input projections of the upper LSTM layers, the heads, attention). Every
 //! buffer is allocated when the engine is built.
 
+use super::kernels::{Panels, lstm_step};
 use super::weights::Weights;
 use crate::model_file::ModelError;
 use crate::net::{Arch, NetShape};
 use nalgebra::{DMatrix, DVector};
-
-fn sigmoid(x: f32) -> f32 {
-    1.0 / (1.0 + (-x).exp())
-}
+use pulp::Arch as Isa;
 
 /// Adds `b` to every column of `m`.
 fn add_bias(m: &mut DMatrix<f32>, b: &DVector<f32>) {
@@ -88,14 +86,14 @@ impl Ff {
 
 struct LstmLayer {
     w_ih: DMatrix<f32>,
-    w_hh: DMatrix<f32>,
+    w_hh: Panels,
     bias: DVector<f32>,
 }
 
 struct Lstm {
     layers: Vec<LstmLayer>,
     head: Lin,
-    hidden: usize,
+    isa: Isa,
     /// Input projections of the current layer, `[4H, T]`.
     proj: DMatrix<f32>,
     /// The first layer's projection, the same at every step.
@@ -103,7 +101,8 @@ struct Lstm {
     /// Outputs of the previous and current layers, `[H, T]`.
     prev: DMatrix<f32>,
     seq: DMatrix<f32>,
-    gates: DVector<f32>,
+    /// `4H` gate pre-activations, padded to whole panels.
+    gates: Vec<f32>,
     h: DVector<f32>,
     c: DVector<f32>,
     input: DVector<f32>,
@@ -113,24 +112,27 @@ struct Lstm {
 impl Lstm {
     fn load(s: &NetShape, w: &Weights) -> Result<Self, ModelError> {
         let h = s.hidden;
+        let isa = Isa::new();
         let mut layers = Vec::new();
         for k in 0..s.layers {
             let inputs = if k == 0 { s.inputs } else { h };
+            let w_hh = w.matrix(&format!("lstm.l{k}.w_hh"), 4 * h, h)?;
             layers.push(LstmLayer {
                 w_ih: w.matrix(&format!("lstm.l{k}.w_ih"), 4 * h, inputs)?,
-                w_hh: w.matrix(&format!("lstm.l{k}.w_hh"), 4 * h, h)?,
+                w_hh: Panels::new(isa, w_hh.as_slice(), 4 * h, h),
                 bias: w.vector(&format!("lstm.l{k}.bias"), 4 * h)?,
             });
         }
+        let padded = layers.first().map_or(4 * h, |l| l.w_hh.padded_rows);
         Ok(Self {
             layers,
             head: Lin::load(w, "lstm.head", h, s.width)?,
-            hidden: h,
+            isa,
             proj: DMatrix::zeros(4 * h, s.steps),
             first: DVector::zeros(4 * h),
             prev: DMatrix::zeros(h, s.steps),
             seq: DMatrix::zeros(h, s.steps),
-            gates: DVector::zeros(4 * h),
+            gates: vec![0.0; padded],
             h: DVector::zeros(h),
             c: DVector::zeros(h),
             input: DVector::zeros(s.inputs),
@@ -139,8 +141,8 @@ impl Lstm {
     }
 
     fn forward(&mut self, x: &[f32], out: &mut [f32]) {
-        let hn = self.hidden;
         let steps = self.seq.ncols();
+        let rows = self.first.len();
         for (k, layer) in self.layers.iter().enumerate() {
             if k == 0 {
                 // theta at every step: one projection for the whole sequence.
@@ -154,20 +156,17 @@ impl Lstm {
             self.h.fill(0.0);
             self.c.fill(0.0);
             for t in 0..steps {
-                if k == 0 {
-                    self.gates.copy_from(&self.first);
-                } else {
-                    self.gates.copy_from(&self.proj.column(t));
-                }
-                self.gates.gemv(1.0, &layer.w_hh, &self.h, 1.0);
-                let g = self.gates.as_slice();
-                let (c, h) = (self.c.as_mut_slice(), self.h.as_mut_slice());
-                for j in 0..hn {
-                    let (i, f, gg, o) =
-                        (sigmoid(g[j]), sigmoid(g[hn + j]), g[2 * hn + j].tanh(), sigmoid(g[3 * hn + j]));
-                    c[j] = f * c[j] + i * gg;
-                    h[j] = o * c[j].tanh();
-                }
+                let input =
+                    if k == 0 { self.first.as_slice() } else { &self.proj.as_slice()[t * rows..(t + 1) * rows] };
+                self.gates[..rows].copy_from_slice(input);
+                lstm_step(
+                    self.isa,
+                    &layer.w_hh,
+                    &mut self.gates,
+                    self.h.as_mut_slice(),
+                    self.c.as_mut_slice(),
+                    t % 2 == 1,
+                );
                 self.seq.set_column(t, &self.h);
             }
             std::mem::swap(&mut self.prev, &mut self.seq);
