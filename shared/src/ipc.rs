@@ -1,0 +1,169 @@
+//! The two ends of a pipeline hop over iceoryx2: a [`Sender`] (publisher + notifier)
+//! and a [`Receiver`] (subscriber + listener), plus start-up cleanup of dead peers.
+//!
+//! Each hop is a publish-subscribe service for the payload and an event service of the
+//! same name: a reader blocks on the event (no core burnt) or, in spin mode, polls the
+//! subscriber (lowest latency, one core busy). All processes open services with the
+//! same settings, so any of them may be the first to start.
+
+use crate::loan::loan_zeroed;
+use bytemuck::Zeroable;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::sample::Sample;
+use std::fmt::Debug;
+use std::time::{Duration, Instant};
+
+/// The iceoryx2 service flavour of every hop (inter-process, shared memory).
+pub type Ipc = ipc::Service;
+
+/// Publishers a service admits: one live writer plus restarts not yet cleaned up.
+const MAX_PUBLISHERS: usize = 4;
+/// Subscribers a service admits (problem: predictor, solver, monitors).
+const MAX_SUBSCRIBERS: usize = 8;
+/// Samples a subscriber buffers; a reader that falls behind sees the newest ones.
+const BUFFER: usize = 4;
+
+/// A failure of the shared-memory transport (creating ports, loaning, sending).
+#[derive(Debug, thiserror::Error)]
+#[error("iceoryx2: {what}: {detail}")]
+pub struct IpcError {
+    what: &'static str,
+    detail: String,
+}
+
+fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> IpcError {
+    move |e| IpcError { what, detail: format!("{e:?}") }
+}
+
+/// Creates this process's node after removing the stale resources of dead nodes
+/// (processes that crashed or were killed); returns the node and how many were cleaned.
+pub fn node(name: &str) -> Result<(Node<Ipc>, usize), IpcError> {
+    let mut cleaned = 0;
+    let listed = Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::<Ipc>::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            cleaned += 1;
+        }
+        CallbackProgression::Continue
+    });
+    listed.map_err(err("listing nodes"))?;
+    let name: NodeName = name.try_into().map_err(err("node name"))?;
+    let node = NodeBuilder::new().name(&name).create::<Ipc>().map_err(err("creating node"))?;
+    Ok((node, cleaned))
+}
+
+/// Whether SIGINT or SIGTERM asked this process to stop.
+pub fn stop_requested(node: &Node<Ipc>) -> bool {
+    node.wait(Duration::ZERO).is_err()
+}
+
+fn event(node: &Node<Ipc>, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, IpcError> {
+    let service: ServiceName = name.try_into().map_err(err("service name"))?;
+    node.service_builder(&service)
+        .event()
+        .max_notifiers(MAX_PUBLISHERS)
+        .max_listeners(MAX_SUBSCRIBERS)
+        .open_or_create()
+        .map_err(err("opening event service"))
+}
+
+type PubSub<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
+
+fn pubsub<T: ZeroCopySend + Debug + Zeroable>(node: &Node<Ipc>, name: &str) -> Result<PubSub<T>, IpcError> {
+    let service: ServiceName = name.try_into().map_err(err("service name"))?;
+    node.service_builder(&service)
+        .publish_subscribe::<T>()
+        .max_publishers(MAX_PUBLISHERS)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .subscriber_max_buffer_size(BUFFER)
+        .history_size(0)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(err("opening publish-subscribe service"))
+}
+
+/// The writing end of a hop.
+pub struct Sender<T: ZeroCopySend + Debug + Zeroable + 'static> {
+    publisher: Publisher<Ipc, T, ()>,
+    notifier: Notifier<Ipc>,
+}
+
+impl<T: ZeroCopySend + Debug + Zeroable + 'static> Sender<T> {
+    /// Opens (or creates) service `name` for writing.
+    pub fn open(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
+        let publisher = pubsub::<T>(node, name)?.publisher_builder().create().map_err(err("creating publisher"))?;
+        let notifier = event(node, name)?.notifier_builder().create().map_err(err("creating notifier"))?;
+        Ok(Self { publisher, notifier })
+    }
+
+    /// Loans a zeroed sample in shared memory, lets `fill` write it in place, sends it
+    /// and wakes the readers. Returns what `fill` returned.
+    pub fn send<R>(&self, fill: impl FnOnce(&mut T) -> R) -> Result<R, IpcError> {
+        let mut sample = loan_zeroed(&self.publisher).map_err(err("loaning a sample"))?;
+        let r = fill(&mut sample);
+        sample.send().map_err(err("sending"))?;
+        self.notifier.notify().map_err(err("notifying"))?;
+        Ok(r)
+    }
+}
+
+/// The reading end of a hop.
+pub struct Receiver<T: ZeroCopySend + Debug + Zeroable + 'static> {
+    subscriber: Subscriber<Ipc, T, ()>,
+    listener: Listener<Ipc>,
+    spin: bool,
+}
+
+impl<T: ZeroCopySend + Debug + Zeroable + 'static> Receiver<T> {
+    /// Opens (or creates) service `name` for reading; `spin` polls instead of blocking.
+    pub fn open(node: &Node<Ipc>, name: &str, spin: bool) -> Result<Self, IpcError> {
+        let subscriber = pubsub::<T>(node, name)?.subscriber_builder().create().map_err(err("creating subscriber"))?;
+        let listener = event(node, name)?.listener_builder().create().map_err(err("creating listener"))?;
+        Ok(Self { subscriber, listener, spin })
+    }
+
+    /// The next sample if one is there, without waiting.
+    pub fn try_receive(&self) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
+        self.subscriber.receive().map_err(err("receiving"))
+    }
+
+    /// The next sample, waiting at most `timeout` (blocking on the event, or spinning).
+    /// `None` when the time is up.
+    pub fn receive_within(&self, timeout: Duration) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            if let Some(sample) = self.try_receive()? {
+                return Ok(Some(sample));
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            if self.spin {
+                std::hint::spin_loop();
+            } else {
+                // Wakes on a notification, at the deadline, or on a signal.
+                let woke = self.listener.timed_wait(|_| {}, left);
+                if woke.is_err() {
+                    return Ok(self.try_receive()?);
+                }
+            }
+        }
+    }
+
+    /// Drops every buffered sample and pending notification (stale messages of a
+    /// previous cycle), returning how many samples there were.
+    pub fn drain(&self) -> Result<usize, IpcError> {
+        let _ = self.listener.try_wait(|_| {});
+        let mut n = 0;
+        while self.try_receive()?.is_some() {
+            n += 1;
+        }
+        Ok(n)
+    }
+}
