@@ -34,6 +34,7 @@ mod rollout;
 mod rover;
 mod sampling;
 mod scalar;
+mod shift;
 mod sparsity;
 
 pub use layout::Layout;

@@ -22,12 +22,14 @@ struct Cli {
 enum Command {
     Train(commands::train::Args),
     Predict(commands::predict::Args),
+    Serve(commands::serve::Args),
 }
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Train(args) => commands::train::run(args),
         Command::Predict(args) => commands::predict::run(args),
+        Command::Serve(args) => commands::serve::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

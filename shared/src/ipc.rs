@@ -42,6 +42,17 @@ fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> IpcError {
 /// Creates this process's node after removing the stale resources of dead nodes
 /// (processes that crashed or were killed); returns the node and how many were cleaned.
 pub fn node(name: &str) -> Result<(Node<Ipc>, usize), IpcError> {
+    // iceoryx2 warns that it runs on its default configuration; that is intended.
+    set_log_level(LogLevel::Error);
+    let cleaned = remove_dead_nodes()?;
+    let name: NodeName = name.try_into().map_err(err("node name"))?;
+    let node = NodeBuilder::new().name(&name).create::<Ipc>().map_err(err("creating node"))?;
+    Ok((node, cleaned))
+}
+
+/// Removes the shared-memory resources of nodes whose process died; returns how many.
+pub fn remove_dead_nodes() -> Result<usize, IpcError> {
+    set_log_level(LogLevel::Error);
     let mut cleaned = 0;
     let listed = Node::<Ipc>::list(Config::global_config(), |state| {
         if let NodeState::<Ipc>::Dead(view) = state
@@ -52,9 +63,7 @@ pub fn node(name: &str) -> Result<(Node<Ipc>, usize), IpcError> {
         CallbackProgression::Continue
     });
     listed.map_err(err("listing nodes"))?;
-    let name: NodeName = name.try_into().map_err(err("node name"))?;
-    let node = NodeBuilder::new().name(&name).create::<Ipc>().map_err(err("creating node"))?;
-    Ok((node, cleaned))
+    Ok(cleaned)
 }
 
 /// Whether SIGINT or SIGTERM asked this process to stop.

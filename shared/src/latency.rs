@@ -134,6 +134,11 @@ impl Stages {
     }
 }
 
+/// A stage name as a file name: `simulator->solver transport` -> `simulator-to-solver-transport`.
+pub fn slug(stage: &str) -> String {
+    stage.replace("->", "-to-").chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '-' }).collect()
+}
+
 /// HdrHistogram's classic percentile-distribution text (values in microseconds).
 pub fn write_percentile_distribution(h: &Histogram<u64>, out: &mut impl Write) -> std::io::Result<()> {
     writeln!(out, "{:>12} {:>14} {:>10} {:>14}\n", "Value", "Percentile", "TotalCount", "1/(1-Percentile)")?;

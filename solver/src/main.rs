@@ -29,6 +29,7 @@ enum Command {
     Solve(commands::solve::Args),
     Bench(commands::bench::Args),
     Dataset(commands::dataset::Args),
+    Serve(commands::serve::Args),
     #[command(hide = true)]
     DatasetWorker(commands::dataset::WorkerArgs),
 }
@@ -40,6 +41,7 @@ fn main() -> ExitCode {
         Command::Solve(args) => commands::solve::run(args),
         Command::Bench(args) => commands::bench::run(args),
         Command::Dataset(args) => commands::dataset::run(args),
+        Command::Serve(args) => commands::serve::run(args),
         Command::DatasetWorker(args) => commands::dataset::run_worker_command(args),
     };
     match result {

@@ -1,6 +1,7 @@
 //! The subcommands and what they share.
 
 pub mod predict;
+pub mod serve;
 pub mod train;
 
 use std::fmt::Display;

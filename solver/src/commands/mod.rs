@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod dataset;
 pub mod sample;
+pub mod serve;
 pub mod solve;
 
 use std::fmt::Display;

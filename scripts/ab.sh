@@ -1,0 +1,81 @@
+#!/usr/bin/env bash
+# A/B-compare predictors on the same seeded scenarios, swapping only the predictor
+# process while the simulator and the solver keep running.
+#
+#   scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S]
+#                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] A B [C ...]
+#
+# Each of A, B, ... is `cold`, `shift` or a model stem (models/rover-lstm-lagrangian-mse).
+# A `cold` phase runs first unless listed: the speedups are against it. Phase k runs the
+# whole scenario set with predictor k; between phases the predictor is stopped and the
+# next one started, and the simulator waits for it. Prints the per-stage latency table
+# and the A/B table; outputs in DIR (default out/ab-<problem>).
+set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
+
+PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50
+PREDICTORS=()
+while (($#)); do
+  case "$1" in
+    --problem) PROBLEM=$2; shift 2 ;;
+    --scenarios) SCENARIOS=$2; shift 2 ;;
+    --cycles) CYCLES=$2; shift 2 ;;
+    --seed) SEED=$2; shift 2 ;;
+    --out) OUT=$2; shift 2 ;;
+    --cores) CORES=$2; shift 2 ;;
+    --spin) SPIN=--spin; shift ;;
+    --warm-deadline-ms) DEADLINE=$2; shift 2 ;;
+    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -*) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
+    *) PREDICTORS+=("$1"); shift ;;
+  esac
+done
+if ((${#PREDICTORS[@]} < 1)); then
+  echo "give the predictors to compare (cold, shift or model stems); see --help" >&2
+  exit 2
+fi
+for p in "${PREDICTORS[@]}"; do
+  if [[ $p != cold && $p != shift && ! -e "$p.json" ]]; then
+    echo "$p: neither a baseline (cold, shift) nor a model ($p.json is missing)" >&2
+    exit 2
+  fi
+done
+[[ " ${PREDICTORS[*]} " == *" cold "* ]] || PREDICTORS=(cold "${PREDICTORS[@]}")
+OUT=${OUT:-$ROOT/out/ab-$PROBLEM}
+rm -rf "$OUT"
+mkdir -p "$OUT"
+PREFIX="toast-ab-$$"
+N=${#PREDICTORS[@]}
+echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= $CYCLES cycles each, cores $CORES ($(nproc) online), outputs in $OUT"
+
+start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" \
+  --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN
+SOLVER=$LAST_PID
+wait_for_file "$OUT/solver.ready" "$SOLVER"
+
+for k in $(seq 0 $((N - 1))); do
+  p=${PREDICTORS[$k]}
+  # shellcheck disable=SC2046
+  start "$OUT/predictor-$k.log" "$BIN/toast-predictor" serve $(predictor_args "$p") --problem "$PROBLEM" \
+    --prefix "$PREFIX" --out "$OUT/predictor-$k" --ready-file "$OUT/predictor-$k.ready" $SPIN
+  PRED=$LAST_PID
+  wait_for_file "$OUT/predictor-$k.ready" "$PRED"
+  if ((k == 0)); then
+    taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
+      --scenarios "$SCENARIOS" --cycles "$CYCLES" --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
+      2>"$OUT/simulator.log" >/dev/null &
+    SIM=$!
+    PIDS+=("$SIM")
+  else
+    touch "$OUT/phase-$k.go"
+  fi
+  echo "phase $k: $p"
+  wait_for_file "$OUT/phase-$k.done" "$SIM" 3600
+  stop "$PRED"
+done
+wait "$SIM"
+stop "$SOLVER"
+# The predictor's summary of the last phase stands for the predictor row of the stage table.
+cp "$OUT/predictor-$((N - 1))/predictor-summary.json" "$OUT/predictor-summary.json"
+echo
+"$BIN/toast-simulator" report --dir "$OUT" --problem "$PROBLEM" --json "$OUT/phases.json"

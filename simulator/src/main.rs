@@ -1,0 +1,160 @@
+//! `toast-simulator`: the plant process of the toast-rt pipeline, and its reports.
+//!
+//! Exit status: 0 on success, 2 for bad input, 1 for anything else.
+#![forbid(unsafe_code)]
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_simulator::plant::Plant;
+use toast_simulator::record::{phase_table, phases, read_records, read_summaries, stage_table};
+use toast_simulator::run::{Config, run};
+
+/// The plant and receding-horizon loop of toast-rt, talking to `toast-predictor serve`
+/// and `toast-solver serve` over iceoryx2 shared memory (see scripts/run.sh).
+#[derive(Parser)]
+#[command(name = "toast-simulator", version, max_term_width = 100)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Run(RunArgs),
+    Report(ReportArgs),
+    /// Remove the iceoryx2 shared-memory resources left by processes that died (every
+    /// toast-rt process also does this at start). Prints how many were removed.
+    Cleanup,
+}
+
+/// Run seeded scenarios in closed loop: each cycle sends the current state as a
+/// ProblemMsg, applies the first control of the TrajectoryMsg that answers it, steps the
+/// dynamics. Without a trajectory by --solver-deadline-ms the plant follows the rest of
+/// the last good trajectory, else a safe command (rover: brake; lander: hold weight),
+/// and the record says so. Writes OUT/records.jsonl (one line per cycle) and the
+/// simulator's latency histograms.
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// Problem: rover (drive to the goal among obstacles) or pdg (land at the origin).
+    #[arg(long)]
+    problem: String,
+    /// Scenarios (scenario i starts from the problem's sampled instance i of --seed).
+    #[arg(long, default_value_t = 3)]
+    scenarios: u32,
+    /// Seed of the scenarios.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// MPC cycles per scenario at most (a scenario also ends at its goal).
+    #[arg(long, default_value_t = 40)]
+    cycles: u32,
+    /// Cycles per second (default: as fast as the loop goes).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Process noise: standard deviation per step as a fraction of each state's scale.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// How long to wait for the solver's trajectory, ms.
+    #[arg(long, default_value_t = 5000.0)]
+    solver_deadline_ms: f64,
+    /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
+    #[arg(long)]
+    spin: bool,
+    /// Service name prefix shared by the processes of one pipeline.
+    #[arg(long, default_value = toast_shared::names::DEFAULT_PREFIX)]
+    prefix: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/run")]
+    out: PathBuf,
+    /// Run the scenario set this many times (A/B runs): after phase k the simulator
+    /// writes OUT/phase-k.done and waits for OUT/phase-(k+1).go.
+    #[arg(long, default_value_t = 1)]
+    phases: u32,
+    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
+    #[arg(long)]
+    r_dist: Option<f64>,
+}
+
+/// Print the tables of a finished run: every process's per-stage latency percentiles
+/// (from DIR/*-summary.json) and the per-phase IPOPT iterations, times, fallbacks and
+/// cycle latency (from DIR/records.jsonl), with the speedup against a cold phase.
+#[derive(Debug, clap::Args)]
+struct ReportArgs {
+    /// The run's output directory.
+    #[arg(long)]
+    dir: PathBuf,
+    /// Problem name, for the paper's claim (rover or pdg).
+    #[arg(long)]
+    problem: String,
+    /// Also write the phase numbers as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
+struct Task<'a>(&'a RunArgs, ProblemKind);
+
+impl ProblemTask for Task<'_> {
+    type Output = Result<(), (u8, String)>;
+
+    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
+        let a = self.0;
+        let cfg = Config {
+            prefix: a.prefix.clone(),
+            scenarios: a.scenarios,
+            seed: a.seed,
+            cycles: a.cycles,
+            rate: a.rate,
+            solver_deadline: Duration::from_secs_f64(a.solver_deadline_ms / 1e3),
+            spin: a.spin,
+            out: a.out.clone(),
+            phases: a.phases.max(1),
+            plant: Plant { kind: self.1, noise: a.noise },
+        };
+        let records = run(problem, &cfg).map_err(|e| (1, e.to_string()))?;
+        print!("{}", phase_table(&phases(&records), self.1.name()));
+        Ok(())
+    }
+}
+
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
+        Command::Run(a) => (|| {
+            let kind: ProblemKind = a.problem.parse().map_err(|e: toast_planner::UnknownProblem| (2, e.to_string()))?;
+            if a.r_dist.is_some() && kind != ProblemKind::Rover {
+                return Err((2, "--r-dist applies to the rover only".into()));
+            }
+            if !(a.solver_deadline_ms.is_finite() && a.solver_deadline_ms > 0.0) {
+                return Err((2, format!("--solver-deadline-ms {} is not a duration", a.solver_deadline_ms)));
+            }
+            if a.rate.is_some_and(|r| !(r.is_finite() && r > 0.0)) || !(a.noise.is_finite() && a.noise >= 0.0) {
+                return Err((2, "--rate must be positive and --noise non-negative".into()));
+            }
+            kind.run(a.r_dist, Task(&a, kind))
+        })(),
+        Command::Cleanup => toast_shared::ipc::remove_dead_nodes()
+            .map(|n| println!("removed the stale resources of {n} dead process(es)"))
+            .map_err(|e| (1, e.to_string())),
+        Command::Report(a) => (|| {
+            let records = read_records(&a.dir.join("records.jsonl")).map_err(|e| (2, e))?;
+            let summaries = read_summaries(&a.dir).map_err(|e| (2, e))?;
+            print!("{}", stage_table(&summaries));
+            println!();
+            let reports = phases(&records);
+            print!("{}", phase_table(&reports, &a.problem));
+            if let Some(path) = &a.json {
+                let json = serde_json::to_string_pretty(&reports).map_err(|e| (1, e.to_string()))?;
+                std::fs::write(path, json + "\n").map_err(|e| (1, format!("{}: {e}", path.display())))?;
+            }
+            Ok(())
+        })(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err((code, message)) => {
+            eprintln!("toast-simulator: error: {}", message.replace('\n', "; "));
+            ExitCode::from(code)
+        }
+    }
+}

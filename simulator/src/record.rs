@@ -1,0 +1,251 @@
+//! One record per MPC cycle (`records.jsonl`), and the reports built from them.
+
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use toast_shared::latency::Summary;
+
+/// What happened in one cycle.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct CycleRecord {
+    /// Phase of an A/B run (0 otherwise).
+    pub phase: u32,
+    /// Scenario index.
+    pub scenario: u32,
+    /// MPC step within the scenario.
+    pub step: u32,
+    /// Problem sequence number.
+    pub seq: u64,
+    /// Whether a trajectory for this problem arrived before the deadline.
+    pub answered: bool,
+    /// IPOPT status code (`i32::MIN` without a trajectory).
+    pub status: i32,
+    /// Whether IPOPT converged.
+    pub solved: bool,
+    /// IPOPT iterations.
+    pub iterations: u32,
+    /// IPOPT wall time, microseconds.
+    pub ipopt_us: f64,
+    /// What the solver started from: predictor, fallback-late, fallback-invalid, none.
+    pub warm: String,
+    /// The warm start's source (network, cold, shift) or `"none"`.
+    pub warm_source: String,
+    /// The predictor whose warm start was used (empty if none).
+    pub predictor: String,
+    /// Prediction time of that warm start, microseconds.
+    pub predictor_compute_us: f64,
+    /// What moved the plant: `solver`, `last-plan` (the rest of the last good
+    /// trajectory), or `stop` (the safe command).
+    pub applied: String,
+    /// Objective of the trajectory.
+    pub cost: f64,
+    /// Problem sent -> trajectory received, microseconds (0 without one).
+    pub cycle_us: f64,
+    /// Solver send -> simulator receive, microseconds.
+    pub solver_to_simulator_us: f64,
+    /// Distance to the goal after the step.
+    pub distance: f64,
+    /// Whether the goal was reached at this step.
+    pub reached: bool,
+}
+
+/// Reads `records.jsonl`.
+pub fn read_records(path: &Path) -> Result<Vec<CycleRecord>, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    text.lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| serde_json::from_str(l).map_err(|e| format!("{}:{}: {e}", path.display(), i + 1)))
+        .collect()
+}
+
+/// Reads every `*-summary.json` in `dir`, in process order simulator, predictor, solver.
+pub fn read_summaries(dir: &Path) -> Result<Vec<Summary>, String> {
+    let mut out = Vec::new();
+    let entries = std::fs::read_dir(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    for entry in entries.flatten() {
+        let name = entry.file_name().to_string_lossy().into_owned();
+        if name.ends_with("-summary.json") {
+            let text = std::fs::read_to_string(entry.path()).map_err(|e| format!("{name}: {e}"))?;
+            out.push(serde_json::from_str::<Summary>(&text).map_err(|e| format!("{name}: {e}"))?);
+        }
+    }
+    let rank = |p: &str| ["simulator", "predictor", "solver"].iter().position(|q| *q == p).unwrap_or(9);
+    out.sort_by_key(|s| rank(&s.process));
+    Ok(out)
+}
+
+fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q * (sorted.len() - 1) as f64;
+    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
+    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
+}
+
+/// Mean, median and p99 of some values.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Stats {
+    /// Mean.
+    pub mean: f64,
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+}
+
+impl Stats {
+    /// Statistics of `v` (NaN when empty).
+    pub fn of(mut v: Vec<f64>) -> Self {
+        v.sort_by(f64::total_cmp);
+        let mean = if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+        Self { mean, p50: quantile(&v, 0.5), p99: quantile(&v, 0.99) }
+    }
+}
+
+/// The numbers of one phase (one predictor) of a run.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct PhaseReport {
+    /// Phase index.
+    pub phase: u32,
+    /// Predictor names seen in the phase's warm starts.
+    pub predictors: Vec<String>,
+    /// Cycles run.
+    pub cycles: usize,
+    /// Cycles answered by the solver in time.
+    pub answered: usize,
+    /// Cycles whose solve converged.
+    pub solved: usize,
+    /// Cycles the solver solved from its own cold start (late or malformed warm start).
+    pub fallbacks: usize,
+    /// Cycles moved by the last plan or the stop command.
+    pub missed: usize,
+    /// Scenarios that reached the goal.
+    pub reached: usize,
+    /// IPOPT iterations over answered cycles.
+    pub iterations: Stats,
+    /// IPOPT time over answered cycles, ms.
+    pub ipopt_ms: Stats,
+    /// Whole cycle latency over answered cycles, ms.
+    pub cycle_ms: Stats,
+    /// Share of the mean cycle that is neither IPOPT nor prediction (transport, waits,
+    /// copies), in percent.
+    pub overhead_percent: f64,
+}
+
+/// Groups records by phase.
+pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
+    let mut by: BTreeMap<u32, Vec<&CycleRecord>> = BTreeMap::new();
+    for r in records {
+        by.entry(r.phase).or_default().push(r);
+    }
+    by.into_iter()
+        .map(|(phase, rs)| {
+            let answered: Vec<&&CycleRecord> = rs.iter().filter(|r| r.answered).collect();
+            let mut predictors: Vec<String> =
+                rs.iter().filter(|r| !r.predictor.is_empty()).map(|r| r.predictor.clone()).collect();
+            predictors.sort();
+            predictors.dedup();
+            let col = |f: &dyn Fn(&CycleRecord) -> f64| answered.iter().map(|r| f(r)).collect::<Vec<f64>>();
+            let cycle: f64 = answered.iter().map(|r| r.cycle_us).sum();
+            let busy: f64 = answered.iter().map(|r| r.ipopt_us + r.predictor_compute_us).sum();
+            PhaseReport {
+                phase,
+                predictors,
+                cycles: rs.len(),
+                answered: answered.len(),
+                solved: rs.iter().filter(|r| r.solved).count(),
+                fallbacks: rs.iter().filter(|r| r.warm.starts_with("fallback")).count(),
+                missed: rs.iter().filter(|r| r.applied != "solver").count(),
+                reached: rs.iter().filter(|r| r.reached).count(),
+                iterations: Stats::of(col(&|r| r.iterations as f64)),
+                ipopt_ms: Stats::of(col(&|r| r.ipopt_us / 1e3)),
+                cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
+                overhead_percent: if cycle > 0.0 { 100.0 * (cycle - busy).max(0.0) / cycle } else { f64::NAN },
+            }
+        })
+        .collect()
+}
+
+/// The paper's claimed mean IPOPT time reduction against the cold start, percent.
+pub fn paper_claim(problem: &str) -> Option<f64> {
+    match problem {
+        "rover" => Some(63.0),
+        "pdg" => Some(30.0),
+        _ => None,
+    }
+}
+
+/// The phase table: one row per phase, the speedup of mean IPOPT time and iterations
+/// against `baseline` (the phase whose predictor is `cold`, if any).
+pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
+    let cold = reports.iter().find(|r| r.predictors.iter().any(|p| p == "cold"));
+    let mut out = format!(
+        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
+        "phase",
+        "predictor",
+        "cycles",
+        "fall",
+        "miss",
+        "goal",
+        "it mean",
+        "it p50",
+        "it p99",
+        "ms mean",
+        "ms p50",
+        "ms p99",
+        "cyc p50",
+        "cyc p99",
+        "speedup",
+        "ovh %"
+    );
+    for r in reports {
+        let speedup = cold
+            .filter(|c| c.phase != r.phase)
+            .map_or("-".to_string(), |c| format!("{:.0}%", 100.0 * (1.0 - r.ipopt_ms.mean / c.ipopt_ms.mean)));
+        out += &format!(
+            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
+            r.phase,
+            if r.predictors.is_empty() { "(none)".to_string() } else { r.predictors.join("+") },
+            r.cycles,
+            r.fallbacks,
+            r.missed,
+            r.reached,
+            r.iterations.mean,
+            r.iterations.p50,
+            r.iterations.p99,
+            r.ipopt_ms.mean,
+            r.ipopt_ms.p50,
+            r.ipopt_ms.p99,
+            r.cycle_ms.p50,
+            r.cycle_ms.p99,
+            speedup,
+            r.overhead_percent
+        );
+    }
+    if let Some(claim) = paper_claim(problem) {
+        out += &format!(
+            "speedup = 1 - mean IPOPT time / mean of the cold phase; the paper claims {claim:.0}% for {problem} \
+             (against its cold start, on its own hardware)\n"
+        );
+    }
+    out
+}
+
+/// The per-stage table of every process's summary.
+pub fn stage_table(summaries: &[Summary]) -> String {
+    let mut out = format!(
+        "{:<10} {:<31} {:>9} {:>9} {:>9} {:>9} {:>9} {:>7}\n",
+        "process", "stage (us)", "p50", "p90", "p99", "p99.9", "max", "count"
+    );
+    for s in summaries {
+        for st in &s.stages {
+            out += &format!(
+                "{:<10} {:<31} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>7}\n",
+                s.process, st.stage, st.p50_us, st.p90_us, st.p99_us, st.p999_us, st.max_us, st.count
+            );
+        }
+    }
+    out
+}
