@@ -159,7 +159,7 @@ impl<T: ZeroCopySend + Debug + Zeroable + 'static> Receiver<T> {
                 // Wakes on a notification, at the deadline, or on a signal.
                 let woke = self.listener.timed_wait(|_| {}, left);
                 if woke.is_err() {
-                    return Ok(self.try_receive()?);
+                    return self.try_receive();
                 }
             }
         }

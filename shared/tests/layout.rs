@@ -45,8 +45,14 @@ fn trajectory_msg_layout() {
 }
 
 #[test]
-fn maxima_fit_both_problems() {
-    // rover: 19 parameters, 61 x 6 states + 60 x 2 controls, 669 rows; pdg: 7, 21 x 7 + 20 x 3.
-    assert!(MAX_THETA >= 19 && MAX_W >= 61 * 6 + 60 * 2 && MAX_G >= 669);
-    assert!(MAX_W >= 21 * 7 + 20 * 3);
+fn maxima_fit_both_problems_exactly_the_largest() {
+    let rover = toast_planner::Nlp::new(toast_planner::Rover::default()).unwrap();
+    let pdg = toast_planner::Nlp::new(toast_planner::Pdg::default()).unwrap();
+    let most = |f: &dyn Fn(usize) -> usize| f(0).max(f(1));
+    let sizes = [(rover.n_theta(), rover.n_w(), rover.n_g()), (pdg.n_theta(), pdg.n_w(), pdg.n_g())];
+    assert_eq!(most(&|i| sizes[i].0), MAX_THETA);
+    assert_eq!(most(&|i| sizes[i].1), MAX_W);
+    assert_eq!(most(&|i| sizes[i].2), MAX_G);
+    assert_eq!(problem_id::of("rover"), Some(problem_id::ROVER));
+    assert_eq!(problem_id::of("pdg"), Some(problem_id::PDG));
 }

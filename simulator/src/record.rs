@@ -37,8 +37,8 @@ pub struct CycleRecord {
     /// What moved the plant: `solver`, `last-plan` (the rest of the last good
     /// trajectory), or `stop` (the safe command).
     pub applied: String,
-    /// Objective of the trajectory.
-    pub cost: f64,
+    /// Objective of the trajectory (none without one).
+    pub cost: Option<f64>,
     /// Problem sent -> trajectory received, microseconds (0 without one).
     pub cycle_us: f64,
     /// Solver send -> simulator receive, microseconds.

@@ -123,7 +123,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
         }
         for scenario in 0..cfg.scenarios {
             let mut theta = nlp.problem().sample_theta(&mut Sampler::for_sample(cfg.seed, scenario as u64));
-            let mut noise = Sampler::for_sample(cfg.seed ^ 0x5eed_0f_1015e, scenario as u64);
+            let mut noise = Sampler::for_sample(cfg.seed ^ 0x05ee_d0f1_015e, scenario as u64);
             let mut z = theta[..nx].to_vec();
             let mut plan: Option<Plan> = None;
             let mut reached = false;
@@ -161,7 +161,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                     predictor: String::new(),
                     predictor_compute_us: 0.0,
                     applied: "stop".into(),
-                    cost: f64::NAN,
+                    cost: None,
                     cycle_us: 0.0,
                     solver_to_simulator_us: 0.0,
                     distance: 0.0,
@@ -188,7 +188,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                     rec.warm_source = WarmSource::from_code(t.warm_source).map_or("none", |w| w.name()).into();
                     rec.predictor = read_name(&t.predictor).into();
                     rec.predictor_compute_us = t.predictor_compute_ns as f64 / 1e3;
-                    rec.cost = t.cost;
+                    rec.cost = Some(t.cost);
                     rec.cycle_us = since(sent, got) as f64 / 1e3;
                     rec.solver_to_simulator_us = since(t.sent_ns, got) as f64 / 1e3;
                     if rec.solved {
@@ -221,6 +221,8 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 rec.reached = reached;
                 serde_json::to_writer(&mut records_file, &rec).map_err(|e| RunError::Io(e.to_string()))?;
                 records_file.write_all(b"\n").map_err(io(&records_path))?;
+                // Each cycle reaches the file at once: a watcher (or a crash) sees it.
+                records_file.flush().map_err(io(&records_path))?;
                 records.push(rec);
                 step += 1;
                 if let Some(rate) = cfg.rate {

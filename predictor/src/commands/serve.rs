@@ -54,6 +54,9 @@ pub struct Args {
 
 const STAGES: [&str; 3] = ["simulator->predictor transport", "predictor compute", "predictor overhead"];
 
+/// The shift baseline's memory: the last trajectory received (seq, w, lambda, nu).
+type LastTrajectory = (u64, Vec<f64>, Vec<f64>, Vec<f64>);
+
 /// What produces the warm starts.
 enum Source<P: Ocp> {
     Network(Box<Predictor<P>>),
@@ -125,8 +128,7 @@ impl ProblemTask for Serve<'_> {
         }
         eprintln!("toast-predictor: serving {name} for {}", nlp.problem().name());
         let mut stages = Stages::new("predictor", &STAGES);
-        // The shift baseline's memory: the last trajectory received (seq, w, lambda, nu).
-        let mut last: Option<(u64, Vec<f64>, Vec<f64>, Vec<f64>)> = None;
+        let mut last: Option<LastTrajectory> = None;
         let (mut answered, mut refused) = (0u64, 0u64);
         while !ipc::stop_requested(&node) {
             let Some(mut p) = problems.receive_within(Duration::from_millis(100)).map_err(Failure::internal)? else {

@@ -1,0 +1,202 @@
+//! The three real processes over iceoryx2: a clean run, and faults (a killed predictor,
+//! a killed solver) that the loop must survive with every cycle accounted for.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+use toast_simulator::record::{CycleRecord, read_records};
+
+/// The binaries of the other crates, built next to this test by `cargo test --workspace`.
+fn bin(name: &str) -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    let dir = exe.parent().and_then(Path::parent).expect("target/<profile>");
+    let path = dir.join(name);
+    assert!(path.exists(), "{} is not built: run `cargo test --workspace`", path.display());
+    path
+}
+
+/// A child process killed when dropped (a failing test leaves nothing running).
+struct Proc(Child);
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+impl Proc {
+    /// Starts `cmd` with its stderr in `log`.
+    fn start(cmd: &mut Command, log: &Path) -> Self {
+        let log = std::fs::File::create(log).expect("log file");
+        Proc(cmd.stdout(Stdio::null()).stderr(log).spawn().expect("spawn"))
+    }
+
+    /// Waits for `file`, failing with the process's log if it exits first.
+    fn wait_ready(&mut self, file: &Path, log: &Path) {
+        let start = Instant::now();
+        while !file.exists() {
+            if let Ok(Some(status)) = self.0.try_wait() {
+                let log = std::fs::read_to_string(log).unwrap_or_default();
+                panic!("process exited ({status}) before {}: {log}", file.display());
+            }
+            assert!(start.elapsed() < Duration::from_secs(60), "timed out waiting for {}", file.display());
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// SIGTERM and wait: the graceful stop the scripts use.
+    fn terminate(mut self) -> std::process::ExitStatus {
+        let _ = Command::new("kill").args(["-TERM", &self.0.id().to_string()]).status();
+        let status = self.0.wait().expect("wait");
+        std::mem::forget(self);
+        status
+    }
+}
+
+fn wait_for(what: &str, limit: Duration, mut done: impl FnMut() -> bool) {
+    let start = Instant::now();
+    while !done() {
+        assert!(start.elapsed() < limit, "timed out waiting for {what}");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// The records so far (a line being written may be cut: then those before it).
+fn records(dir: &Path) -> Vec<CycleRecord> {
+    let path = dir.join("records.jsonl");
+    let text = std::fs::read_to_string(&path).unwrap_or_default();
+    let complete = text.rfind('\n').map_or("", |end| &text[..=end]);
+    let tmp = dir.join("records.snapshot");
+    std::fs::write(&tmp, complete).unwrap();
+    read_records(&tmp).expect("records parse")
+}
+
+struct Pipeline {
+    dir: tempfile::TempDir,
+    prefix: String,
+}
+
+impl Pipeline {
+    fn new(name: &str) -> Self {
+        Self { dir: tempfile::tempdir().unwrap(), prefix: format!("toast-test-{name}-{}", std::process::id()) }
+    }
+
+    fn path(&self, f: &str) -> PathBuf {
+        self.dir.path().join(f)
+    }
+
+    fn solver(&self, ready: &str, deadline_ms: u32) -> Proc {
+        let log = self.path(&format!("{ready}.log"));
+        let mut p = Proc::start(
+            Command::new(bin("toast-solver")).args(["serve", "--problem", "rover", "--prefix", &self.prefix]).args([
+                "--warm-deadline-ms",
+                &deadline_ms.to_string(),
+                "--ready-file",
+                self.path(ready).to_str().unwrap(),
+            ]),
+            &log,
+        );
+        p.wait_ready(&self.path(ready), &log);
+        p
+    }
+
+    fn predictor(&self, baseline: &str, ready: &str) -> Proc {
+        let log = self.path(&format!("{ready}.log"));
+        let mut p = Proc::start(
+            Command::new(bin("toast-predictor"))
+                .args(["serve", "--baseline", baseline, "--problem", "rover", "--prefix", &self.prefix])
+                .args(["--ready-file", self.path(ready).to_str().unwrap()]),
+            &log,
+        );
+        p.wait_ready(&self.path(ready), &log);
+        p
+    }
+
+    fn simulator(&self, cycles: u32, solver_deadline_ms: u32) -> Proc {
+        let log = self.path("simulator.log");
+        Proc::start(
+            Command::new(env!("CARGO_BIN_EXE_toast-simulator")).args([
+                "run",
+                "--problem",
+                "rover",
+                "--prefix",
+                &self.prefix,
+                "--scenarios",
+                "1",
+                "--cycles",
+                &cycles.to_string(),
+                "--solver-deadline-ms",
+                &solver_deadline_ms.to_string(),
+                "--out",
+                self.dir.path().to_str().unwrap(),
+            ]),
+            &log,
+        )
+    }
+}
+
+#[test]
+fn every_cycle_gets_a_trajectory_from_the_predictors_warm_start() {
+    let pl = Pipeline::new("clean");
+    let solver = pl.solver("solver.ready", 5000);
+    let predictor = pl.predictor("cold", "predictor.ready");
+    let mut sim = pl.simulator(20, 30_000);
+    assert!(sim.0.wait().unwrap().success());
+    let recs = records(pl.dir.path());
+    assert_eq!(recs.len(), 20);
+    for r in &recs {
+        assert!(r.answered && r.solved, "cycle {}: {r:?}", r.seq);
+        assert_eq!((r.warm.as_str(), r.warm_source.as_str(), r.applied.as_str()), ("predictor", "cold", "solver"));
+        assert!(r.cycle_us >= r.ipopt_us && r.ipopt_us > 0.0);
+    }
+    assert!(recs.windows(2).all(|w| w[1].seq == w[0].seq + 1 && w[1].step == w[0].step + 1));
+    assert!(predictor.terminate().success() && solver.terminate().success());
+    for process in ["simulator", "solver"] {
+        assert!(pl.path(&format!("{process}-summary.json")).exists() || process == "solver");
+    }
+}
+
+#[test]
+fn a_killed_predictor_means_fallbacks_and_a_restarted_one_is_picked_up() {
+    let pl = Pipeline::new("predictor");
+    let solver = pl.solver("solver.ready", 200);
+    let mut predictor = pl.predictor("shift", "p1.ready");
+    let mut sim = pl.simulator(45, 30_000);
+    wait_for("5 cycles", Duration::from_secs(120), || records(pl.dir.path()).len() >= 5);
+    predictor.0.kill().unwrap(); // SIGKILL: no goodbye, stale ports left behind
+    let killed_at = records(pl.dir.path()).len();
+    wait_for("5 cycles without predictor", Duration::from_secs(120), || records(pl.dir.path()).len() >= killed_at + 5);
+    let _restarted = pl.predictor("shift", "p2.ready");
+    assert!(sim.0.wait().unwrap().success());
+    let recs = records(pl.dir.path());
+    assert_eq!(recs.len(), 45, "the scenario ran to its end");
+    assert!(recs.iter().all(|r| r.answered && r.applied == "solver"), "the solver answered every cycle");
+    let late: Vec<u64> = recs.iter().filter(|r| r.warm == "fallback-late").map(|r| r.seq).collect();
+    assert!(late.len() >= 4, "cycles without a predictor fell back to the cold start: {late:?}");
+    assert!(recs[..killed_at - 1].iter().all(|r| r.warm == "predictor"), "before the kill, warm starts were used");
+    let tail = &recs[recs.len() - 5..];
+    assert!(tail.iter().all(|r| r.warm == "predictor"), "the restarted predictor is used: {tail:?}");
+    drop(solver);
+}
+
+#[test]
+fn a_killed_solver_means_missed_cycles_a_safe_fallback_and_recovery() {
+    let pl = Pipeline::new("solver");
+    let mut solver = pl.solver("s1.ready", 2000);
+    let _predictor = pl.predictor("shift", "predictor.ready");
+    let mut sim = pl.simulator(30, 400);
+    wait_for("5 cycles", Duration::from_secs(120), || records(pl.dir.path()).len() >= 5);
+    solver.0.kill().unwrap();
+    let killed_at = records(pl.dir.path()).len();
+    wait_for("3 missed cycles", Duration::from_secs(60), || records(pl.dir.path()).len() >= killed_at + 3);
+    let _restarted = pl.solver("s2.ready", 2000);
+    assert!(sim.0.wait().unwrap().success());
+    let recs = records(pl.dir.path());
+    assert_eq!(recs.len(), 30);
+    let missed: Vec<&CycleRecord> = recs.iter().filter(|r| !r.answered).collect();
+    assert!(missed.len() >= 3, "cycles after the kill have no trajectory");
+    assert!(missed.iter().all(|r| r.applied == "last-plan" || r.applied == "stop"), "{missed:?}");
+    assert_eq!(missed[0].applied, "last-plan", "the rest of the last trajectory is followed first");
+    assert!(recs[recs.len() - 3..].iter().all(|r| r.answered), "the restarted solver answers");
+}
