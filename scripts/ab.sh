@@ -78,4 +78,4 @@ stop "$SOLVER"
 # The predictor's summary of the last phase stands for the predictor row of the stage table.
 cp "$OUT/predictor-$((N - 1))/predictor-summary.json" "$OUT/predictor-summary.json"
 echo
-"$BIN/toast-simulator" report --dir "$OUT" --problem "$PROBLEM" --json "$OUT/phases.json"
+"$BIN/toast-simulator" report --dir "$OUT" --problem "$PROBLEM" --json "$OUT/phases.json" --plot "$OUT/latency.png"

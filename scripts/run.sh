@@ -53,6 +53,6 @@ PIDS+=("$SIM")
 wait "$SIM"
 stop "$PRED" "$SOLVER"
 echo
-"$BIN/toast-simulator" report --dir "$OUT" --problem "$PROBLEM" --json "$OUT/phases.json"
+"$BIN/toast-simulator" report --dir "$OUT" --problem "$PROBLEM" --json "$OUT/phases.json" --plot "$OUT/latency.png"
 echo
 echo "records: $OUT/records.jsonl; histograms: $OUT/*.hgrm; summaries: $OUT/*-summary.json"

@@ -82,7 +82,7 @@ impl Stages {
             .iter()
             .map(|(name, h)| {
                 let q = |p: f64| if h.is_empty() { 0.0 } else { us(h.value_at_quantile(p)) };
-                let curve = [0.0, 0.25, 0.5, 0.75, 0.9, 0.95, 0.99, 0.995, 0.999, 0.9999, 1.0]
+                let curve = [0.0, 0.1, 0.25, 0.5, 0.75, 0.9, 0.95, 0.99, 0.995, 0.999, 0.9995, 0.9999, 1.0]
                     .iter()
                     .map(|&p| (p * 100.0, q(p)))
                     .collect();

@@ -1,15 +1,16 @@
 //! The three payloads. Fixed size (sized by the `MAX_*` constants), `#[repr(C)]`, plain
 //! numbers only: every process maps the same bytes, and garbage in them is caught by the
-//! `check` of each message, never by a crash. Lengths travel in the message; entries
+//! `check` of each message, never by a crash. `Pod` (checked by its derive: no padding,
+//! every bit pattern valid) makes any bytes a value, so garbage cannot be undefined. Lengths travel in the message; entries
 //! past them are zero.
 
 use crate::{MAX_G, MAX_THETA, MAX_W, NAME_LEN};
-use bytemuck::Zeroable;
+use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
 /// One MPC cycle's problem: the parameters `theta` (current state, goal, obstacles).
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
 #[type_name("toast::ProblemMsg")]
 pub struct ProblemMsg {
     /// Cycle number, increasing from 1 within a run.
@@ -58,7 +59,7 @@ impl WarmSource {
 
 /// A predictor's primal-dual guess for one problem.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
 #[type_name("toast::WarmStartMsg")]
 pub struct WarmStartMsg {
     /// The `seq` of the problem answered.
@@ -125,7 +126,7 @@ impl WarmUsed {
 
 /// The solver's answer to one problem.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
 #[type_name("toast::TrajectoryMsg")]
 pub struct TrajectoryMsg {
     /// The `seq` of the problem answered.

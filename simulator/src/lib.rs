@@ -9,8 +9,10 @@
 //! - [`plant`]: what is problem-specific: goal test, safe fallback command, noise.
 //! - [`run`]: the loop (deadlines, fallbacks, pacing, phases for A/B runs).
 //! - [`record`]: the per-cycle record and the reports built from records and summaries.
+//! - [`plot`]: the latency figure (PNG).
 #![forbid(unsafe_code)]
 
 pub mod plant;
+pub mod plot;
 pub mod record;
 pub mod run;

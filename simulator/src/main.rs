@@ -91,6 +91,9 @@ struct ReportArgs {
     /// Also write the phase numbers as JSON here.
     #[arg(long)]
     json: Option<PathBuf>,
+    /// Also draw every stage's latency by percentile into this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
 }
 
 struct Task<'a>(&'a RunArgs, ProblemKind);
@@ -143,6 +146,14 @@ fn main() -> ExitCode {
             println!();
             let reports = phases(&records);
             print!("{}", phase_table(&reports, &a.problem));
+            if let Some(path) = &a.plot {
+                let title = format!("toast-rt pipeline latency by stage, {}", a.problem);
+                // The tables above are the result; a missing font only costs the figure.
+                match toast_simulator::plot::latency_figure(&summaries, &title, path) {
+                    Ok(()) => println!("latency figure: {}", path.display()),
+                    Err(e) => eprintln!("toast-simulator: figure not drawn: {e}"),
+                }
+            }
             if let Some(path) = &a.json {
                 let json = serde_json::to_string_pretty(&reports).map_err(|e| (1, e.to_string()))?;
                 std::fs::write(path, json + "\n").map_err(|e| (1, format!("{}: {e}", path.display())))?;

@@ -200,3 +200,58 @@ fn a_killed_solver_means_missed_cycles_a_safe_fallback_and_recovery() {
     assert_eq!(missed[0].applied, "last-plan", "the rest of the last trajectory is followed first");
     assert!(recs[recs.len() - 3..].iter().all(|r| r.answered), "the restarted solver answers");
 }
+
+#[test]
+fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
+    use toast_shared::ipc::{Receiver, Sender, node};
+    use toast_shared::{ProblemMsg, Services, WarmStartMsg};
+    let pl = Pipeline::new("garbage");
+    let solver = pl.solver("solver.ready", 2000);
+    // A rogue predictor in this process: answers every problem, each time with another
+    // kind of garbage (random bytes, NaN, wrong lengths, wrong theta echo).
+    let services = Services::new(&pl.prefix).unwrap();
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let rogue = {
+        let stop = stop.clone();
+        std::thread::spawn(move || {
+            let (node, _) = node("rogue-predictor").unwrap();
+            let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, false).unwrap();
+            let out = Sender::<WarmStartMsg>::open(&node, &services.warm_start).unwrap();
+            let mut k = 0u64;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                let Some(p) = problems.receive_within(Duration::from_millis(50)).unwrap() else { continue };
+                k += 1;
+                out.send(|m| {
+                    let bytes: &mut [u8] = bytemuck::bytes_of_mut(m);
+                    let mut x = k.wrapping_mul(0x9e37_79b9_7f4a_7c15);
+                    for b in bytes.iter_mut() {
+                        x ^= x << 13;
+                        x ^= x >> 7;
+                        x ^= x << 17;
+                        *b = x as u8;
+                    }
+                    if k % 2 == 0 {
+                        // Plausible header, poisoned body.
+                        (m.seq, m.problem, m.n_theta, m.n_w, m.n_g, m.source) =
+                            (p.seq, p.problem, p.n_theta, 486, 669, 3);
+                        m.theta = p.theta;
+                        m.w.fill(0.0);
+                        m.nu.fill(0.0);
+                        m.lambda.fill(0.0);
+                        m.lambda[(k as usize * 37) % 669] = f64::NAN;
+                    }
+                })
+                .unwrap();
+            }
+        })
+    };
+    let mut sim = pl.simulator(12, 30_000);
+    assert!(sim.0.wait().unwrap().success());
+    stop.store(true, std::sync::atomic::Ordering::Relaxed);
+    rogue.join().unwrap();
+    let recs = records(pl.dir.path());
+    assert_eq!(recs.len(), 12);
+    assert!(recs.iter().all(|r| r.answered && r.solved && r.warm.starts_with("fallback")), "{recs:?}");
+    assert!(recs.iter().any(|r| r.warm == "fallback-invalid"), "poisoned warm starts are named as such");
+    assert!(solver.terminate().success(), "the solver survived the garbage");
+}
