@@ -124,8 +124,11 @@ impl Stages {
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
         for (name, h) in &self.stages {
-            let mut f =
-                std::io::BufWriter::new(std::fs::File::create(dir.join(format!("{}-{name}.hgrm", self.process)))?);
+            let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join(format!(
+                "{}-{}.hgrm",
+                self.process,
+                slug(name)
+            )))?);
             write_percentile_distribution(h, &mut f)?;
             f.flush()?;
         }
