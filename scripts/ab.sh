@@ -13,18 +13,11 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
-PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50
 PREDICTORS=()
 while (($#)); do
+  common_option "$@"
+  if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    --problem) PROBLEM=$2; shift 2 ;;
-    --scenarios) SCENARIOS=$2; shift 2 ;;
-    --cycles) CYCLES=$2; shift 2 ;;
-    --seed) SEED=$2; shift 2 ;;
-    --out) OUT=$2; shift 2 ;;
-    --cores) CORES=$2; shift 2 ;;
-    --spin) SPIN=--spin; shift ;;
-    --warm-deadline-ms) DEADLINE=$2; shift 2 ;;
     -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
     *) PREDICTORS+=("$1"); shift ;;
@@ -48,18 +41,11 @@ PREFIX="toast-ab-$$"
 N=${#PREDICTORS[@]}
 echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= $CYCLES cycles each, cores $CORES ($(nproc) online), outputs in $OUT"
 
-start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" \
-  --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN
-SOLVER=$LAST_PID
-wait_for_file "$OUT/solver.ready" "$SOLVER"
+start_solver
 
 for k in $(seq 0 $((N - 1))); do
   p=${PREDICTORS[$k]}
-  # shellcheck disable=SC2046
-  start "$OUT/predictor-$k.log" "$BIN/toast-predictor" serve $(predictor_args "$p") --problem "$PROBLEM" \
-    --prefix "$PREFIX" --out "$OUT/predictor-$k" --ready-file "$OUT/predictor-$k.ready" $SPIN
-  PRED=$LAST_PID
-  wait_for_file "$OUT/predictor-$k.ready" "$PRED"
+  start_predictor "$p" "$OUT/predictor-$k" "$OUT/predictor-$k.log"
   if ((k == 0)); then
     taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
       --scenarios "$SCENARIOS" --cycles "$CYCLES" --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \

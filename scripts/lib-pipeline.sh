@@ -66,10 +66,40 @@ trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
 
-# The predictor arguments for a model stem or a baseline name.
-predictor_args() {
+# Options both scripts take, with their defaults. common_option parses one (from "$@")
+# and sets TAKEN to the number of words it used (0: not a common option).
+PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50
+common_option() {
+  TAKEN=2
   case "$1" in
-    cold | shift) echo "--baseline $1" ;;
-    *) echo "--model $1" ;;
+    --problem) PROBLEM=$2 ;;
+    --scenarios) SCENARIOS=$2 ;;
+    --cycles) CYCLES=$2 ;;
+    --seed) SEED=$2 ;;
+    --out) OUT=$2 ;;
+    --cores) CORES=$2 ;;
+    --warm-deadline-ms) DEADLINE=$2 ;;
+    --spin) SPIN=--spin; TAKEN=1 ;;
+    *) TAKEN=0 ;;
   esac
+}
+
+# Starts the solver for $PROBLEM under $PREFIX, logging to OUT/solver.log, and waits
+# until its ports are open; sets SOLVER to its pid.
+start_solver() {
+  start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" \
+    --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN
+  SOLVER=$LAST_PID
+  wait_for_file "$OUT/solver.ready" "$SOLVER"
+}
+
+# Starts a predictor (a baseline name or a model stem) writing its histograms to $2 and
+# its log to $3, and waits until it is ready; sets PRED to its pid: start_predictor P DIR LOG
+start_predictor() {
+  local which=(--model "$1")
+  [[ $1 == cold || $1 == shift ]] && which=(--baseline "$1")
+  start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" \
+    --out "$2" --ready-file "${3%.log}.ready" $SPIN
+  PRED=$LAST_PID
+  wait_for_file "${3%.log}.ready" "$PRED"
 }

@@ -12,19 +12,13 @@
 set -euo pipefail
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
-PROBLEM=rover PREDICTOR=shift SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50
+PREDICTOR=shift
 EXTRA=()
 while (($#)); do
+  common_option "$@"
+  if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    --problem) PROBLEM=$2; shift 2 ;;
     --predictor) PREDICTOR=$2; shift 2 ;;
-    --scenarios) SCENARIOS=$2; shift 2 ;;
-    --cycles) CYCLES=$2; shift 2 ;;
-    --seed) SEED=$2; shift 2 ;;
-    --out) OUT=$2; shift 2 ;;
-    --cores) CORES=$2; shift 2 ;;
-    --spin) SPIN=--spin; shift ;;
-    --warm-deadline-ms) DEADLINE=$2; shift 2 ;;
     --) shift; EXTRA=("$@"); break ;;
     -h | --help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) echo "unknown argument $1 (see --help)" >&2; exit 2 ;;
@@ -36,15 +30,8 @@ mkdir -p "$OUT"
 PREFIX="toast-run-$$"
 echo "toast-rt pipeline: $PROBLEM, predictor $PREDICTOR, $SCENARIOS scenarios x <= $CYCLES cycles, cores $CORES ($(nproc) online), outputs in $OUT"
 
-start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" \
-  --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN
-SOLVER=$LAST_PID
-# shellcheck disable=SC2046
-start "$OUT/predictor.log" "$BIN/toast-predictor" serve $(predictor_args "$PREDICTOR") --problem "$PROBLEM" \
-  --prefix "$PREFIX" --out "$OUT" --ready-file "$OUT/predictor.ready" $SPIN
-PRED=$LAST_PID
-wait_for_file "$OUT/solver.ready" "$SOLVER"
-wait_for_file "$OUT/predictor.ready" "$PRED"
+start_solver
+start_predictor "$PREDICTOR" "$OUT" "$OUT/predictor.log"
 
 taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --scenarios "$SCENARIOS" \
   --cycles "$CYCLES" --seed "$SEED" --out "$OUT" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &

@@ -20,6 +20,9 @@ use std::time::{Duration, Instant};
 /// The iceoryx2 service flavour of every hop (inter-process, shared memory).
 pub type Ipc = ipc::Service;
 
+/// A received payload, read in place in shared memory until dropped.
+pub type Received<T> = Sample<Ipc, T, ()>;
+
 /// Publishers a service admits: one live writer plus restarts not yet cleaned up.
 const MAX_PUBLISHERS: usize = 4;
 /// Subscribers a service admits (problem: predictor, solver, monitors).
@@ -40,14 +43,24 @@ fn err<E: Debug>(what: &'static str) -> impl FnOnce(E) -> IpcError {
 }
 
 /// Creates this process's node after removing the stale resources of dead nodes
-/// (processes that crashed or were killed); returns the node and how many were cleaned.
-pub fn node(name: &str) -> Result<(Node<Ipc>, usize), IpcError> {
+/// (processes that crashed or were killed), saying on stderr how many there were.
+pub fn node(name: &str) -> Result<Node<Ipc>, IpcError> {
     // iceoryx2 warns that it runs on its default configuration; that is intended.
     set_log_level(LogLevel::Error);
     let cleaned = remove_dead_nodes()?;
-    let name: NodeName = name.try_into().map_err(err("node name"))?;
-    let node = NodeBuilder::new().name(&name).create::<Ipc>().map_err(err("creating node"))?;
-    Ok((node, cleaned))
+    if cleaned > 0 {
+        eprintln!("{name}: removed the stale resources of {cleaned} dead process(es)");
+    }
+    let node_name: NodeName = name.try_into().map_err(err("node name"))?;
+    NodeBuilder::new().name(&node_name).create::<Ipc>().map_err(err("creating node"))
+}
+
+/// Creates `file` (if given) once a process's ports are open, for launch scripts.
+pub fn announce_ready(file: Option<&std::path::Path>) -> Result<(), String> {
+    match file {
+        Some(f) => std::fs::write(f, "ready\n").map_err(|e| format!("{}: {e}", f.display())),
+        None => Ok(()),
+    }
 }
 
 /// Removes the shared-memory resources of nodes whose process died; returns how many.
@@ -163,6 +176,16 @@ impl<T: ZeroCopySend + Debug + Zeroable + 'static> Receiver<T> {
                 }
             }
         }
+    }
+
+    /// Like [`receive_within`](Self::receive_within), but if several samples are
+    /// waiting, the newest: a reader that fell behind answers only the latest cycle.
+    pub fn receive_newest_within(&self, timeout: Duration) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
+        let Some(mut sample) = self.receive_within(timeout)? else { return Ok(None) };
+        while let Some(newer) = self.try_receive()? {
+            sample = newer;
+        }
+        Ok(Some(sample))
     }
 
     /// Drops every buffered sample and pending notification (stale messages of a

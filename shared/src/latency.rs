@@ -69,11 +69,6 @@ impl Stages {
         }
     }
 
-    /// The histogram of `stage`.
-    pub fn get(&self, stage: &str) -> Option<&Histogram<u64>> {
-        self.stages.iter().find(|(s, _)| s == stage).map(|(_, h)| h)
-    }
-
     /// Percentiles of every stage.
     pub fn summary(&self) -> Summary {
         let us = |v: u64| v as f64 / 1e3;
@@ -118,6 +113,15 @@ impl Stages {
             );
         }
         out
+    }
+
+    /// What a process does at exit: the table on stderr, then the files into `dir` if given.
+    pub fn finish(&self, dir: Option<&Path>) -> Result<(), String> {
+        eprint!("{}", self.table());
+        match dir {
+            Some(d) => self.write(d).map_err(|e| format!("{}: {e}", d.display())),
+            None => Ok(()),
+        }
     }
 
     /// Writes `<process>-<stage>.hgrm` for each stage and `<process>-summary.json` into `dir`.

@@ -241,6 +241,14 @@ pub struct Dims {
     pub n_g: usize,
 }
 
+impl Dims {
+    /// The dimensions of problem `name` (`"rover"`, `"pdg"`); `None` for a problem
+    /// without a wire code.
+    pub fn new(name: &str, n_theta: usize, n_w: usize, n_g: usize) -> Option<Self> {
+        Some(Self { problem: crate::problem_id::of(name)?, n_theta, n_w, n_g })
+    }
+}
+
 impl ProblemMsg {
     /// Checks lengths and values against `dims`.
     pub fn check(&self, dims: &Dims) -> Result<(), Malformed> {

@@ -82,7 +82,7 @@ fn names_round_trip_and_garbage_reads_safely() {
 fn a_message_written_in_place_arrives_whole() {
     let prefix = format!("toast-test-{}", std::process::id());
     let services = Services::new(&prefix).unwrap();
-    let (node, _) = node("shared-test").unwrap();
+    let node = node("shared-test").unwrap();
     let rx = Receiver::<WarmStartMsg>::open(&node, &services.warm_start, false).unwrap();
     let tx = Sender::<WarmStartMsg>::open(&node, &services.warm_start).unwrap();
     assert!(rx.receive_within(Duration::from_millis(20)).unwrap().is_none(), "nothing sent yet");

@@ -17,7 +17,7 @@ use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
 use toast_shared::msg::Dims;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmSource, WarmUsed, problem_id, read_name};
+use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmSource, WarmUsed, read_name};
 
 /// Settings of a run.
 #[derive(Debug, Clone)]
@@ -71,11 +71,11 @@ pub const NO_STATUS: i32 = i32::MIN;
 
 const STAGES: [&str; 2] = ["solver->simulator transport", "cycle"];
 
-/// The plan being followed: the last good trajectory and how many of its controls were
-/// applied.
+/// The plan being followed: the last good trajectory (its buffer allocated once) and how
+/// many of its controls were applied (`None`: no plan yet in this scenario).
 struct Plan {
     w: Vec<f64>,
-    used: usize,
+    used: Option<usize>,
 }
 
 /// Runs the configured phases; returns the records (also written to `records.jsonl`).
@@ -84,19 +84,12 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     let mut nlp = Nlp::new(problem).map_err(|e| RunError::Problem(e.to_string()))?;
     let layout = nlp.layout();
     let (nx, nu) = (layout.nx, layout.nu);
-    let dims = Dims {
-        problem: problem_id::of(nlp.problem().name()).ok_or_else(|| RunError::Problem("no wire code".into()))?,
-        n_theta: nlp.n_theta(),
-        n_w: nlp.n_w(),
-        n_g: nlp.n_g(),
-    };
+    let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
+        .ok_or_else(|| RunError::Problem("no wire code".into()))?;
     std::fs::create_dir_all(&cfg.out).map_err(io(&cfg.out))?;
     let records_path = cfg.out.join("records.jsonl");
     let mut records_file = std::io::BufWriter::new(std::fs::File::create(&records_path).map_err(io(&records_path))?);
-    let (node, cleaned) = ipc::node("toast-simulator")?;
-    if cleaned > 0 {
-        eprintln!("toast-simulator: removed the stale resources of {cleaned} dead process(es)");
-    }
+    let node = ipc::node("toast-simulator")?;
     let problems = Sender::<ProblemMsg>::open(&node, &services.problem)?;
     let trajectories = Receiver::<TrajectoryMsg>::open(&node, &services.trajectory, cfg.spin)?;
     let mut stages = Stages::new("simulator", &STAGES);
@@ -107,6 +100,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     let mut seq = 0u64;
     let mut next = vec![0.0; nx];
     let mut u = vec![0.0; nu];
+    let mut plan = Plan { w: vec![0.0; dims.n_w], used: None };
     'phases: for phase in 0..cfg.phases {
         if phase > 0 {
             let done = cfg.out.join(format!("phase-{}.done", phase - 1));
@@ -125,7 +119,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
             let mut theta = nlp.problem().sample_theta(&mut Sampler::for_sample(cfg.seed, scenario as u64));
             let mut noise = Sampler::for_sample(cfg.seed ^ 0x05ee_d0f1_015e, scenario as u64);
             let mut z = theta[..nx].to_vec();
-            let mut plan: Option<Plan> = None;
+            plan.used = None;
             let mut reached = false;
             let mut step = 0u32;
             while step < cfg.cycles && !reached {
@@ -192,7 +186,8 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                     rec.cycle_us = since(sent, got) as f64 / 1e3;
                     rec.solver_to_simulator_us = since(t.sent_ns, got) as f64 / 1e3;
                     if rec.solved {
-                        plan = Some(Plan { w: t.w[..dims.n_w].to_vec(), used: 0 });
+                        plan.w.copy_from_slice(&t.w[..dims.n_w]);
+                        plan.used = Some(0);
                     }
                     break;
                 }
@@ -201,11 +196,11 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 }
                 // The control to apply: the next one of the current plan (a fresh plan's
                 // first), else the safe command.
-                match &mut plan {
-                    Some(p) if p.used < layout.intervals() => {
-                        u.copy_from_slice(&p.w[layout.controls(p.used)]);
+                match plan.used {
+                    Some(k) if k < layout.intervals() => {
+                        u.copy_from_slice(&plan.w[layout.controls(k)]);
                         rec.applied = if rec.solved { "solver" } else { "last-plan" }.into();
-                        p.used += 1;
+                        plan.used = Some(k + 1);
                     }
                     _ => {
                         cfg.plant.safe_control(&z, dt, &u_lo, &u_hi, &mut u);
@@ -237,7 +232,6 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     records_file.flush().map_err(io(&records_path))?;
     let last = cfg.out.join(format!("phase-{}.done", cfg.phases.saturating_sub(1)));
     std::fs::write(&last, "done\n").map_err(io(&last))?;
-    eprint!("{}", stages.table());
-    stages.write(&cfg.out).map_err(io(&cfg.out))?;
+    stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;
     Ok(records)
 }

@@ -152,9 +152,7 @@ fn every_cycle_gets_a_trajectory_from_the_predictors_warm_start() {
     }
     assert!(recs.windows(2).all(|w| w[1].seq == w[0].seq + 1 && w[1].step == w[0].step + 1));
     assert!(predictor.terminate().success() && solver.terminate().success());
-    for process in ["simulator", "solver"] {
-        assert!(pl.path(&format!("{process}-summary.json")).exists() || process == "solver");
-    }
+    assert!(pl.path("simulator-summary.json").exists() && pl.path("simulator-cycle.hgrm").exists());
 }
 
 #[test]
@@ -214,7 +212,7 @@ fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
     let rogue = {
         let stop = stop.clone();
         std::thread::spawn(move || {
-            let (node, _) = node("rogue-predictor").unwrap();
+            let node = node("rogue-predictor").unwrap();
             let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, false).unwrap();
             let out = Sender::<WarmStartMsg>::open(&node, &services.warm_start).unwrap();
             let mut k = 0u64;

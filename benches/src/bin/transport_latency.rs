@@ -145,7 +145,7 @@ fn names(prefix: &str, bare: bool) -> (String, String) {
 }
 
 fn pong<T: Seq>(prefix: &str, bare: bool, spin: bool, ready: &str) {
-    let (node, _) = toast_shared::ipc::node("transport-pong").expect("node");
+    let node = toast_shared::ipc::node("transport-pong").expect("node");
     let (ping, pong) = names(prefix, bare);
     let end = open::<T>(&node, bare, &pong, &ping, spin);
     std::fs::write(ready, "ready").expect("ready file");
@@ -165,7 +165,7 @@ fn ping<T: Seq>(exe: &str, kind: &str, bare: bool, spin: bool, samples: u64) -> 
         .arg(&ready)
         .spawn()
         .expect("spawn pong");
-    let (node, _) = toast_shared::ipc::node("transport-ping").expect("node");
+    let node = toast_shared::ipc::node("transport-ping").expect("node");
     let (ping, pong) = names(&prefix, bare);
     let end = open::<T>(&node, bare, &ping, &pong, spin);
     while !ready.exists() {

@@ -7,10 +7,10 @@ use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
 use toast_predictor::infer::Predictor;
 use toast_predictor::model_file::{ModelFile, model_paths};
 use toast_shared::clock::{now_ns, since};
-use toast_shared::ipc::{self, Receiver, Sender};
+use toast_shared::ipc::{self, Received, Receiver, Sender};
 use toast_shared::latency::Stages;
 use toast_shared::msg::Dims;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmSource, WarmStartMsg, problem_id, write_name};
+use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmSource, WarmStartMsg, write_name};
 
 /// Answer each ProblemMsg with a WarmStartMsg: a trained model's prediction (network +
 /// rollout) or a baseline.
@@ -53,9 +53,6 @@ pub struct Args {
 }
 
 const STAGES: [&str; 3] = ["simulator->predictor transport", "predictor compute", "predictor overhead"];
-
-/// The shift baseline's memory: the last trajectory received (seq, w, lambda, nu).
-type LastTrajectory = (u64, Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// What produces the warm starts.
 enum Source<P: Ocp> {
@@ -105,16 +102,9 @@ impl ProblemTask for Serve<'_> {
             _ => (Source::Cold, "cold".to_string()),
         };
         let name = args.name.clone().unwrap_or(default_name);
-        let dims = Dims {
-            problem: problem_id::of(nlp.problem().name()).ok_or_else(|| Failure::internal("no wire code"))?,
-            n_theta: nlp.n_theta(),
-            n_w: nlp.n_w(),
-            n_g: nlp.n_g(),
-        };
-        let (node, cleaned) = ipc::node("toast-predictor").map_err(Failure::internal)?;
-        if cleaned > 0 {
-            eprintln!("toast-predictor: removed the stale resources of {cleaned} dead process(es)");
-        }
+        let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
+            .ok_or_else(|| Failure::internal("no wire code"))?;
+        let node = ipc::node("toast-predictor").map_err(Failure::internal)?;
         let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let trajectories = match source {
             Source::Shift => {
@@ -123,20 +113,16 @@ impl ProblemTask for Serve<'_> {
             _ => None,
         };
         let out = Sender::<WarmStartMsg>::open(&node, &services.warm_start).map_err(Failure::internal)?;
-        if let Some(f) = &args.ready_file {
-            std::fs::write(f, "ready\n").map_err(|e| Failure::internal(format!("{}: {e}", f.display())))?;
-        }
+        ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
         eprintln!("toast-predictor: serving {name} for {}", nlp.problem().name());
         let mut stages = Stages::new("predictor", &STAGES);
-        let mut last: Option<LastTrajectory> = None;
+        // The shift baseline's memory: the newest valid trajectory, kept in shared memory.
+        let mut last: Option<Received<TrajectoryMsg>> = None;
         let (mut answered, mut refused) = (0u64, 0u64);
         while !ipc::stop_requested(&node) {
-            let Some(mut p) = problems.receive_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
+            let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
             };
-            while let Some(newer) = problems.try_receive().map_err(Failure::internal)? {
-                p = newer;
-            }
             let received = now_ns();
             stages.record(STAGES[0], since(p.sent_ns, received));
             if let Err(e) = p.check(&dims) {
@@ -147,8 +133,7 @@ impl ProblemTask for Serve<'_> {
             if let Some(rx) = &trajectories {
                 while let Some(t) = rx.try_receive().map_err(Failure::internal)? {
                     if t.check(&dims).is_ok() {
-                        let (w, l, n) = (&t.w[..dims.n_w], &t.lambda[..dims.n_g], &t.nu[..dims.n_w]);
-                        last = Some((t.seq, w.to_vec(), l.to_vec(), n.to_vec()));
+                        last = Some(t);
                     }
                 }
             }
@@ -172,9 +157,9 @@ impl ProblemTask for Serve<'_> {
                         nu.copy_from_slice(&pred.nu);
                         WarmSource::Network
                     }),
-                    Source::Shift if p.mpc_step > 0 && last.as_ref().is_some_and(|l| l.0 + 1 == p.seq) => {
-                        let (_, lw, ll, ln) = last.as_ref().expect("checked");
-                        nlp.shift(lw, ll, ln, w, lambda, nu);
+                    Source::Shift if p.mpc_step > 0 && last.as_ref().is_some_and(|t| t.seq + 1 == p.seq) => {
+                        let t = last.as_ref().expect("checked");
+                        nlp.shift(&t.w[..dims.n_w], &t.lambda[..dims.n_g], &t.nu[..dims.n_w], w, lambda, nu);
                         Ok(WarmSource::Shift)
                     }
                     Source::Shift | Source::Cold => nlp.set_theta(theta).map(|()| {
@@ -199,10 +184,6 @@ impl ProblemTask for Serve<'_> {
             stages.record(STAGES[2], since(received, now_ns()).saturating_sub(compute));
         }
         eprintln!("toast-predictor: answered {answered} problems, refused {refused}");
-        eprint!("{}", stages.table());
-        if let Some(dir) = &args.out {
-            stages.write(dir).map_err(|e| Failure::internal(format!("{}: {e}", dir.display())))?;
-        }
-        Ok(())
+        stages.finish(args.out.as_deref()).map_err(Failure::internal)
     }
 }

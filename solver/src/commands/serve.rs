@@ -3,12 +3,12 @@
 use super::{Failure, IpoptArgs, Outcome, parse_problem};
 use std::path::PathBuf;
 use std::time::Duration;
-use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
+use toast_planner::{Ocp, ProblemKind, ProblemTask};
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
 use toast_shared::msg::Dims;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg, WarmUsed, problem_id, write_name};
+use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg, WarmUsed, write_name};
 use toast_solver::{SolveStatus, Solver, WarmStart};
 
 /// Answer each ProblemMsg with a TrajectoryMsg, solved from the predictor's warm start.
@@ -75,37 +75,24 @@ impl ProblemTask for Serve<'_> {
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
-        let mut solver = Solver::new(problem.clone(), args.ipopt.options()).map_err(Failure::input)?;
-        let nlp = Nlp::new(problem).map_err(Failure::internal)?;
-        let dims = Dims {
-            problem: problem_id::of(nlp.problem().name()).ok_or_else(|| Failure::internal("no wire code"))?,
-            n_theta: nlp.n_theta(),
-            n_w: nlp.n_w(),
-            n_g: nlp.n_g(),
-        };
-        let (node, cleaned) = ipc::node("toast-solver").map_err(Failure::internal)?;
-        if cleaned > 0 {
-            eprintln!("toast-solver: removed the stale resources of {cleaned} dead process(es)");
-        }
+        let mut solver = Solver::new(problem, args.ipopt.options()).map_err(Failure::input)?;
+        let nlp = solver.nlp();
+        let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
+            .ok_or_else(|| Failure::internal("no wire code"))?;
+        let node = ipc::node("toast-solver").map_err(Failure::internal)?;
         let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let warms =
             Receiver::<WarmStartMsg>::open(&node, &services.warm_start, args.spin).map_err(Failure::internal)?;
         let out = Sender::<TrajectoryMsg>::open(&node, &services.trajectory).map_err(Failure::internal)?;
-        if let Some(f) = &args.ready_file {
-            std::fs::write(f, "ready\n").map_err(|e| Failure::internal(format!("{}: {e}", f.display())))?;
-        }
+        ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
         let mut stages = Stages::new("solver", &STAGES);
         let deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
         let (mut answered, mut refused, mut fallbacks) = (0u64, 0u64, 0u64);
         let mut theta = vec![0.0; dims.n_theta];
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
-            let Some(mut p) = problems.receive_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
+            let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
             };
-            // Behind? Answer only the newest problem.
-            while let Some(newer) = problems.try_receive().map_err(Failure::internal)? {
-                p = newer;
-            }
             let received = now_ns();
             stages.record(STAGES[0], since(p.sent_ns, received));
             if let Err(e) = p.check(&dims) {
@@ -199,10 +186,6 @@ impl ProblemTask for Serve<'_> {
         eprintln!(
             "toast-solver: answered {answered} problems ({fallbacks} from its own cold start), refused {refused}"
         );
-        eprint!("{}", stages.table());
-        if let Some(dir) = &args.out {
-            stages.write(dir).map_err(|e| Failure::internal(format!("{}: {e}", dir.display())))?;
-        }
-        Ok(())
+        stages.finish(args.out.as_deref()).map_err(Failure::internal)
     }
 }
