@@ -23,6 +23,7 @@
 
 pub mod dataset;
 pub mod files;
+pub mod frame;
 mod lagrangian;
 mod layout;
 mod metrics;

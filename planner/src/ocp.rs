@@ -1,5 +1,6 @@
 //! The parametric optimal control problem, described stage by stage.
 
+use crate::frame::{Frame, PointMut};
 use crate::{Layout, Sampler, Scalar};
 use std::ops::Range;
 
@@ -105,6 +106,19 @@ pub trait Ocp: Send + Sync {
 
     /// The problem's cold-start primal guess (its multipliers are zero).
     fn cold_start(&self, theta: &[f64], w: &mut [f64]);
+
+    /// The canonical frame of instance `theta` ([`crate::frame`]); the identity for a
+    /// problem without symmetries.
+    fn frame(&self, _theta: &[f64]) -> Frame {
+        Frame::IDENTITY
+    }
+
+    /// Moves `theta` into `frame` (`to_frame`) or back to the world, in place.
+    fn move_theta(&self, _frame: &Frame, _theta: &mut [f64], _to_frame: bool) {}
+
+    /// Moves a primal-dual point into `frame` (`to_frame`) or back, in place, so that
+    /// cost, constraints and Lagrangian are the same as those of the moved `theta`.
+    fn move_point(&self, _frame: &Frame, _point: PointMut<'_>, _to_frame: bool) {}
 
     /// Number of parameters.
     fn n_theta(&self) -> usize {

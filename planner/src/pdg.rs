@@ -1,5 +1,6 @@
 //! Mars 3-DoF powered descent guidance of the paper (SPEC section 3).
 
+use crate::frame::{Frame, PointMut};
 use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
 
 /// Constants of the powered-descent problem; [`Default`] is the SPEC's (paper
@@ -135,6 +136,45 @@ impl Ocp for Pdg {
             }
             _ => out.copy_from_slice(&s.z[..6]),
         }
+    }
+
+    /// Rotated about the vertical so that the lander starts in the x-z plane (r_y = 0,
+    /// r_x >= 0), reflected so that its cross velocity is `v_y >= 0`. The component
+    /// bounds of the thrust are not rotation invariant, but they are implied by
+    /// `|T| <= thrust_max`, so the optimum is.
+    fn frame(&self, theta: &[f64]) -> Frame {
+        let f = Frame::new(theta[1].atan2(theta[0]), [0.0, 0.0]);
+        if f.vector_in([theta[3], theta[4]])[1] < 0.0 { f.mirrored() } else { f }
+    }
+
+    fn move_theta(&self, f: &Frame, theta: &mut [f64], to_frame: bool) {
+        f.rotate_pair(theta, 0, 1, to_frame);
+        f.rotate_pair(theta, 3, 4, to_frame);
+    }
+
+    fn move_point(&self, f: &Frame, p: PointMut<'_>, to_frame: bool) {
+        let layout = self.layout();
+        for t in 0..layout.nodes {
+            let s = layout.state(t);
+            for x in [&mut *p.w, &mut *p.nu] {
+                f.rotate_pair(x, s, s + 1, to_frame);
+                f.rotate_pair(x, s + 3, s + 4, to_frame);
+            }
+            if t + 1 < layout.nodes {
+                let c = layout.control(t);
+                f.rotate_pair(p.w, c, c + 1, to_frame);
+                f.rotate_pair(p.nu, c, c + 1, to_frame);
+            }
+        }
+        let nx = layout.nx;
+        for node in 0..layout.nodes {
+            f.rotate_pair(p.lambda, node * nx, node * nx + 1, to_frame);
+            f.rotate_pair(p.lambda, node * nx + 3, node * nx + 4, to_frame);
+        }
+        // Speed and thrust rows are norms; the landing rows are r then v.
+        let landing = layout.nodes * nx + layout.nodes + (layout.nodes - 1);
+        f.rotate_pair(p.lambda, landing, landing + 1, to_frame);
+        f.rotate_pair(p.lambda, landing + 3, landing + 4, to_frame);
     }
 
     fn state_bounds(&self, t: usize, lower: &mut [f64], upper: &mut [f64]) {

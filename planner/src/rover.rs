@@ -1,5 +1,6 @@
 //! The Lunar surface rover of the paper (SPEC section 2).
 
+use crate::frame::{Frame, PointMut};
 use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, FRAC_PI_8, PI};
 
@@ -212,6 +213,70 @@ impl Ocp for Rover {
 
     /// Node 0 at `z_init`; then x, y, xi linear in t to the goal, delta = a = 0,
     /// v = distance / T_f; controls zero.
+    /// The start pose: origin at `(x0, y0)`, x axis along `xi0`, reflected so that the
+    /// goal lies to the left (`y_g >= 0`: the problem is symmetric under reflection,
+    /// with the steering angles, headings and their rows changing sign); obstacles by
+    /// their along-track distance in that frame.
+    fn frame(&self, theta: &[f64]) -> Frame {
+        let mut f = Frame::new(theta[XI], [theta[X], theta[Y]]);
+        if f.point_in([theta[6], theta[7]])[1] < 0.0 {
+            f = f.mirrored();
+        }
+        let k = self.params.n_obstacles.min(crate::frame::MAX_ORDERED);
+        let along = |i: usize| f.point_in([theta[9 + 2 * i], theta[10 + 2 * i]]);
+        let mut order: Vec<usize> = (0..k).collect();
+        order.sort_by(|&a, &b| along(a)[0].total_cmp(&along(b)[0]).then(along(a)[1].total_cmp(&along(b)[1])));
+        f.with_order(&order)
+    }
+
+    fn move_theta(&self, f: &Frame, theta: &mut [f64], to_frame: bool) {
+        f.move_point(theta, X, Y, to_frame);
+        theta[XI] = f.angle_of(theta[XI], to_frame);
+        theta[DELTA] = f.signed(theta[DELTA]);
+        f.move_point(theta, 6, 7, to_frame);
+        theta[8] = f.angle_of(theta[8], to_frame);
+        let k = self.params.n_obstacles;
+        for i in 0..k {
+            f.move_point(theta, 9 + 2 * i, 10 + 2 * i, to_frame);
+        }
+        f.reorder(theta, 9, k, 2, to_frame);
+    }
+
+    fn move_point(&self, f: &Frame, p: PointMut<'_>, to_frame: bool) {
+        let layout = self.layout();
+        for t in 0..layout.nodes {
+            let s = layout.state(t);
+            f.move_point(p.w, s + X, s + Y, to_frame);
+            p.w[s + XI] = f.angle_of(p.w[s + XI], to_frame);
+            p.w[s + DELTA] = f.signed(p.w[s + DELTA]);
+            f.rotate_pair(p.nu, s + X, s + Y, to_frame);
+            p.nu[s + XI] = f.signed(p.nu[s + XI]);
+            p.nu[s + DELTA] = f.signed(p.nu[s + DELTA]);
+            if t + 1 < layout.nodes {
+                // delta_in: its bounds are symmetric, so its multiplier flips with it.
+                let c = layout.control(t);
+                p.w[c] = f.signed(p.w[c]);
+                p.nu[c] = f.signed(p.nu[c]);
+            }
+        }
+        // Initial-state and dynamics rows: nx per node; position residuals rotate,
+        // heading and steering residuals change sign under the reflection.
+        let nx = layout.nx;
+        for node in 0..layout.nodes {
+            f.rotate_pair(p.lambda, node * nx + X, node * nx + Y, to_frame);
+            p.lambda[node * nx + XI] = f.signed(p.lambda[node * nx + XI]);
+            p.lambda[node * nx + DELTA] = f.signed(p.lambda[node * nx + DELTA]);
+        }
+        let k = self.params.n_obstacles;
+        let obstacles = layout.nodes * nx;
+        for t in 0..layout.nodes - 1 {
+            f.reorder(p.lambda, obstacles + t * k, k, 1, to_frame);
+        }
+        let goal = obstacles + (layout.nodes - 1) * k;
+        f.rotate_pair(p.lambda, goal, goal + 1, to_frame);
+        p.lambda[goal + 2] = f.signed(p.lambda[goal + 2]);
+    }
+
     fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
         let layout = self.layout();
         let (x0, y0, xi0) = (theta[0], theta[1], theta[2]);
