@@ -8,8 +8,10 @@
 //! * [`outputs`]: the fixed map between network outputs and the SPEC layout.
 //! * [`normalize`]: min-max scaling fit on the training split.
 //! * [`losses`]: the five losses with exact gradients, from the planner.
+//! * [`eval`]: test-split metrics, solves, the paper's tables and figures.
 #![forbid(unsafe_code)]
 
+pub mod eval;
 pub mod infer;
 pub mod losses;
 pub mod model_file;

@@ -23,6 +23,9 @@ enum Command {
     Train(commands::train::Args),
     Predict(commands::predict::Args),
     Serve(commands::serve::Args),
+    Eval(commands::eval::Args),
+    Compare(commands::compare::Args),
+    Sensitivity(commands::sensitivity::Args),
 }
 
 fn main() -> ExitCode {
@@ -30,6 +33,9 @@ fn main() -> ExitCode {
         Command::Train(args) => commands::train::run(args),
         Command::Predict(args) => commands::predict::run(args),
         Command::Serve(args) => commands::serve::run(args),
+        Command::Eval(args) => commands::eval::run(args),
+        Command::Compare(args) => commands::compare::run(args),
+        Command::Sensitivity(args) => commands::sensitivity::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -33,8 +33,14 @@ pub struct TrainingRecord {
     pub epochs: usize,
     /// Batch size.
     pub batch: usize,
-    /// Adam learning rate.
+    /// Adam learning rate (of the first epoch).
     pub lr: f64,
+    /// Learning rate of the last epoch (cosine schedule), if it decayed.
+    #[serde(default)]
+    pub lr_final: Option<f64>,
+    /// Epochs of the linear ramp of the Lagrangian weights (0: none).
+    #[serde(default)]
+    pub beta_warmup: usize,
     /// Seed of the initialization and the shuffles.
     pub seed: u64,
     /// Cap on the training samples, if any.
@@ -83,6 +89,14 @@ pub struct ModelFile {
     pub loss: LossSettings,
     /// Multiplier clipping of the paper's ablation, if used.
     pub dual_clip: Option<f64>,
+    /// Whether the network sees each instance in its canonical frame
+    /// ([`toast_planner::frame`]); false in models written before frames existed.
+    #[serde(default)]
+    pub frame: bool,
+    /// Whether one-sided multipliers are projected onto their dual-feasible sign (as in
+    /// training); false in models written before.
+    #[serde(default)]
+    pub dual_feasible: bool,
     /// Scaling of inputs and outputs.
     pub normalization: Normalization,
     /// Network outputs to SPEC layout.

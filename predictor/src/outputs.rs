@@ -76,6 +76,33 @@ impl OutputMap {
         Self { steps, width, nu: layout.nu, n_g: nlp.n_g(), n_w: nlp.n_w(), slot }
     }
 
+    /// The sign each element of a prediction vector must have to be dual feasible: `1.0`
+    /// for the multiplier of a one-sided upper bound or row (`>= 0` in IPOPT's
+    /// convention), `-1.0` for a one-sided lower one, `0.0` for controls and for the
+    /// multipliers of equalities and two-sided rows and bounds, which take either sign.
+    pub fn dual_signs<P: Ocp>(&self, nlp: &Nlp<P>) -> Vec<f64> {
+        let sign = |lower: f64, upper: f64| match (lower.is_finite(), upper.is_finite()) {
+            (false, true) => 1.0,
+            (true, false) => -1.0,
+            _ => 0.0,
+        };
+        let (gl, gu) = nlp.g_bounds();
+        let (wl, wu) = nlp.w_bounds();
+        let mut signs = vec![0.0; self.n_controls()];
+        signs.extend((0..self.n_g).map(|i| sign(gl[i], gu[i])));
+        signs.extend((0..self.n_w).map(|j| sign(wl[j], wu[j])));
+        signs
+    }
+
+    /// Projects a prediction onto its dual-feasible signs ([`dual_signs`](Self::dual_signs)).
+    pub fn project_signs(p: &mut [f64], signs: &[f64]) {
+        for (x, &s) in p.iter_mut().zip(signs) {
+            if s * *x < 0.0 {
+                *x = 0.0;
+            }
+        }
+    }
+
     /// Length of a prediction vector.
     pub fn n_pred(&self) -> usize {
         self.slot.len()

@@ -12,6 +12,7 @@ use std::collections::HashMap;
 use std::path::Path;
 use std::time::Instant;
 use toast_planner::dataset::{Dataset, LayoutInfo};
+use toast_planner::frame::PointMut;
 use toast_planner::{Nlp, Ocp, Sampler};
 
 /// What to train.
@@ -43,6 +44,18 @@ pub struct TrainOptions {
     pub val_fraction: f64,
     /// Threads for the loss computation.
     pub threads: usize,
+    /// Train in each instance's canonical frame ([`toast_planner::frame`]).
+    pub frame: bool,
+    /// Learning rate of the last epoch, reached by a cosine schedule (`None`: constant).
+    pub lr_final: Option<f64>,
+    /// Epochs over which `beta_L` and `beta_grad` ramp up linearly from zero (epoch 1
+    /// trains on the MSE part alone): the Lagrangian term of a random network is huge
+    /// and its gradient would otherwise swamp the MSE.
+    pub beta_warmup: usize,
+    /// Give the network's multipliers of one-sided constraints their dual-feasible sign
+    /// by construction (a ReLU after the output scaling): inactive constraints then get
+    /// exact zeros, and the Lagrangian term cannot be met by wrong-signed multipliers.
+    pub dual_feasible: bool,
 }
 
 /// Why training cannot run.
@@ -77,6 +90,9 @@ impl Trained {
         toast_planner::files::write_json(json, &self.model).map_err(|e| e.to_string())
     }
 }
+
+/// `(theta, w, lambda, nu)` of one dataset record, in the network's frame.
+type Point = (Vec<f64>, Vec<f64>, Vec<f64>, Vec<f64>);
 
 struct Sample {
     theta: Vec<f64>,
@@ -170,27 +186,41 @@ pub fn train<P: Ocp + Clone>(
     }
     let val_idx = train_idx.split_off(train_idx.len() - n_val);
     let r = &dataset.records;
+    // Every sample in the frame the network will see (the world frame unless `frame`).
+    let moved = |k: usize| -> Point {
+        let (mut theta, mut w, mut lambda, mut nu) =
+            (r.theta_of(k).to_vec(), r.w_of(k).to_vec(), r.lambda_of(k).to_vec(), r.nu_of(k).to_vec());
+        if o.frame {
+            let problem = nlp.problem();
+            let f = problem.frame(&theta);
+            problem.move_theta(&f, &mut theta, true);
+            problem.move_point(&f, PointMut { w: &mut w, lambda: &mut lambda, nu: &mut nu }, true);
+        }
+        (theta, w, lambda, nu)
+    };
+    let train_points: Vec<_> = train_idx.iter().map(|&k| moved(k)).collect();
+    let val_points: Vec<_> = val_idx.iter().map(|&k| moved(k)).collect();
     let norm = Normalization::fit(
         &layout,
         &map,
-        train_idx.iter().map(|&k| (r.theta_of(k), r.w_of(k), r.lambda_of(k), r.nu_of(k))),
+        train_points.iter().map(|(t, w, l, n)| (t.as_slice(), w.as_slice(), l.as_slice(), n.as_slice())),
         o.dual_clip,
     );
     let threads = o.threads.max(1);
     let mut workspaces: Vec<LossWorkspace<P>> = (0..threads).map(|_| LossWorkspace::new(nlp.clone())).collect();
-    let mut make = |idx: &[usize]| -> Vec<Sample> {
-        idx.iter()
-            .map(|&k| {
-                let theta = r.theta_of(k).to_vec();
+    let mut make = |points: Vec<Point>| -> Vec<Sample> {
+        points
+            .into_iter()
+            .map(|(theta, w, lambda, nu)| {
                 let mut theta_norm = vec![0.0f32; theta.len()];
                 norm.theta(&theta, &mut theta_norm);
-                let target = workspaces[0].target(&map, &theta, r.w_of(k), r.lambda_of(k), r.nu_of(k), o.dual_clip);
+                let target = workspaces[0].target(&map, &theta, &w, &lambda, &nu, o.dual_clip);
                 Sample { theta, theta_norm, target }
             })
             .collect()
     };
-    let train_set = make(&train_idx);
-    let val_set = make(&val_idx);
+    let train_set = make(train_points);
+    let val_set = make(val_points);
 
     let dev = Device::Cpu;
     let shape = NetShape {
@@ -210,10 +240,18 @@ pub fn train<P: Ocp + Clone>(
     // prediction = mean + scale y / 2 (see Normalization::prediction).
     let phalf: Vec<f64> = norm.pred_scale.iter().map(|s| 0.5 * s).collect();
     let (pmin, pscale) = (to_t(&norm.pred_mean)?, to_t(&phalf)?);
+    // Dual feasibility: p -> free * p + s * relu(s * p), s the required sign (0: free).
+    let signs = if o.dual_feasible { map.dual_signs(&nlp) } else { vec![0.0; map.n_pred()] };
+    let free: Vec<f64> = signs.iter().map(|s| if *s == 0.0 { 1.0 } else { 0.0 }).collect();
+    let (sign_t, free_t) = (to_t(&signs)?, to_t(&free)?);
     let predict = |batch: &[&Sample]| -> candle_core::Result<Tensor> {
         let x: Vec<f32> = batch.iter().flat_map(|s| s.theta_norm.iter().copied()).collect();
         let x = Tensor::from_vec(x, (batch.len(), layout.n_theta), &dev)?;
-        net.forward(&x)?.index_select(&slots, 1)?.broadcast_mul(&pscale)?.broadcast_add(&pmin)
+        let p = net.forward(&x)?.index_select(&slots, 1)?.broadcast_mul(&pscale)?.broadcast_add(&pmin)?;
+        if !o.dual_feasible {
+            return Ok(p);
+        }
+        p.broadcast_mul(&free_t)? + p.broadcast_mul(&sign_t)?.relu()?.broadcast_mul(&sign_t)?
     };
     let evaluate = |workspaces: &mut [LossWorkspace<P>], set: &[Sample]| -> candle_core::Result<f64> {
         let mut total = 0.0;
@@ -232,6 +270,16 @@ pub fn train<P: Ocp + Clone>(
     let mut seen = 0usize;
     let batches_per_epoch = train_set.len().div_ceil(o.batch.max(1));
     for epoch in 1..=o.epochs {
+        if let Some(last) = o.lr_final {
+            let progress = if o.epochs > 1 { (epoch - 1) as f64 / (o.epochs - 1) as f64 } else { 1.0 };
+            opt.set_learning_rate(last + 0.5 * (o.lr - last) * (1.0 + (std::f64::consts::PI * progress).cos()));
+        }
+        let mut loss = o.loss;
+        if o.beta_warmup > 0 {
+            let ramp = ((epoch - 1) as f64 / o.beta_warmup as f64).min(1.0);
+            loss.beta_l *= ramp;
+            loss.beta_grad *= ramp;
+        }
         let t0 = Instant::now();
         let mut shuffle = Sampler::for_sample(o.seed, epoch as u64);
         for i in (1..order.len()).rev() {
@@ -244,7 +292,7 @@ pub fn train<P: Ocp + Clone>(
             let pred = predict(&refs)?;
             let p = to_f64(&pred)?;
             let mut g = vec![0.0; p.len()];
-            total += chunk.len() as f64 * batch_loss(&mut workspaces, &o.loss, &norm, &map, &refs, &p, Some(&mut g));
+            total += chunk.len() as f64 * batch_loss(&mut workspaces, &loss, &norm, &map, &refs, &p, Some(&mut g));
             let g = Tensor::from_vec(g.iter().map(|&x| x as f32).collect::<Vec<_>>(), pred.dims(), &dev)?;
             // The surrogate sum(grad * prediction) has the loss's gradient.
             let surrogate = (pred * g)?.sum_all()?;
@@ -274,6 +322,8 @@ pub fn train<P: Ocp + Clone>(
         net: shape,
         loss: o.loss,
         dual_clip: o.dual_clip,
+        frame: o.frame,
+        dual_feasible: o.dual_feasible,
         normalization: norm,
         output_map: map,
         layout,
@@ -287,6 +337,8 @@ pub fn train<P: Ocp + Clone>(
             epochs: o.epochs,
             batch: o.batch,
             lr: o.lr,
+            lr_final: o.lr_final,
+            beta_warmup: o.beta_warmup,
             seed: o.seed,
             max_samples: o.max_samples,
             train_samples: train_set.len(),

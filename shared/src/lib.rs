@@ -13,6 +13,7 @@
 #![deny(unsafe_code)]
 
 pub mod clock;
+pub mod font;
 pub mod ipc;
 pub mod latency;
 mod loan;

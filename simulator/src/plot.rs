@@ -3,23 +3,8 @@
 
 use plotters::prelude::*;
 use std::path::Path;
+use toast_shared::font::load_font;
 use toast_shared::latency::Summary;
-
-/// Font files tried in order (Debian's fonts-dejavu-core first).
-const FONTS: [&str; 3] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-];
-
-fn load_font() -> Result<(), String> {
-    let path = FONTS.iter().find(|p| Path::new(p).exists()).ok_or_else(|| {
-        format!("no font for the figure (install fonts-dejavu-core; looked for {})", FONTS.join(", "))
-    })?;
-    let bytes = std::fs::read(path).map_err(|e| format!("{path}: {e}"))?;
-    plotters::style::register_font("sans-serif", FontStyle::Normal, Box::leak(bytes.into_boxed_slice()))
-        .map_err(|_| format!("{path}: not a usable font"))
-}
 
 /// `-log10(1 - p)`: 1 at 90%, 2 at 99%, 3 at 99.9%.
 fn nines(percent: f64) -> f64 {

@@ -1,6 +1,9 @@
 //! The subcommands and what they share.
 
+pub mod compare;
+pub mod eval;
 pub mod predict;
+pub mod sensitivity;
 pub mod serve;
 pub mod train;
 

@@ -69,6 +69,25 @@ pub struct Args {
     /// Threads for the loss computation (default: the cores this process may use).
     #[arg(long)]
     threads: Option<usize>,
+    /// Show the network each instance in the world frame, as the paper does, instead of
+    /// its canonical frame (rover: start pose at the origin, obstacles by distance along
+    /// the start heading; PDG: rotated into the x-z plane). The canonical frame is an
+    /// exact symmetry of the problem and makes learning easier.
+    #[arg(long)]
+    world_frame: bool,
+    /// Learning rate of the last epoch: a cosine schedule from --lr (constant if absent).
+    #[arg(long)]
+    lr_final: Option<f64>,
+    /// Ramp --beta-l and --beta-grad up linearly over this many epochs, from zero in the
+    /// first (which then trains on the MSE part alone). The Lagrangian of a random
+    /// network is huge; without a ramp its gradient swamps the MSE of lagrangian-mse.
+    #[arg(long, default_value_t = 0)]
+    beta_warmup: usize,
+    /// Let the multipliers of one-sided constraints take either sign, as the paper does,
+    /// instead of projecting them onto their dual-feasible sign (a ReLU: exact zeros for
+    /// inactive constraints, and no wrong-signed way to meet the Lagrangian term).
+    #[arg(long)]
+    free_duals: bool,
 }
 
 struct Run<'a> {
@@ -96,6 +115,10 @@ impl ProblemTask for Run<'_> {
             heads: a.heads,
             val_fraction: 0.1,
             threads: a.threads.unwrap_or(cores),
+            frame: !a.world_frame,
+            lr_final: a.lr_final,
+            beta_warmup: a.beta_warmup,
+            dual_feasible: !a.free_duals,
         };
         let name = a.out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let tty = std::io::stderr().is_terminal();
@@ -153,9 +176,9 @@ impl ProblemTask for Run<'_> {
 
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
-    let lr_ok = args.lr.is_finite() && args.lr > 0.0;
+    let lr_ok = args.lr.is_finite() && args.lr > 0.0 && args.lr_final.is_none_or(|l| l.is_finite() && l > 0.0);
     if args.epochs == 0 || args.batch == 0 || !lr_ok || args.hidden == 0 || args.layers == 0 {
-        return Err(Failure::input("--epochs, --batch, --lr, --hidden and --layers must be positive"));
+        return Err(Failure::input("--epochs, --batch, --lr, --lr-final, --hidden and --layers must be positive"));
     }
     if args.arch == Arch::Transformer && (args.heads == 0 || args.hidden % args.heads != 0) {
         return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));

@@ -9,7 +9,9 @@ pub use engines::Engine;
 pub use weights::Weights;
 
 use crate::model_file::{ModelError, ModelFile, model_paths};
+use crate::outputs::OutputMap;
 use std::path::Path;
+use toast_planner::frame::{Frame, PointMut};
 use toast_planner::{Nlp, Ocp, ThetaError};
 
 /// A trained model ready to predict warm starts for one problem.
@@ -19,6 +21,10 @@ pub struct Predictor<P: Ocp> {
     engine: Engine,
     nlp: Nlp<P>,
     theta_norm: Vec<f32>,
+    /// theta in the network's frame.
+    theta_frame: Vec<f64>,
+    /// Dual-feasible sign of each prediction element (all zero: no projection).
+    signs: Vec<f64>,
     out: Vec<f32>,
     pred: Vec<f64>,
     /// The last prediction's primal point (the rollout of its controls).
@@ -47,9 +53,13 @@ impl<P: Ocp> Predictor<P> {
             });
         }
         let engine = Engine::load(&model.net, &Weights::read(&weights)?)?;
+        let signs =
+            if model.dual_feasible { model.output_map.dual_signs(&nlp) } else { vec![0.0; model.output_map.n_pred()] };
         let (n_w, n_g) = (nlp.n_w(), nlp.n_g());
         Ok(Self {
             theta_norm: vec![0.0; model.layout.n_theta],
+            theta_frame: vec![0.0; model.layout.n_theta],
+            signs,
             out: vec![0.0; model.output_map.n_outputs()],
             pred: vec![0.0; model.output_map.n_pred()],
             w: vec![0.0; n_w],
@@ -63,29 +73,51 @@ impl<P: Ocp> Predictor<P> {
 
     /// The network's raw outputs for `theta` (no rollout), for tests and benchmarks.
     pub fn network_outputs(&mut self, theta: &[f64]) -> &[f32] {
-        self.model.normalization.theta(theta, &mut self.theta_norm);
+        self.frame_theta(theta);
+        self.model.normalization.theta(&self.theta_frame, &mut self.theta_norm);
         self.engine.forward(&self.theta_norm, &mut self.out);
         &self.out
     }
 
+    /// `theta` in the network's frame, into `theta_frame`; returns the frame.
+    fn frame_theta(&mut self, theta: &[f64]) -> Frame {
+        self.theta_frame.copy_from_slice(theta);
+        if !self.model.frame {
+            return Frame::IDENTITY;
+        }
+        let problem = self.nlp.problem();
+        let frame = problem.frame(theta);
+        problem.move_theta(&frame, &mut self.theta_frame, true);
+        frame
+    }
+
     /// Predicts a warm start for `theta` into [`w`](Predictor::w),
-    /// [`lambda`](Predictor::lambda), [`nu`](Predictor::nu). No allocation.
+    /// [`lambda`](Predictor::lambda), [`nu`](Predictor::nu), in the world frame. No
+    /// allocation.
     pub fn predict(&mut self, theta: &[f64]) -> Result<(), ThetaError> {
-        self.nlp.set_theta(theta)?;
-        self.model.normalization.theta(theta, &mut self.theta_norm);
+        self.nlp.check_theta(theta)?;
+        let frame = self.frame_theta(theta);
+        self.nlp.set_theta(&self.theta_frame)?;
+        self.model.normalization.theta(&self.theta_frame, &mut self.theta_norm);
         self.engine.forward(&self.theta_norm, &mut self.out);
         let norm = &self.model.normalization;
         for (k, p) in self.pred.iter_mut().enumerate() {
             *p = norm.prediction(k, self.out[self.model.output_map.slot[k]]);
         }
+        OutputMap::project_signs(&mut self.pred, &self.signs);
         let (u, lambda, nu) = self.model.output_map.split(&self.pred);
         self.nlp.rollout(u, &mut self.w);
         self.lambda.copy_from_slice(lambda);
         self.nu.copy_from_slice(nu);
+        if self.model.frame {
+            let point = PointMut { w: &mut self.w, lambda: &mut self.lambda, nu: &mut self.nu };
+            self.nlp.problem().move_point(&frame, point, false);
+            self.nlp.set_theta(theta)?;
+        }
         Ok(())
     }
 
-    /// The NLP (for the cost of a prediction).
+    /// The NLP, set to the last predicted `theta` (for the cost of a prediction).
     pub fn nlp(&self) -> &Nlp<P> {
         &self.nlp
     }

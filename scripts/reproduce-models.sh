@@ -1,0 +1,104 @@
+#!/usr/bin/env bash
+# Regenerates everything of the evaluation from nothing: the datasets, the shipped
+# models in models/, their evaluations (models/NAME.eval/), the comparison tables and
+# figures (docs/results/) and the loss-sensitivity study.
+#
+#   scripts/reproduce-models.sh                 # paper sizes (7200 rover / 7168 PDG samples)
+#   scripts/reproduce-models.sh --quick         # a few minutes: small datasets, 2 epochs
+#   scripts/reproduce-models.sh --rover-samples N --pdg-samples N --lstm-epochs E ...
+#
+# Every step resumes: datasets continue where they stopped, and a model whose .json
+# exists is not trained again (delete it to retrain). Training runs on the CPU cores the
+# process may use (the trainer prints them); pin with `taskset -c 0,1` to reproduce the
+# 2-core numbers of docs/results.md. Options:
+#   --data DIR           where the datasets go (default data/)
+#   --rover-samples N    rover dataset size (default 7200, the paper's)
+#   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 40% solve)
+#   --lstm-epochs E      epochs of the rover LSTMs (default 30)
+#   --lstm-samples N     training samples of the rover LSTMs (default: all)
+#   --ff-epochs E        epochs of the rover feedforward networks (default 200)
+#   --tf-epochs E        epochs of the PDG transformers (default 60)
+#   --eval-samples N     test samples solved per evaluation (default: the whole test split)
+#   --models DIR         where the models go (default models/)
+#   --quick              small sizes for a smoke run (into target/quick/, not models/)
+set -euo pipefail
+ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$ROOT"
+
+DATA=data
+MODELS=models
+RESULTS=docs/results
+ROVER_SAMPLES=7200
+PDG_SAMPLES=7168
+LSTM_EPOCHS=30
+LSTM_SAMPLES=
+FF_EPOCHS=200
+TF_EPOCHS=60
+EVAL_SAMPLES=
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --data) DATA=$2; shift 2 ;;
+    --models) MODELS=$2; shift 2 ;;
+    --rover-samples) ROVER_SAMPLES=$2; shift 2 ;;
+    --pdg-samples) PDG_SAMPLES=$2; shift 2 ;;
+    --lstm-epochs) LSTM_EPOCHS=$2; shift 2 ;;
+    --lstm-samples) LSTM_SAMPLES=$2; shift 2 ;;
+    --ff-epochs) FF_EPOCHS=$2; shift 2 ;;
+    --tf-epochs) TF_EPOCHS=$2; shift 2 ;;
+    --eval-samples) EVAL_SAMPLES=$2; shift 2 ;;
+    --quick)
+      DATA=target/quick/data; MODELS=target/quick/models; RESULTS=target/quick/results
+      ROVER_SAMPLES=60; PDG_SAMPLES=60; LSTM_EPOCHS=2; FF_EPOCHS=2; TF_EPOCHS=2; EVAL_SAMPLES=5
+      shift ;;
+    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    *) echo "reproduce-models.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+  esac
+done
+
+cargo build --release --locked -p toast-solver -p toast-predictor
+SOLVER=target/release/toast-solver
+PREDICTOR=target/release/toast-predictor
+mkdir -p "$DATA" "$MODELS" "$RESULTS"
+
+# Datasets (resumable). PDG: infeasible draws are detected in well under 300 IPOPT
+# iterations and every solved one needs fewer than 100, so max_iter 300 only saves the
+# 5 s that each hopeless draw would spend reaching the SPEC's 3000.
+$SOLVER dataset --problem rover --samples "$ROVER_SAMPLES" --out "$DATA/rover"
+$SOLVER dataset --problem pdg --samples "$PDG_SAMPLES" --max-iter 300 --out "$DATA/pdg"
+
+# train NAME DATA ARCH LOSS EPOCHS [extra train options]
+train() {
+  local name=$1 data=$2 arch=$3 loss=$4 epochs=$5; shift 5
+  if [ -f "$MODELS/$name.json" ]; then
+    echo "reproduce: $MODELS/$name.json exists, not retrained"
+    return
+  fi
+  $PREDICTOR train --data "$data" --arch "$arch" --loss "$loss" --epochs "$epochs" --lr-final 1e-4 \
+    --out "$MODELS/$name" "$@"
+}
+# The Lagrangian weights ramp up over the first half of training (--beta-warmup): the
+# Lagrangian of an untrained network is orders of magnitude above its MSE.
+LAG="--beta-warmup"
+lstm_cap=()
+[ -n "$LSTM_SAMPLES" ] && lstm_cap=(--max-samples "$LSTM_SAMPLES")
+for loss in mse primal-mse lagrangian lagrangian-grad lagrangian-mse; do
+  train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" "${lstm_cap[@]}" $LAG $((LSTM_EPOCHS / 2))
+done
+for loss in primal-mse lagrangian-mse; do
+  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" $LAG $((FF_EPOCHS / 2))
+  train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" $LAG $((TF_EPOCHS / 2))
+done
+
+# Evaluations: prediction metrics and cold/warm IPOPT solves of the test split.
+cap=()
+[ -n "$EVAL_SAMPLES" ] && cap=(--max-samples "$EVAL_SAMPLES")
+evals=()
+for json in "$MODELS"/*.json; do
+  name=$(basename "$json" .json)
+  case "$name" in rover-*) data="$DATA/rover" ;; pdg-*) data="$DATA/pdg" ;; *) continue ;; esac
+  $PREDICTOR eval --model "$MODELS/$name" --data "$data" --solve "${cap[@]}" --out "$MODELS/$name.eval" > /dev/null
+  evals+=("$MODELS/$name.eval")
+done
+$PREDICTOR compare "${evals[@]}" --out "$RESULTS"
+$PREDICTOR sensitivity --out "$RESULTS"
+echo "reproduce: models in $MODELS, tables and figures in $RESULTS"
