@@ -14,10 +14,10 @@
 #   --data DIR           where the datasets go (default data/)
 #   --rover-samples N    rover dataset size (default 7200, the paper's)
 #   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 40% solve)
-#   --lstm-epochs E      epochs of the rover LSTMs (default 30)
+#   --lstm-epochs E      epochs of the rover LSTMs (default 6: ~6 min each on 2 cores)
 #   --lstm-samples N     training samples of the rover LSTMs (default: all)
-#   --ff-epochs E        epochs of the rover feedforward networks (default 200)
-#   --tf-epochs E        epochs of the PDG transformers (default 60)
+#   --ff-epochs E        epochs of the rover feedforward networks (default 150)
+#   --tf-epochs E        epochs of the PDG transformers (default 20)
 #   --eval-samples N     test samples solved per evaluation (default: the whole test split)
 #   --models DIR         where the models go (default models/)
 #   --quick              small sizes for a smoke run (into target/quick/, not models/)
@@ -30,10 +30,10 @@ MODELS=models
 RESULTS=docs/results
 ROVER_SAMPLES=7200
 PDG_SAMPLES=7168
-LSTM_EPOCHS=30
+LSTM_EPOCHS=6
 LSTM_SAMPLES=
-FF_EPOCHS=200
-TF_EPOCHS=60
+FF_EPOCHS=150
+TF_EPOCHS=20
 EVAL_SAMPLES=
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -66,27 +66,45 @@ mkdir -p "$DATA" "$MODELS" "$RESULTS"
 $SOLVER dataset --problem rover --samples "$ROVER_SAMPLES" --out "$DATA/rover"
 $SOLVER dataset --problem pdg --samples "$PDG_SAMPLES" --max-iter 300 --out "$DATA/pdg"
 
-# train NAME DATA ARCH LOSS EPOCHS [extra train options]
+# train NAME DATA ARCH LOSS EPOCHS [extra train options]. Every run decays its learning
+# rate tenfold by a cosine schedule; the PDG transformer needs 1e-4 to start (at 1e-3 its
+# thrusts saturate in the first batches and the loss stalls).
 train() {
   local name=$1 data=$2 arch=$3 loss=$4 epochs=$5; shift 5
   if [ -f "$MODELS/$name.json" ]; then
     echo "reproduce: $MODELS/$name.json exists, not retrained"
     return
   fi
-  $PREDICTOR train --data "$data" --arch "$arch" --loss "$loss" --epochs "$epochs" --lr-final 1e-4 \
-    --out "$MODELS/$name" "$@"
+  $PREDICTOR train --data "$data" --arch "$arch" --loss "$loss" --epochs "$epochs" --out "$MODELS/$name" "$@"
 }
 # The Lagrangian weights ramp up over the first half of training (--beta-warmup): the
-# Lagrangian of an untrained network is orders of magnitude above its MSE.
-LAG="--beta-warmup"
+# Lagrangian of an untrained network is orders of magnitude above its MSE. lagrangian-mse
+# uses beta_L = 1e-4 instead of the SPEC's 0.1: at 0.1 the Lagrangian term outweighs the
+# MSE a hundredfold and the warm starts get worse than the cold start's (docs/results.md
+# has the sweep); lagrangian and lagrangian-grad keep the SPEC weights.
+# loss_flags LOSS EPOCHS: the options of that loss.
+loss_flags() {
+  case "$1" in
+    lagrangian-mse) echo "--beta-l 1e-4 --beta-warmup $(($2 / 2))" ;;
+    lagrangian|lagrangian-grad) echo "--beta-warmup $(($2 / 2))" ;;
+    *) echo "" ;;
+  esac
+}
 lstm_cap=()
 [ -n "$LSTM_SAMPLES" ] && lstm_cap=(--max-samples "$LSTM_SAMPLES")
-for loss in mse primal-mse lagrangian lagrangian-grad lagrangian-mse; do
-  train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" "${lstm_cap[@]}" $LAG $((LSTM_EPOCHS / 2))
+for loss in primal-mse lagrangian-mse; do
+  # shellcheck disable=SC2046 # the flags are words
+  train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" --lr 1e-4 --lr-final 1e-5 \
+    $(loss_flags "$loss" "$TF_EPOCHS")
 done
 for loss in primal-mse lagrangian-mse; do
-  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" $LAG $((FF_EPOCHS / 2))
-  train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" $LAG $((TF_EPOCHS / 2))
+  # shellcheck disable=SC2046
+  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 $(loss_flags "$loss" "$FF_EPOCHS")
+done
+for loss in lagrangian-mse mse primal-mse lagrangian lagrangian-grad; do
+  # shellcheck disable=SC2046
+  train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 "${lstm_cap[@]}" \
+    $(loss_flags "$loss" "$LSTM_EPOCHS")
 done
 
 # Evaluations: prediction metrics and cold/warm IPOPT solves of the test split.

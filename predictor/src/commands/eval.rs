@@ -47,6 +47,10 @@ pub struct Args {
     /// Initial barrier parameter of the warm solves (the SPEC's 1e-6 when absent).
     #[arg(long)]
     mu_init: Option<f64>,
+    /// Gauss-Newton repair steps on the predicted controls before the warm start (0: the
+    /// paper's plain rollout).
+    #[arg(long, default_value_t = toast_predictor::infer::DEFAULT_REPAIR)]
+    repair: usize,
 }
 
 struct Run<'a> {
@@ -66,7 +70,8 @@ impl ProblemTask for Run<'_> {
             solver.warm.mu_init = mu;
         }
         solver.validate().map_err(Failure::input)?;
-        let options = EvalOptions { solve: a.solve, max_samples: a.max_samples, solver, examples: a.examples };
+        let options =
+            EvalOptions { solve: a.solve, max_samples: a.max_samples, solver, examples: a.examples, repair: a.repair };
         let bar = progress_bar(if a.solve { "solve" } else { "predict" });
         let report = evaluate(problem, &a.model, &self.dataset, &a.data, &options, |done, total| {
             bar.set_length(total as u64);

@@ -22,6 +22,10 @@ pub struct Args {
     /// Also write the prediction to this file.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Gauss-Newton repair steps on the predicted controls so that their rollout meets
+    /// the terminal and path constraints it misses (0: the paper's plain rollout).
+    #[arg(long, default_value_t = toast_predictor::infer::DEFAULT_REPAIR)]
+    repair: usize,
 }
 
 struct Predict<'a> {
@@ -35,6 +39,7 @@ impl ProblemTask for Predict<'_> {
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let a = self.args;
         let mut predictor = Predictor::load(&a.model, problem).map_err(Failure::input)?;
+        predictor.repair = a.repair;
         let started = Instant::now();
         predictor.predict(&self.theta).map_err(|e| Failure::input(format!("{}: {e}", a.instance.display())))?;
         let elapsed = started.elapsed().as_secs_f64();

@@ -50,6 +50,9 @@ pub struct Args {
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
     r_dist: Option<f64>,
+    /// Gauss-Newton repair steps on a model's predicted controls (0: plain rollout).
+    #[arg(long, default_value_t = toast_predictor::infer::DEFAULT_REPAIR)]
+    repair: usize,
 }
 
 const STAGES: [&str; 3] = ["simulator->predictor transport", "predictor compute", "predictor overhead"];
@@ -94,7 +97,8 @@ impl ProblemTask for Serve<'_> {
         let mut nlp = Nlp::new(problem.clone()).map_err(Failure::internal)?;
         let (mut source, default_name) = match (&args.model, args.baseline.as_deref()) {
             (Some(m), _) => {
-                let p = Predictor::load(m, problem).map_err(Failure::input)?;
+                let mut p = Predictor::load(m, problem).map_err(Failure::input)?;
+                p.repair = args.repair;
                 let name = m.file_name().map_or_else(|| m.display().to_string(), |n| n.to_string_lossy().into_owned());
                 (Source::Network(Box::new(p)), name)
             }

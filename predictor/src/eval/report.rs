@@ -171,6 +171,9 @@ pub struct EvalReport {
     pub loss: String,
     /// Whether the model sees canonical frames.
     pub frame: bool,
+    /// Repair steps applied after the rollout.
+    #[serde(default)]
+    pub repair: usize,
     /// Training samples the model used.
     pub training_samples: usize,
     /// Epochs it trained.
@@ -211,11 +214,12 @@ impl EvalReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "# {} on {} ({} test samples{})\n",
+            "# {} on {} ({} test samples{}, {} repair steps)\n",
             self.model,
             self.dataset.display(),
             self.test_samples,
-            if self.frame { ", canonical frame" } else { "" }
+            if self.frame { ", canonical frame" } else { "" },
+            self.repair
         );
         let _ = writeln!(s, "| Loss | Metric | {} |\n|---|---|---|", arch_title(&self.arch));
         let _ = writeln!(

@@ -12,7 +12,10 @@ use crate::model_file::{ModelError, ModelFile, model_paths};
 use crate::outputs::OutputMap;
 use std::path::Path;
 use toast_planner::frame::{Frame, PointMut};
-use toast_planner::{Nlp, Ocp, ThetaError};
+use toast_planner::{Nlp, Ocp, RepairWork, Scratch, ThetaError};
+
+/// Repair steps a [`Predictor`] takes unless told otherwise.
+pub const DEFAULT_REPAIR: usize = 0;
 
 /// A trained model ready to predict warm starts for one problem.
 pub struct Predictor<P: Ocp> {
@@ -25,6 +28,11 @@ pub struct Predictor<P: Ocp> {
     theta_frame: Vec<f64>,
     /// Dual-feasible sign of each prediction element (all zero: no projection).
     signs: Vec<f64>,
+    /// Gauss-Newton repair steps after the rollout ([`Nlp::repair`]; 0: none).
+    pub repair: usize,
+    repair_work: RepairWork,
+    controls: Vec<f64>,
+    scratch: Scratch,
     out: Vec<f32>,
     pred: Vec<f64>,
     /// The last prediction's primal point (the rollout of its controls).
@@ -60,6 +68,10 @@ impl<P: Ocp> Predictor<P> {
             theta_norm: vec![0.0; model.layout.n_theta],
             theta_frame: vec![0.0; model.layout.n_theta],
             signs,
+            repair: DEFAULT_REPAIR,
+            repair_work: RepairWork::new(&nlp),
+            controls: vec![0.0; model.output_map.n_controls()],
+            scratch: nlp.scratch(),
             out: vec![0.0; model.output_map.n_outputs()],
             pred: vec![0.0; model.output_map.n_pred()],
             w: vec![0.0; n_w],
@@ -107,6 +119,10 @@ impl<P: Ocp> Predictor<P> {
         OutputMap::project_signs(&mut self.pred, &self.signs);
         let (u, lambda, nu) = self.model.output_map.split(&self.pred);
         self.nlp.rollout(u, &mut self.w);
+        if self.repair > 0 {
+            self.controls.copy_from_slice(u);
+            self.nlp.repair(&mut self.controls, &mut self.w, self.repair, &mut self.scratch, &mut self.repair_work);
+        }
         self.lambda.copy_from_slice(lambda);
         self.nu.copy_from_slice(nu);
         if self.model.frame {
