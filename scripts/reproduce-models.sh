@@ -79,14 +79,17 @@ train() {
 }
 # The Lagrangian weights ramp up over the first half of training (--beta-warmup): the
 # Lagrangian of an untrained network is orders of magnitude above its MSE. lagrangian-mse
-# uses beta_L = 1e-4 instead of the SPEC's 0.1: at 0.1 the Lagrangian term outweighs the
-# MSE a hundredfold and the warm starts get worse than the cold start's (docs/results.md
-# has the sweep); lagrangian and lagrangian-grad keep the SPEC weights.
-# loss_flags LOSS EPOCHS: the options of that loss.
+# uses a beta_L far below the SPEC's 0.1: at 0.1 the Lagrangian term outweighs the MSE a
+# hundredfold and the warm starts get worse than the cold start's (docs/results.md has
+# the sweep). The term is in raw cost units, so the weight depends on the problem: PDG's
+# costs are 1e5 times the rover's. lagrangian and lagrangian-grad keep the SPEC weights.
+# loss_flags PROBLEM LOSS EPOCHS: the options of that loss.
 loss_flags() {
-  case "$1" in
-    lagrangian-mse) echo "--beta-l 1e-4 --beta-warmup $(($2 / 2))" ;;
-    lagrangian|lagrangian-grad) echo "--beta-warmup $(($2 / 2))" ;;
+  local beta=1e-4
+  [ "$1" = pdg ] && beta=1e-11
+  case "$2" in
+    lagrangian-mse) echo "--beta-l $beta --beta-warmup $(($3 / 2))" ;;
+    lagrangian | lagrangian-grad) echo "--beta-warmup $(($3 / 2))" ;;
     *) echo "" ;;
   esac
 }
@@ -95,16 +98,16 @@ lstm_cap=()
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046 # the flags are words
   train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" --lr 1e-4 --lr-final 1e-5 \
-    $(loss_flags "$loss" "$TF_EPOCHS")
+    $(loss_flags pdg "$loss" "$TF_EPOCHS")
 done
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046
-  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 $(loss_flags "$loss" "$FF_EPOCHS")
+  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 $(loss_flags rover "$loss" "$FF_EPOCHS")
 done
 for loss in lagrangian-mse mse primal-mse lagrangian lagrangian-grad; do
   # shellcheck disable=SC2046
   train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 "${lstm_cap[@]}" \
-    $(loss_flags "$loss" "$LSTM_EPOCHS")
+    $(loss_flags rover "$loss" "$LSTM_EPOCHS")
 done
 
 # Evaluations: prediction metrics and cold/warm IPOPT solves of the test split.

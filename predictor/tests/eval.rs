@@ -97,7 +97,7 @@ fn eval_solves_the_test_split_and_compare_tabulates_it_beside_the_paper() {
     let md = std::fs::read_to_string(results.join("compare.md")).unwrap();
     assert_eq!(md, String::from_utf8_lossy(&printed.stdout));
     // The paper's Table 6 beside ours, mse before lagrangian-mse as in the paper.
-    assert!(md.contains("/ 9.4200") && md.contains("/ 1.2100"), "{md}");
+    assert!(md.contains("/ 9.42 |") && md.contains("/ 1.21 |"), "{md}");
     assert!(md.find("| mse |").unwrap() < md.find("| lagrangian-mse |").unwrap());
     assert!(md.contains("up to 54%"), "{md}");
     for figure in ["cost-vs-cv", "solve-times", "trajectories"] {

@@ -36,7 +36,9 @@ fn loss_rank(loss: &str) -> usize {
 
 fn paper_cell(ours: String, theirs: Option<f64>) -> String {
     match theirs {
-        Some(t) => format!("{ours} / {}", num(t)),
+        // The paper's figure as it printed it (34.94, 0.00079, 1.998e11).
+        Some(t) if t.abs() < 1e4 => format!("{ours} / {t}"),
+        Some(t) => format!("{ours} / {t:.3e}"),
         None => format!("{ours} / -"),
     }
 }

@@ -1,0 +1,112 @@
+#!/usr/bin/env python3
+"""Warm starts of a shipped model, solved by toast-solver and by the independent CasADi model.
+
+Held-out instances (a sampling seed the datasets did not use) are drawn with
+`toast-solver sample`; for each, `toast-predictor predict --model M` writes the warm
+start, as a user runs it. Both IPOPTs then solve every instance from the SPEC cold start
+and from the prediction (SPEC warm settings), interleaved instance by instance. Prints,
+per solver, the mean iterations and IPOPT wall time of cold and warm solves over the
+instances both start converge on, and the reductions 1 - mean(warm)/mean(cold), next to
+the paper's claims (63% rover, 30% PDG).
+
+    python3 benches/casadi/warm_check.py --model models/rover-lstm-lagrangian-mse --count 100
+    python3 benches/casadi/warm_check.py --model models/pdg-transformer-lagrangian-mse --count 200
+
+Needs `pip install casadi` and a release build (target/release/toast-solver, toast-predictor).
+"""
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(os.path.dirname(HERE))
+sys.path.insert(0, HERE)
+import reference  # noqa: E402
+
+SOLVER = os.path.join(ROOT, "target/release/toast-solver")
+PREDICTOR = os.path.join(ROOT, "target/release/toast-predictor")
+CLAIM = {"rover": 63.0, "pdg": 30.0}
+
+
+def run_json(args):
+    out = subprocess.run(args, check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def casadi_solve(prob, solvers, theta, warm):
+    key = warm is not None
+    if key not in solvers:
+        solvers[key] = reference.build_solver(prob, key)
+    kw = dict(p=theta, lbx=prob["lbx"], ubx=prob["ubx"], lbg=prob["lbg"], ubg=prob["ubg"])
+    if warm is None:
+        kw["x0"] = prob["cold"](theta)
+    else:
+        kw["x0"], kw["lam_g0"], kw["lam_x0"] = warm["w"], warm["lambda"], warm["nu"]
+    solvers[key](**kw)
+    st = solvers[key].stats()
+    ok = st["return_status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    return {"ok": ok, "iterations": st["iter_count"], "time_s": st["t_wall_total"]}
+
+
+def ours(instance, warm_file=None):
+    args = [SOLVER, "solve", "--instance", instance] + (["--warm", warm_file] if warm_file else [])
+    s = run_json(args)
+    ok = s["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    return {"ok": ok, "iterations": s["iterations"], "time_s": s["solve_time_s"]}
+
+
+def summary(name, rows, problem):
+    both = [r for r in rows if r["cold"]["ok"] and r["warm"]["ok"]]
+    if not both:
+        return f"{name}: no instance converged from both starts"
+    mean = lambda k, f: statistics.mean(r[k][f] for r in both)  # noqa: E731
+    ci, wi = mean("cold", "iterations"), mean("warm", "iterations")
+    ct, wt = mean("cold", "time_s") * 1e3, mean("warm", "time_s") * 1e3
+    warm_ok = sum(r["warm"]["ok"] for r in rows)
+    cold_ok = sum(r["cold"]["ok"] for r in rows)
+    return (
+        f"{name}: converged cold {cold_ok}/{len(rows)}, warm {warm_ok}/{len(rows)}; over the {len(both)} both "
+        f"converged: iterations {ci:.1f} -> {wi:.1f} ({100 * (1 - wi / ci):.1f}% fewer), "
+        f"time {ct:.1f} -> {wt:.1f} ms ({100 * (1 - wt / ct):.1f}% less); paper: {CLAIM[problem]:.0f}%"
+    )
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--model", required=True, help="model stem (models/NAME)")
+    ap.add_argument("--count", type=int, default=100, help="held-out instances")
+    ap.add_argument("--seed", type=int, default=100, help="sampling seed (the datasets use 0)")
+    ap.add_argument("--json", help="also write every solve here")
+    args = ap.parse_args()
+    problem = json.load(open(args.model + ".json"))["problem"]
+    prob = reference.rover(0.075) if problem == "rover" else reference.pdg()
+    solvers = {}
+    rows_ours, rows_casadi = [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        inst_dir, warm_dir = os.path.join(tmp, "inst"), os.path.join(tmp, "warm")
+        os.makedirs(warm_dir)
+        subprocess.run([SOLVER, "sample", "--problem", problem, "--seed", str(args.seed), "--count",
+                        str(args.count), "--out", inst_dir], check=True, capture_output=True)
+        for name in sorted(os.listdir(inst_dir)):
+            path = os.path.join(inst_dir, name)
+            warm_file = os.path.join(warm_dir, name)
+            subprocess.run([PREDICTOR, "predict", "--model", args.model, "--instance", path, "--out", warm_file],
+                           check=True, capture_output=True)
+            theta = json.load(open(path))["theta"]
+            warm = json.load(open(warm_file))
+            rows_ours.append({"file": name, "cold": ours(path), "warm": ours(path, warm_file)})
+            rows_casadi.append({"file": name, "cold": casadi_solve(prob, solvers, theta, None),
+                                "warm": casadi_solve(prob, solvers, theta, warm)})
+    print(f"{args.model} on {args.count} held-out {problem} instances (seed {args.seed}), {os.cpu_count()} cores")
+    print(summary("toast-solver", rows_ours, problem))
+    print(summary("CasADi      ", rows_casadi, problem))
+    if args.json:
+        json.dump({"ours": rows_ours, "casadi": rows_casadi}, open(args.json, "w"), indent=1)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
