@@ -171,9 +171,9 @@ impl<P: Ocp> Nlp<P> {
                 }
             }
             let trace = (0..m).map(|a| work.gram[a * m + a]).sum::<f64>() / m as f64;
-            for a in 0..m {
+            for (a, &(_, residual)) in rows[..m].iter().enumerate() {
                 work.gram[a * m + a] += 1e-8 * trace.max(1e-12);
-                work.y[a] = rows[a].1;
+                work.y[a] = residual;
             }
             if !cholesky_solve(&mut work.gram[..m * m], m, &mut work.y[..m]) {
                 break;
