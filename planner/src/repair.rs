@@ -140,6 +140,8 @@ impl<P: Ocp> Nlp<P> {
         work: &mut RepairWork,
     ) -> f64 {
         let n_u = controls.len();
+        let layout = self.layout();
+        let (_, cols) = self.jacobian_structure();
         let mut rows = std::mem::take(&mut work.rows);
         let mut merit = self.violated_rows(w, scratch, &mut rows);
         for _ in 0..iterations {
@@ -152,7 +154,6 @@ impl<P: Ocp> Nlp<P> {
             self.jacobian_values(w, &mut work.jac);
             for (k, &(row, _)) in rows[..m].iter().enumerate() {
                 work.grad_w.fill(0.0);
-                let (_, cols) = self.jacobian_structure();
                 for &e in &work.entries[work.row_start[row]..work.row_start[row + 1]] {
                     work.grad_w[cols[e]] += work.jac[e];
                 }
@@ -188,7 +189,6 @@ impl<P: Ocp> Nlp<P> {
                 }
                 self.rollout(&work.trial_u, &mut work.trial_w);
                 // Keep the controls clipped, as the rollout used them.
-                let layout = self.layout();
                 for t in 0..layout.intervals() {
                     for (k, j) in layout.controls(t).enumerate() {
                         work.trial_u[t * layout.nu + k] = work.trial_w[j];

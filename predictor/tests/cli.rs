@@ -3,18 +3,12 @@
 
 mod common;
 
-use common::synthetic_dataset;
+use common::{ok, run, synthetic_dataset};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 use toast_planner::dataset::DatasetMeta;
 use toast_planner::{Ocp, Pdg, Rover, Sampler};
-
-const BIN: &str = env!("CARGO_BIN_EXE_toast-predictor");
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("toast-predictor runs")
-}
 
 fn train(data: &Path, out: &Path, arch: &str, loss: &str, seed: &str) -> Output {
     run(&[
@@ -40,10 +34,6 @@ fn train(data: &Path, out: &Path, arch: &str, loss: &str, seed: &str) -> Output 
         "--out",
         out.to_str().unwrap(),
     ])
-}
-
-fn ok(out: &Output) {
-    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
 }
 
 fn bad(out: &Output, needle: &str) {

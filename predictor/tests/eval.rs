@@ -3,23 +3,12 @@
 
 mod common;
 
-use common::synthetic_dataset;
+use common::{ok, run, synthetic_dataset};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output};
 use toast_planner::frame::Frame;
 use toast_planner::{Ocp, Pdg, Rover, Sampler};
 use toast_predictor::infer::Predictor;
-
-const BIN: &str = env!("CARGO_BIN_EXE_toast-predictor");
-
-fn run(args: &[&str]) -> Output {
-    Command::new(BIN).args(args).output().expect("toast-predictor runs")
-}
-
-fn ok(out: &Output) {
-    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
-}
 
 fn train(data: &Path, out: &Path, loss: &str) {
     ok(&run(&[

@@ -4,7 +4,7 @@ use super::{Failure, Outcome};
 use std::path::PathBuf;
 use std::time::Instant;
 use toast_planner::files::{SolutionFile, read_instance, write_json};
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
 use toast_predictor::infer::Predictor;
 
 /// Predict a warm start for one instance and print it as a solution JSON (SPEC.md
@@ -38,14 +38,18 @@ impl ProblemTask for Predict<'_> {
 
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let a = self.args;
+        // The cost of the prediction, in the world frame (the predictor's NLP holds the
+        // network's frame).
+        let mut world = Nlp::new(problem.clone()).map_err(Failure::internal)?;
         let mut predictor = Predictor::load(&a.model, problem).map_err(Failure::input)?;
         predictor.repair = a.repair;
         let started = Instant::now();
         predictor.predict(&self.theta).map_err(|e| Failure::input(format!("{}: {e}", a.instance.display())))?;
         let elapsed = started.elapsed().as_secs_f64();
+        world.set_theta(&self.theta).map_err(Failure::internal)?;
         let file = SolutionFile {
             status: "Predicted".into(),
-            cost: predictor.nlp().objective(&predictor.w),
+            cost: world.objective(&predictor.w),
             iterations: 0,
             solve_time_s: elapsed,
             w: predictor.w.clone(),

@@ -3,7 +3,7 @@
 //! 10, 13), powered-descent trajectories (Fig. 8) and loss sensitivity (Fig. 3).
 
 use super::report::Example;
-use plotters::coord::Shift;
+use plotters::coord::{CoordTranslate, Shift};
 use plotters::prelude::*;
 use std::path::Path;
 use toast_planner::Layout;
@@ -33,6 +33,26 @@ fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, String> {
     let root = BitMapBackend::new(path, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| err(path)(&e))?;
     Ok(root)
+}
+
+/// A legend key: a short line drawn in `style`.
+fn line_key(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style)
+}
+
+/// Every figure's legend: framed, on a translucent white box, at `position`.
+fn legend_box<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    path: &Path,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(|x| err(path)(&x))
 }
 
 /// `[lo, hi]` of `values` with 5% margin (a unit span if empty or flat).
@@ -97,12 +117,12 @@ pub fn rover_trajectories(
             .draw_series(DashedLineSeries::new(pred, 8, 5, GREY.stroke_width(2)))
             .map_err(|x| e(&x))?
             .label("predicted warm start")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREY.stroke_width(2)));
+            .legend(line_key(GREY.stroke_width(2)));
         chart
             .draw_series(LineSeries::new(conv.clone(), BLUE.stroke_width(2)))
             .map_err(|x| e(&x))?
             .label(if ex.converged.is_some() { "converged from it" } else { "dataset optimum" })
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+            .legend(line_key(BLUE.stroke_width(2)));
         let arrow = 0.06 * half;
         let green = RGBColor(0, 150, 0);
         for t in (0..layout.nodes).step_by(5) {
@@ -117,12 +137,7 @@ pub fn rover_trajectories(
                 )))
                 .map_err(|x| e(&x))?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
+        legend_box(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     }
     root.present().map_err(|x| e(&x))
 }
@@ -176,27 +191,22 @@ pub fn pdg_trajectories(
             .draw_series(DashedLineSeries::new(cold, 8, 5, GREY.stroke_width(2)))
             .map_err(|x| e(&x))?
             .label("straight line")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], GREY.stroke_width(2)));
+            .legend(line_key(GREY.stroke_width(2)));
         for (m, (name, exs)) in series.iter().enumerate() {
             let c = PALETTE[m % PALETTE.len()];
             chart
                 .draw_series(DashedLineSeries::new(profile(&exs[k].predicted), 6, 4, c.stroke_width(2)))
                 .map_err(|x| e(&x))?
                 .label(format!("{name} prediction"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(line_key(c.stroke_width(2)));
             let conv = profile(exs[k].converged.as_ref().unwrap_or(&exs[k].optimum));
             chart
                 .draw_series(LineSeries::new(conv, c.stroke_width(3)))
                 .map_err(|x| e(&x))?
                 .label(format!("{name} converged"))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(3)));
+                .legend(line_key(c.stroke_width(3)));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
+        legend_box(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     }
     root.present().map_err(|x| e(&x))
 }
@@ -237,7 +247,7 @@ pub fn cost_vs_violation(series: &[(String, Vec<(f64, f64)>)], title: &str, path
             .label(name.as_str())
             .legend(move |(x, y)| Circle::new((x + 10, y), 4, c.filled()));
     }
-    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw().map_err(|x| e(&x))?;
+    legend_box(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     root.present().map_err(|x| e(&x))
 }
 
@@ -274,15 +284,9 @@ pub fn solve_time_distributions(series: &[(String, Vec<f64>)], title: &str, path
             .draw_series(LineSeries::new(steps, c.stroke_width(2)))
             .map_err(|x| e(&x))?
             .label(format!("{name} (mean {mean:.1} ms)"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            .legend(line_key(c.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .position(SeriesLabelPosition::LowerRight)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|x| e(&x))?;
+    legend_box(&mut chart, SeriesLabelPosition::LowerRight, path)?;
     root.present().map_err(|x| e(&x))
 }
 
@@ -325,14 +329,9 @@ pub fn sensitivity(
                 .draw_series(LineSeries::new(points.iter().copied().filter(|p| p.1 > 0.0), c.stroke_width(2)))
                 .map_err(|x| e(&x))?
                 .label(loss.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+                .legend(line_key(c.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|x| e(&x))?;
+        legend_box(&mut chart, SeriesLabelPosition::UpperRight, path)?;
     }
     root.present().map_err(|x| e(&x))
 }

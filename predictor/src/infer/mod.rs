@@ -128,13 +128,7 @@ impl<P: Ocp> Predictor<P> {
         if self.model.frame {
             let point = PointMut { w: &mut self.w, lambda: &mut self.lambda, nu: &mut self.nu };
             self.nlp.problem().move_point(&frame, point, false);
-            self.nlp.set_theta(theta)?;
         }
         Ok(())
-    }
-
-    /// The NLP, set to the last predicted `theta` (for the cost of a prediction).
-    pub fn nlp(&self) -> &Nlp<P> {
-        &self.nlp
     }
 }

@@ -3,10 +3,21 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::process::{Command, Output};
 use toast_planner::dataset::{
     DatasetMeta, FORMAT, LayoutInfo, Record, Records, Settings, Shard, Split, chunk_file_name, test_indices,
 };
 use toast_planner::{Nlp, Ocp, Sampler};
+
+/// Runs `toast-predictor` with `args`.
+pub fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_toast-predictor")).args(args).output().expect("toast-predictor runs")
+}
+
+/// Asserts a successful exit, showing stderr otherwise.
+pub fn ok(out: &Output) {
+    assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
+}
 
 /// Writes a dataset of `samples` synthetic records of `problem` into `dir`.
 pub fn synthetic_dataset<P: Ocp>(problem: P, dir: &Path, samples: u64) {
