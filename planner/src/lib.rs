@@ -46,7 +46,7 @@ pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};
 pub use ocp::{BlockSpec, Ocp, Stage};
 pub use pdg::{Pdg, PdgParams};
 pub use problem::{ProblemKind, ProblemTask, UnknownProblem};
-pub use repair::{MAX_REPAIR_ROWS, RepairWork};
+pub use repair::{ACTIVE_TOL, DUAL_FLOOR, MAX_REPAIR_ROWS, RepairWork};
 pub use rover::{Rover, RoverParams};
 pub use sampling::Sampler;
 pub use scalar::Scalar;

@@ -7,14 +7,31 @@
 //! started at a tiny barrier parameter from such a point spends many iterations
 //! restoring feasibility. Shooting correction (the differential correction of
 //! trajectory design) removes most of it before IPOPT starts: linearize the violated
-//! rows through the rollout, take the least-norm control change that zeroes them, keep
-//! it if the violation dropped. Dynamics stay exact (every iterate is a rollout).
+//! rows and state bounds through the rollout, take the least-norm control change that
+//! zeroes them, keep it if the violation dropped. Dynamics stay exact (every iterate is
+//! a rollout). The state bounds matter: a repair of the rows alone pushes the rollout
+//! through them (speed, mass, altitude), and IPOPT then starts from a point it must
+//! first push back inside. Measured: on powered descent it cuts the warm iterations by a
+//! third; on the rover it gains nothing. Also here, the dual floor
+//! ([`Nlp::floor_active_duals`]), which helps the rover.
 
 use crate::nlp::Scratch;
 use crate::{BlockKind, Nlp, Ocp};
 
 /// Most rows corrected at once (the most violated first).
 pub const MAX_REPAIR_ROWS: usize = 24;
+
+/// Least multiplier magnitude of an inequality row or state bound that a predicted
+/// point meets or nearly meets (within [`ACTIVE_TOL`]). A network predicts exact zeros
+/// for constraints inactive at its optimum, but its rollout may still touch them; IPOPT
+/// then starts that slack `warm_start_bound_push` (1e-9) from its bound with a 1e-9
+/// multiplier, and the first Newton step of the barrier problem (`mu` = 1e-6) moves it
+/// by `mu / z`, about 1e3: the fraction-to-boundary rule cuts the step to nothing and
+/// the first iterations are lost (seen in IPOPT's log as `||d||` of 1e3 with step 1e-5).
+pub const DUAL_FLOOR: f64 = 1e-2;
+
+/// Distance to a bound, in the row's units, under which [`DUAL_FLOOR`] applies.
+pub const ACTIVE_TOL: f64 = 1e-3;
 
 /// Buffers of [`Nlp::repair`], allocated once.
 #[derive(Debug, Clone)]
@@ -28,6 +45,7 @@ pub struct RepairWork {
     j: Vec<f64>,
     gram: Vec<f64>,
     y: Vec<f64>,
+    /// Violated rows and bounds, `(item, residual)` (see `violated_rows`).
     rows: Vec<(usize, f64)>,
     trial_u: Vec<f64>,
     trial_w: Vec<f64>,
@@ -99,10 +117,21 @@ fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
 }
 
 impl<P: Ocp> Nlp<P> {
-    /// Signed violations of the problem's own rows (not the initial-state and dynamics
-    /// rows, which a rollout meets) at `w`, into `work.rows` as `(row, residual)`, the
-    /// residual being the distance past the violated bound. Returns the sum of squares.
+    /// Signed violations at `w` of the problem's own rows (not the initial-state and
+    /// dynamics rows, which a rollout meets) and of the state bounds of nodes 1..N-1
+    /// (node 0 is `z_init`; controls are clipped), into `rows` as `(item, residual)`: an
+    /// item below `n_g` is a row, `n_g + j` the bound of variable `j`, the residual the
+    /// distance past the violated bound. Returns the sum of squares.
     fn violated_rows(&self, w: &[f64], scratch: &mut Scratch, rows: &mut Vec<(usize, f64)>) -> f64 {
+        let past = |v: f64, lo: f64, hi: f64| {
+            if v > hi {
+                v - hi
+            } else if v < lo {
+                v - lo
+            } else {
+                0.0
+            }
+        };
         self.constraints(w, &mut scratch.g);
         let (lo, hi) = self.g_bounds();
         rows.clear();
@@ -111,16 +140,19 @@ impl<P: Ocp> Nlp<P> {
                 continue;
             }
             for i in block.row_range() {
-                let g = scratch.g[i];
-                let r = if g > hi[i] {
-                    g - hi[i]
-                } else if g < lo[i] {
-                    g - lo[i]
-                } else {
-                    0.0
-                };
+                let r = past(scratch.g[i], lo[i], hi[i]);
                 if r != 0.0 {
                     rows.push((i, r));
+                }
+            }
+        }
+        let (w_lo, w_hi) = self.w_bounds();
+        let layout = self.layout();
+        for t in 1..layout.nodes {
+            for j in layout.states(t) {
+                let r = past(w[j], w_lo[j], w_hi[j]);
+                if r != 0.0 {
+                    rows.push((self.n_g() + j, r));
                 }
             }
         }
@@ -128,7 +160,8 @@ impl<P: Ocp> Nlp<P> {
     }
 
     /// Corrects `controls` by at most `iterations` Gauss-Newton steps so that their
-    /// rollout `w` violates the problem's own constraint rows less (module docs). On
+    /// rollout `w` violates the problem's own constraint rows and state bounds less
+    /// (module docs). On
     /// entry `w` is the rollout of `controls`; on exit both hold the repaired point.
     /// Returns the sum of squared row violations after the repair. No allocation.
     pub fn repair(
@@ -142,6 +175,7 @@ impl<P: Ocp> Nlp<P> {
         let n_u = controls.len();
         let layout = self.layout();
         let (_, cols) = self.jacobian_structure();
+        let n_g = self.n_g();
         let mut rows = std::mem::take(&mut work.rows);
         let mut merit = self.violated_rows(w, scratch, &mut rows);
         for _ in 0..iterations {
@@ -154,8 +188,12 @@ impl<P: Ocp> Nlp<P> {
             self.jacobian_values(w, &mut work.jac);
             for (k, &(row, _)) in rows[..m].iter().enumerate() {
                 work.grad_w.fill(0.0);
-                for &e in &work.entries[work.row_start[row]..work.row_start[row + 1]] {
-                    work.grad_w[cols[e]] += work.jac[e];
+                if row < n_g {
+                    for &e in &work.entries[work.row_start[row]..work.row_start[row + 1]] {
+                        work.grad_w[cols[e]] += work.jac[e];
+                    }
+                } else {
+                    work.grad_w[row - n_g] = 1.0;
                 }
                 self.rollout_vjp(w, controls, &work.grad_w, &mut work.j[k * n_u..(k + 1) * n_u]);
             }
@@ -212,6 +250,45 @@ impl<P: Ocp> Nlp<P> {
         work.rows = rows;
         merit
     }
+
+    /// Gives every inequality row and state bound that `w` meets within [`ACTIVE_TOL`]
+    /// (or violates) a multiplier of at least [`DUAL_FLOOR`] on the side it touches
+    /// (`lambda >= floor` at an upper bound, `<= -floor` at a lower; `nu` likewise), so
+    /// that no slack starts near zero with a near-zero multiplier. Returns how many
+    /// multipliers it raised.
+    pub fn floor_active_duals(&self, w: &[f64], lambda: &mut [f64], nu: &mut [f64], scratch: &mut Scratch) -> usize {
+        let mut raised = 0;
+        let mut floor = |v: f64, lo: f64, hi: f64, m: &mut f64| {
+            if lo >= hi {
+                return;
+            }
+            if hi - v < ACTIVE_TOL && hi - v <= v - lo && *m < DUAL_FLOOR {
+                *m = DUAL_FLOOR;
+                raised += 1;
+            } else if v - lo < ACTIVE_TOL && v - lo < hi - v && *m > -DUAL_FLOOR {
+                *m = -DUAL_FLOOR;
+                raised += 1;
+            }
+        };
+        self.constraints(w, &mut scratch.g);
+        let (lo, hi) = self.g_bounds();
+        for block in self.blocks() {
+            if matches!(block.kind, BlockKind::InitialState | BlockKind::Dynamics) {
+                continue;
+            }
+            for i in block.row_range() {
+                floor(scratch.g[i], lo[i], hi[i], &mut lambda[i]);
+            }
+        }
+        let (w_lo, w_hi) = self.w_bounds();
+        let layout = self.layout();
+        for t in 1..layout.nodes {
+            for j in layout.states(t) {
+                floor(w[j], w_lo[j], w_hi[j], &mut nu[j]);
+            }
+        }
+        raised
+    }
 }
 
 #[cfg(test)]
@@ -248,5 +325,74 @@ mod tests {
         let mut check = vec![0.0; nlp.n_w()];
         nlp.rollout(&controls, &mut check);
         assert_eq!(check, w);
+    }
+
+    /// Worst excess of the rollout's speed over its bounds.
+    fn speed_excess(nlp: &Nlp<Rover>, w: &[f64]) -> f64 {
+        let (lo, hi) = nlp.w_bounds();
+        let layout = nlp.layout();
+        (1..layout.nodes)
+            .map(|t| layout.state(t) + 4)
+            .map(|j| (w[j] - hi[j]).max(lo[j] - w[j]).max(0.0))
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn repair_pulls_the_states_back_inside_their_bounds() {
+        let mut nlp = Nlp::new(Rover::default()).unwrap();
+        let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(12, 0));
+        nlp.set_theta(&theta).unwrap();
+        let layout = nlp.layout();
+        // Full throttle: the speed runs far past its 0.2778 m/s bound.
+        let mut controls = vec![0.0; layout.intervals() * layout.nu];
+        for t in 0..layout.intervals() {
+            controls[t * layout.nu + 1] = 0.3;
+        }
+        let mut w = vec![0.0; nlp.n_w()];
+        nlp.rollout(&controls, &mut w);
+        let before = speed_excess(&nlp, &w);
+        assert!(before > 1.0, "the test needs a violated speed bound, got {before}");
+        let mut scratch = nlp.scratch();
+        let mut work = RepairWork::new(&nlp);
+        nlp.repair(&mut controls, &mut w, 8, &mut scratch, &mut work);
+        let after = speed_excess(&nlp, &w);
+        assert!(after < 1e-2 * before, "speed excess {before} -> {after}");
+    }
+
+    #[test]
+    fn the_dual_floor_raises_exactly_the_touched_rows() {
+        let mut nlp = Nlp::new(Rover::default()).unwrap();
+        let mut theta = nlp.problem().sample_theta(&mut Sampler::for_sample(13, 0));
+        // The first obstacle sits on node 10 of the zero-control rollout.
+        let layout = nlp.layout();
+        nlp.set_theta(&theta).unwrap();
+        let mut w = vec![0.0; nlp.n_w()];
+        nlp.rollout(&vec![0.0; layout.intervals() * layout.nu], &mut w);
+        let node = layout.state(10);
+        theta[9] = w[node];
+        theta[10] = w[node + 1];
+        nlp.set_theta(&theta).unwrap();
+        let mut scratch = nlp.scratch();
+        let (mut lambda, mut nu) = (vec![0.0; nlp.n_g()], vec![0.0; nlp.n_w()]);
+        let raised = nlp.floor_active_duals(&w, &mut lambda, &mut nu, &mut scratch);
+        nlp.constraints(&w, &mut scratch.g);
+        let (_, hi) = nlp.g_bounds();
+        let obstacles = nlp.blocks().iter().find(|b| b.name == "obstacles").unwrap().row_range();
+        let mut touched = 0;
+        for i in obstacles {
+            if scratch.g[i] > hi[i] - ACTIVE_TOL {
+                touched += 1;
+                assert_eq!(lambda[i], DUAL_FLOOR, "row {i} at g = {}", scratch.g[i]);
+            } else {
+                assert_eq!(lambda[i], 0.0, "row {i} is not touched");
+            }
+        }
+        assert!(touched > 0, "the obstacle must touch the rollout");
+        assert!(raised >= touched);
+        // A multiplier already above the floor is kept.
+        let row = (0..nlp.n_g()).find(|&i| lambda[i] == DUAL_FLOOR).unwrap();
+        lambda[row] = 3.0;
+        nlp.floor_active_duals(&w, &mut lambda, &mut nu, &mut scratch);
+        assert_eq!(lambda[row], 3.0);
     }
 }
