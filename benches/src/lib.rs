@@ -82,6 +82,9 @@ pub fn untrained_model<P: Ocp + Clone>(
         output_map: map,
         layout,
         dataset: DatasetRef { path: "none".into(), fingerprint: "0".into(), samples: 0, seed: 0 },
+        repair: 0,
+        floor_duals: false,
+        extra_datasets: Vec::new(),
         training: TrainingRecord {
             epochs: 0,
             batch: 0,

@@ -59,7 +59,7 @@ pub struct TrainingRecord {
     pub threads: usize,
 }
 
-/// The dataset a model was trained on.
+/// A dataset a model was trained on.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DatasetRef {
     /// Where it was.
@@ -103,8 +103,21 @@ pub struct ModelFile {
     pub output_map: OutputMap,
     /// The problem's layout.
     pub layout: LayoutInfo,
-    /// The training data.
+    /// The training data: the dataset whose test split evaluates the model.
     pub dataset: DatasetRef,
+    /// Gauss-Newton repair steps the predictor takes after the rollout unless told
+    /// otherwise ([`toast_planner::Nlp::repair`]; 0: the paper's plain rollout). A
+    /// deployment setting chosen by measurement (`eval --solve --repair N`).
+    #[serde(default)]
+    pub repair: usize,
+    /// Whether the predictor raises the multipliers of the constraints its point touches
+    /// to a floor ([`toast_planner::Nlp::floor_active_duals`]) unless told otherwise. A
+    /// deployment setting chosen by measurement (`eval --solve --floor-duals true`).
+    #[serde(default)]
+    pub floor_duals: bool,
+    /// Further datasets whose training splits joined the training set (`--extra-data`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub extra_datasets: Vec<DatasetRef>,
     /// The training run.
     pub training: TrainingRecord,
     /// Version of the training code.

@@ -9,7 +9,7 @@ use crate::outputs::OutputMap;
 use candle_core::{Device, Tensor};
 use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 use toast_planner::dataset::{Dataset, LayoutInfo};
 use toast_planner::frame::PointMut;
@@ -56,6 +56,11 @@ pub struct TrainOptions {
     /// by construction (a ReLU after the output scaling): inactive constraints then get
     /// exact zeros, and the Lagrangian term cannot be met by wrong-signed multipliers.
     pub dual_feasible: bool,
+    /// Repair steps recorded in the model as the predictor's default (not used in
+    /// training: the losses see the plain rollout).
+    pub repair: usize,
+    /// Dual floor recorded in the model as the predictor's default.
+    pub floor_duals: bool,
 }
 
 /// Why training cannot run.
@@ -140,16 +145,28 @@ fn batch_loss<P: Ocp + Clone>(
     total / b as f64
 }
 
+fn dataset_ref(d: &Dataset, dir: &Path) -> DatasetRef {
+    DatasetRef {
+        path: dir.into(),
+        fingerprint: fingerprint(&d.meta),
+        samples: d.meta.settings.samples,
+        seed: d.meta.settings.seed,
+    }
+}
+
 fn to_f64(t: &Tensor) -> candle_core::Result<Vec<f64>> {
     Ok(t.flatten_all()?.to_vec1::<f32>()?.into_iter().map(f64::from).collect())
 }
 
-/// Trains a network on the solved training records of `dataset` for `problem`,
-/// calling `on_epoch` after every epoch.
+/// Trains a network on the solved training records of `dataset` for `problem` (and on
+/// those of every `extra` dataset: more samples of the same problem, whose test splits
+/// stay unused), calling `on_epoch` after every epoch.
+#[allow(clippy::too_many_arguments)] // the run's inputs, each of its own kind
 pub fn train<P: Ocp + Clone>(
     problem: P,
     dataset: &Dataset,
     dataset_dir: &Path,
+    extra: &[(Dataset, PathBuf)],
     name: &str,
     o: &TrainOptions,
     mut on_epoch: impl FnMut(&EpochRecord, usize),
@@ -157,16 +174,32 @@ pub fn train<P: Ocp + Clone>(
     let nlp = Nlp::new(problem).map_err(|e| TrainError::Data(e.to_string()))?;
     let layout = LayoutInfo::of(&nlp);
     let meta = &dataset.meta;
-    if meta.settings.problem != nlp.problem().name() || meta.layout != layout {
-        return Err(TrainError::Data(format!(
-            "{} holds a {} dataset whose layout differs from this build's {} problem",
-            dataset_dir.display(),
-            meta.settings.problem,
-            nlp.problem().name()
-        )));
+    let sets: Vec<(&Dataset, &Path)> =
+        std::iter::once((dataset, dataset_dir)).chain(extra.iter().map(|(d, p)| (d, p.as_path()))).collect();
+    for &(d, dir) in &sets {
+        if d.meta.settings.problem != nlp.problem().name() || d.meta.layout != layout {
+            return Err(TrainError::Data(format!(
+                "{} holds a {} dataset whose layout differs from this build's {} problem",
+                dir.display(),
+                d.meta.settings.problem,
+                nlp.problem().name()
+            )));
+        }
+        if d.meta.settings.r_dist != meta.settings.r_dist {
+            return Err(TrainError::Data(format!(
+                "{} was generated with another r_dist than {}",
+                dir.display(),
+                dataset_dir.display()
+            )));
+        }
     }
     let map = OutputMap::new(&nlp);
-    let (mut train_idx, _) = dataset.split_with_status(0);
+    // (dataset, record) of every solved training sample.
+    let mut train_idx: Vec<(usize, usize)> = sets
+        .iter()
+        .enumerate()
+        .flat_map(|(s, (d, _))| d.split_with_status(0).0.into_iter().map(move |k| (s, k)))
+        .collect();
     // A seeded shuffle, then the validation hold-out, then the cap.
     let mut rng = Sampler::for_sample(o.seed, 0x7A11);
     for i in (1..train_idx.len()).rev() {
@@ -185,9 +218,9 @@ pub fn train<P: Ocp + Clone>(
         )));
     }
     let val_idx = train_idx.split_off(train_idx.len() - n_val);
-    let r = &dataset.records;
     // Every sample in the frame the network will see (the world frame unless `frame`).
-    let moved = |k: usize| -> Point {
+    let moved = |&(s, k): &(usize, usize)| -> Point {
+        let r = &sets[s].0.records;
         let (mut theta, mut w, mut lambda, mut nu) =
             (r.theta_of(k).to_vec(), r.w_of(k).to_vec(), r.lambda_of(k).to_vec(), r.nu_of(k).to_vec());
         if o.frame {
@@ -198,8 +231,8 @@ pub fn train<P: Ocp + Clone>(
         }
         (theta, w, lambda, nu)
     };
-    let train_points: Vec<_> = train_idx.iter().map(|&k| moved(k)).collect();
-    let val_points: Vec<_> = val_idx.iter().map(|&k| moved(k)).collect();
+    let train_points: Vec<_> = train_idx.iter().map(moved).collect();
+    let val_points: Vec<_> = val_idx.iter().map(moved).collect();
     let norm = Normalization::fit(
         &layout,
         &map,
@@ -327,12 +360,10 @@ pub fn train<P: Ocp + Clone>(
         normalization: norm,
         output_map: map,
         layout,
-        dataset: DatasetRef {
-            path: dataset_dir.into(),
-            fingerprint: fingerprint(meta),
-            samples: meta.settings.samples,
-            seed: meta.settings.seed,
-        },
+        dataset: dataset_ref(dataset, dataset_dir),
+        repair: o.repair,
+        floor_duals: o.floor_duals,
+        extra_datasets: extra.iter().map(|(d, p)| dataset_ref(d, p)).collect(),
         training: TrainingRecord {
             epochs: o.epochs,
             batch: o.batch,

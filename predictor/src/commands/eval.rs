@@ -47,10 +47,16 @@ pub struct Args {
     /// Initial barrier parameter of the warm solves (the SPEC's 1e-6 when absent).
     #[arg(long)]
     mu_init: Option<f64>,
-    /// Gauss-Newton repair steps on the predicted controls before the warm start (0: the
-    /// paper's plain rollout).
-    #[arg(long, default_value_t = toast_predictor::infer::DEFAULT_REPAIR)]
-    repair: usize,
+    /// Gauss-Newton repair steps on the predicted controls before the warm start
+    /// (default: the model's own setting, its JSON's `repair`; 0: the paper's plain rollout).
+    #[arg(long)]
+    repair: Option<usize>,
+    /// Raise the multipliers of the inequality rows and state bounds that the predicted
+    /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
+    /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
+    /// setting, its JSON's `floor_duals`).
+    #[arg(long, value_name = "BOOL")]
+    floor_duals: Option<bool>,
 }
 
 struct Run<'a> {
@@ -70,8 +76,14 @@ impl ProblemTask for Run<'_> {
             solver.warm.mu_init = mu;
         }
         solver.validate().map_err(Failure::input)?;
-        let options =
-            EvalOptions { solve: a.solve, max_samples: a.max_samples, solver, examples: a.examples, repair: a.repair };
+        let options = EvalOptions {
+            solve: a.solve,
+            max_samples: a.max_samples,
+            solver,
+            examples: a.examples,
+            repair: a.repair,
+            floor_duals: a.floor_duals,
+        };
         let bar = progress_bar(if a.solve { "solve" } else { "predict" });
         let report = evaluate(problem, &a.model, &self.dataset, &a.data, &options, |done, total| {
             bar.set_length(total as u64);

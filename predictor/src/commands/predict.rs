@@ -23,9 +23,16 @@ pub struct Args {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Gauss-Newton repair steps on the predicted controls so that their rollout meets
-    /// the terminal and path constraints it misses (0: the paper's plain rollout).
-    #[arg(long, default_value_t = toast_predictor::infer::DEFAULT_REPAIR)]
-    repair: usize,
+    /// the terminal, path and state-bound constraints it misses
+    /// (default: the model's own setting, its JSON's `repair`; 0: the paper's plain rollout).
+    #[arg(long)]
+    repair: Option<usize>,
+    /// Raise the multipliers of the inequality rows and state bounds that the predicted
+    /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
+    /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
+    /// setting, its JSON's `floor_duals`).
+    #[arg(long, value_name = "BOOL")]
+    floor_duals: Option<bool>,
 }
 
 struct Predict<'a> {
@@ -42,7 +49,12 @@ impl ProblemTask for Predict<'_> {
         // network's frame).
         let mut world = Nlp::new(problem.clone()).map_err(Failure::internal)?;
         let mut predictor = Predictor::load(&a.model, problem).map_err(Failure::input)?;
-        predictor.repair = a.repair;
+        if let Some(r) = a.repair {
+            predictor.repair = r;
+        }
+        if let Some(f) = a.floor_duals {
+            predictor.floor_duals = f;
+        }
         let started = Instant::now();
         predictor.predict(&self.theta).map_err(|e| Failure::input(format!("{}: {e}", a.instance.display())))?;
         let elapsed = started.elapsed().as_secs_f64();

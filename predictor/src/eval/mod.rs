@@ -31,8 +31,11 @@ pub struct EvalOptions {
     pub solver: SolverOptions,
     /// Trajectories kept for the figures.
     pub examples: usize,
-    /// Repair steps after the rollout ([`toast_planner::Nlp::repair`]).
-    pub repair: usize,
+    /// Repair steps after the rollout ([`toast_planner::Nlp::repair`]; `None`: the
+    /// model's own setting).
+    pub repair: Option<usize>,
+    /// Raise touched constraints' multipliers to a floor (`None`: the model's setting).
+    pub floor_duals: Option<bool>,
 }
 
 /// Min-max ranges of every state and control component over the test optima: the
@@ -122,7 +125,12 @@ pub fn evaluate<P: Ocp + Clone + 'static>(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<EvalReport, String> {
     let mut predictor = Predictor::load(stem, problem.clone()).map_err(|e| e.to_string())?;
-    predictor.repair = o.repair;
+    if let Some(r) = o.repair {
+        predictor.repair = r;
+    }
+    if let Some(f) = o.floor_duals {
+        predictor.floor_duals = f;
+    }
     let model = predictor.model.clone();
     if dataset.meta.settings.problem != model.problem || dataset.meta.layout != model.layout {
         return Err(format!("{} is not a dataset of the model's {} problem", dataset_dir.display(), model.problem));
@@ -214,7 +222,8 @@ pub fn evaluate<P: Ocp + Clone + 'static>(
         arch: model.net.arch.name().into(),
         loss: model.loss.kind.name().into(),
         frame: model.frame,
-        repair: o.repair,
+        repair: predictor.repair,
+        floor_duals: predictor.floor_duals,
         training_samples: model.training.train_samples,
         epochs: model.training.epochs,
         dataset: dataset_dir.to_path_buf(),

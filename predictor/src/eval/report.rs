@@ -174,6 +174,9 @@ pub struct EvalReport {
     /// Repair steps applied after the rollout.
     #[serde(default)]
     pub repair: usize,
+    /// Whether the multipliers of touched constraints were raised to a floor.
+    #[serde(default)]
+    pub floor_duals: bool,
     /// Training samples the model used.
     pub training_samples: usize,
     /// Epochs it trained.
@@ -214,12 +217,13 @@ impl EvalReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "# {} on {} ({} test samples{}, {} repair steps)\n",
+            "# {} on {} ({} test samples{}, {} repair steps{})\n",
             self.model,
             self.dataset.display(),
             self.test_samples,
             if self.frame { ", canonical frame" } else { "" },
-            self.repair
+            self.repair,
+            if self.floor_duals { ", dual floor" } else { "" }
         );
         let _ = writeln!(s, "| Loss | Metric | {} |\n|---|---|---|", arch_title(&self.arch));
         let _ = writeln!(

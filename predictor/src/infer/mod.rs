@@ -14,9 +14,6 @@ use std::path::Path;
 use toast_planner::frame::{Frame, PointMut};
 use toast_planner::{Nlp, Ocp, RepairWork, Scratch, ThetaError};
 
-/// Repair steps a [`Predictor`] takes unless told otherwise.
-pub const DEFAULT_REPAIR: usize = 0;
-
 /// A trained model ready to predict warm starts for one problem.
 pub struct Predictor<P: Ocp> {
     /// The model's description.
@@ -28,8 +25,13 @@ pub struct Predictor<P: Ocp> {
     theta_frame: Vec<f64>,
     /// Dual-feasible sign of each prediction element (all zero: no projection).
     signs: Vec<f64>,
-    /// Gauss-Newton repair steps after the rollout ([`Nlp::repair`]; 0: none).
+    /// Gauss-Newton repair steps after the rollout ([`Nlp::repair`]; 0: none). Starts
+    /// at the model's own setting.
     pub repair: usize,
+    /// Raise the multipliers of the constraints the predicted point touches to
+    /// [`toast_planner::DUAL_FLOOR`] ([`Nlp::floor_active_duals`]). Starts at the
+    /// model's own setting.
+    pub floor_duals: bool,
     repair_work: RepairWork,
     controls: Vec<f64>,
     scratch: Scratch,
@@ -68,7 +70,8 @@ impl<P: Ocp> Predictor<P> {
             theta_norm: vec![0.0; model.layout.n_theta],
             theta_frame: vec![0.0; model.layout.n_theta],
             signs,
-            repair: DEFAULT_REPAIR,
+            repair: model.repair,
+            floor_duals: model.floor_duals,
             repair_work: RepairWork::new(&nlp),
             controls: vec![0.0; model.output_map.n_controls()],
             scratch: nlp.scratch(),
@@ -125,6 +128,9 @@ impl<P: Ocp> Predictor<P> {
         }
         self.lambda.copy_from_slice(lambda);
         self.nu.copy_from_slice(nu);
+        if self.floor_duals {
+            self.nlp.floor_active_duals(&self.w, &mut self.lambda, &mut self.nu, &mut self.scratch);
+        }
         if self.model.frame {
             let point = PointMut { w: &mut self.w, lambda: &mut self.lambda, nu: &mut self.nu };
             self.nlp.problem().move_point(&frame, point, false);
