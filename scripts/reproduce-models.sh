@@ -13,11 +13,11 @@
 # 2-core numbers of docs/results.md. Options:
 #   --data DIR           where the datasets go (default data/)
 #   --rover-samples N    rover dataset size (default 7200, the paper's)
-#   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 40% solve)
+#   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 48% solve)
 #   --lstm-epochs E      epochs of the rover LSTMs (default 6: ~6 min each on 2 cores)
 #   --lstm-samples N     training samples of the rover LSTMs (default: all)
 #   --ff-epochs E        epochs of the rover feedforward networks (default 150)
-#   --tf-epochs E        epochs of the PDG transformers (default 20)
+#   --tf-epochs E        epochs of the PDG transformers (default 60)
 #   --eval-samples N     test samples solved per evaluation (default: the whole test split)
 #   --models DIR         where the models go (default models/)
 #   --quick              small sizes for a smoke run (into target/quick/, not models/)
@@ -33,7 +33,7 @@ PDG_SAMPLES=7168
 LSTM_EPOCHS=6
 LSTM_SAMPLES=
 FF_EPOCHS=150
-TF_EPOCHS=20
+TF_EPOCHS=60
 EVAL_SAMPLES=
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -67,8 +67,13 @@ $SOLVER dataset --problem rover --samples "$ROVER_SAMPLES" --out "$DATA/rover"
 $SOLVER dataset --problem pdg --samples "$PDG_SAMPLES" --max-iter 300 --out "$DATA/pdg"
 
 # train NAME DATA ARCH LOSS EPOCHS [extra train options]. Every run decays its learning
-# rate tenfold by a cosine schedule; the PDG transformer needs 1e-4 to start (at 1e-3 its
-# thrusts saturate in the first batches and the loss stalls).
+# rate by a cosine schedule; the PDG transformer needs 1e-4 to start (at 1e-3 its thrusts
+# saturate in the first batches and the loss stalls). Each model records how its
+# predictor conditions the warm start (docs/results.md has the measurements): the PDG
+# models 3 repair steps (Gauss-Newton shooting of the rollout onto the landing
+# conditions and the state bounds), the rover models the dual floor (the multipliers of
+# the obstacle rows their rollout touches raised to 1e-2); each setting helps the
+# problem it is on and not the other.
 train() {
   local name=$1 data=$2 arch=$3 loss=$4 epochs=$5; shift 5
   if [ -f "$MODELS/$name.json" ]; then
@@ -97,16 +102,17 @@ lstm_cap=()
 [ -n "$LSTM_SAMPLES" ] && lstm_cap=(--max-samples "$LSTM_SAMPLES")
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046 # the flags are words
-  train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" --lr 1e-4 --lr-final 1e-5 \
+  train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" --lr 1e-4 --lr-final 1e-5 --repair 3 \
     $(loss_flags pdg "$loss" "$TF_EPOCHS")
 done
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046
-  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 $(loss_flags rover "$loss" "$FF_EPOCHS")
+  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 --floor-duals \
+    $(loss_flags rover "$loss" "$FF_EPOCHS")
 done
 for loss in lagrangian-mse mse primal-mse lagrangian lagrangian-grad; do
   # shellcheck disable=SC2046
-  train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 "${lstm_cap[@]}" \
+  train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 --floor-duals "${lstm_cap[@]}" \
     $(loss_flags rover "$loss" "$LSTM_EPOCHS")
 done
 

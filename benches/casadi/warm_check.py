@@ -79,7 +79,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--model", required=True, help="model stem (models/NAME)")
     ap.add_argument("--count", type=int, default=100, help="held-out instances")
-    ap.add_argument("--seed", type=int, default=100, help="sampling seed (the datasets use 0)")
+    ap.add_argument("--seed", type=int, default=100, help="sampling seed (the datasets use 0 and 1)")
     ap.add_argument("--json", help="also write every solve here")
     args = ap.parse_args()
     problem = json.load(open(args.model + ".json"))["problem"]
