@@ -9,11 +9,12 @@
 //! trajectory design) removes most of it before IPOPT starts: linearize the violated
 //! rows and state bounds through the rollout, take the least-norm control change that
 //! zeroes them, keep it if the violation dropped. Dynamics stay exact (every iterate is
-//! a rollout). The state bounds matter: a repair of the rows alone pushes the rollout
-//! through them (speed, mass, altitude), and IPOPT then starts from a point it must
-//! first push back inside. Measured: on powered descent it cuts the warm iterations by a
-//! third; on the rover it gains nothing. Also here, the dual floor
-//! ([`Nlp::floor_active_duals`]), which helps the rover.
+//! a rollout). The state bounds (speed, mass, altitude) are corrected too: a repair of
+//! the rows alone pushes the rollout through them. Measured on powered descent (100 test
+//! instances, 3 steps): warm iterations 19.0 -> 15.7, rows alone or with the bounds
+//! alike (the bounds lower the remaining violation, not the iterations); on the rover it
+//! gains nothing. Also here, the dual floor ([`Nlp::floor_active_duals`]), which helps
+//! the rover.
 
 use crate::nlp::Scratch;
 use crate::{BlockKind, Nlp, Ocp};
@@ -117,10 +118,31 @@ fn cholesky_solve(a: &mut [f64], n: usize, b: &mut [f64]) -> bool {
 }
 
 impl<P: Ocp> Nlp<P> {
-    /// Signed violations at `w` of the problem's own rows (not the initial-state and
-    /// dynamics rows, which a rollout meets) and of the state bounds of nodes 1..N-1
-    /// (node 0 is `z_init`; controls are clipped), into `rows` as `(item, residual)`: an
-    /// item below `n_g` is a row, `n_g + j` the bound of variable `j`, the residual the
+    /// Calls `f(item, value, lo, hi)` for what the repair and the dual floor act on: the
+    /// problem's own rows (`item` = row `i < n_g`, value `g[i]`; not the initial-state
+    /// and dynamics rows, which a rollout meets) and the state bounds of nodes 1..N-1
+    /// (`item` = `n_g + j`, value `w[j]`; node 0 is `z_init`, controls are clipped).
+    fn for_each_own_item(&self, g: &[f64], w: &[f64], mut f: impl FnMut(usize, f64, f64, f64)) {
+        let (lo, hi) = self.g_bounds();
+        for block in self.blocks() {
+            if matches!(block.kind, BlockKind::InitialState | BlockKind::Dynamics) {
+                continue;
+            }
+            for i in block.row_range() {
+                f(i, g[i], lo[i], hi[i]);
+            }
+        }
+        let (w_lo, w_hi) = self.w_bounds();
+        let layout = self.layout();
+        for t in 1..layout.nodes {
+            for j in layout.states(t) {
+                f(self.n_g() + j, w[j], w_lo[j], w_hi[j]);
+            }
+        }
+    }
+
+    /// Signed violations at `w` of the problem's own rows and state bounds
+    /// (`for_each_own_item`), into `rows` as `(item, residual)`, the residual the
     /// distance past the violated bound. Returns the sum of squares.
     fn violated_rows(&self, w: &[f64], scratch: &mut Scratch, rows: &mut Vec<(usize, f64)>) -> f64 {
         let past = |v: f64, lo: f64, hi: f64| {
@@ -133,36 +155,20 @@ impl<P: Ocp> Nlp<P> {
             }
         };
         self.constraints(w, &mut scratch.g);
-        let (lo, hi) = self.g_bounds();
         rows.clear();
-        for block in self.blocks() {
-            if matches!(block.kind, BlockKind::InitialState | BlockKind::Dynamics) {
-                continue;
+        self.for_each_own_item(&scratch.g, w, |item, v, lo, hi| {
+            let r = past(v, lo, hi);
+            if r != 0.0 {
+                rows.push((item, r));
             }
-            for i in block.row_range() {
-                let r = past(scratch.g[i], lo[i], hi[i]);
-                if r != 0.0 {
-                    rows.push((i, r));
-                }
-            }
-        }
-        let (w_lo, w_hi) = self.w_bounds();
-        let layout = self.layout();
-        for t in 1..layout.nodes {
-            for j in layout.states(t) {
-                let r = past(w[j], w_lo[j], w_hi[j]);
-                if r != 0.0 {
-                    rows.push((self.n_g() + j, r));
-                }
-            }
-        }
+        });
         rows.iter().map(|(_, r)| r * r).sum()
     }
 
     /// Corrects `controls` by at most `iterations` Gauss-Newton steps so that their
     /// rollout `w` violates the problem's own constraint rows and state bounds less
-    /// (module docs). On
-    /// entry `w` is the rollout of `controls`; on exit both hold the repaired point.
+    /// (module docs). On entry `w` is the rollout of `controls`; on exit both hold the
+    /// repaired point.
     /// Returns the sum of squared row violations after the repair. No allocation.
     pub fn repair(
         &self,
@@ -271,22 +277,11 @@ impl<P: Ocp> Nlp<P> {
             }
         };
         self.constraints(w, &mut scratch.g);
-        let (lo, hi) = self.g_bounds();
-        for block in self.blocks() {
-            if matches!(block.kind, BlockKind::InitialState | BlockKind::Dynamics) {
-                continue;
-            }
-            for i in block.row_range() {
-                floor(scratch.g[i], lo[i], hi[i], &mut lambda[i]);
-            }
-        }
-        let (w_lo, w_hi) = self.w_bounds();
-        let layout = self.layout();
-        for t in 1..layout.nodes {
-            for j in layout.states(t) {
-                floor(w[j], w_lo[j], w_hi[j], &mut nu[j]);
-            }
-        }
+        let n_g = self.n_g();
+        self.for_each_own_item(&scratch.g, w, |item, v, lo, hi| {
+            let m = if item < n_g { &mut lambda[item] } else { &mut nu[item - n_g] };
+            floor(v, lo, hi, m);
+        });
         raised
     }
 }

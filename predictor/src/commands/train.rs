@@ -95,11 +95,12 @@ pub struct Args {
     free_duals: bool,
     /// Gauss-Newton repair steps of the rollout that the model's users (predict, serve,
     /// eval) take by default, recorded in its JSON; training itself sees the plain
-    /// rollout. Measured: on PDG a few steps of it cut the warm iterations by a third.
+    /// rollout. Measured on PDG (3 steps, 100 test instances): warm iterations 19.0 -> 15.7.
     #[arg(long, default_value_t = 0)]
     repair: usize,
     /// Record the dual floor (see `eval --floor-duals`) as the model's default.
-    /// Measured on the rover: 5 points more IPOPT iterations saved.
+    /// Measured on the rover feedforward network (300 test instances): warm iterations
+    /// 20.9 -> 19.8.
     #[arg(long)]
     floor_duals: bool,
 }
