@@ -18,6 +18,8 @@
 #   --lstm-samples N     training samples of the rover LSTMs (default: all)
 #   --ff-epochs E        epochs of the rover feedforward networks (default 150)
 #   --tf-epochs E        epochs of the PDG transformers (default 60)
+#   --relabel K          relabel passes of the rover labels before its models train
+#                        (default 3; 0: the cold-start labels, as the paper)
 #   --eval-samples N     test samples solved per evaluation (default: the whole test split)
 #   --models DIR         where the models go (default models/)
 #   --quick              small sizes for a smoke run (into target/quick/, not models/)
@@ -34,6 +36,7 @@ LSTM_EPOCHS=6
 LSTM_SAMPLES=
 FF_EPOCHS=150
 TF_EPOCHS=60
+RELABEL=3
 EVAL_SAMPLES=
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -45,12 +48,13 @@ while [ $# -gt 0 ]; do
     --lstm-samples) LSTM_SAMPLES=$2; shift 2 ;;
     --ff-epochs) FF_EPOCHS=$2; shift 2 ;;
     --tf-epochs) TF_EPOCHS=$2; shift 2 ;;
+    --relabel) RELABEL=$2; shift 2 ;;
     --eval-samples) EVAL_SAMPLES=$2; shift 2 ;;
     --quick)
       DATA=target/quick/data; MODELS=target/quick/models; RESULTS=target/quick/results
-      ROVER_SAMPLES=60; PDG_SAMPLES=60; LSTM_EPOCHS=2; FF_EPOCHS=2; TF_EPOCHS=2; EVAL_SAMPLES=5
+      ROVER_SAMPLES=60; PDG_SAMPLES=60; LSTM_EPOCHS=2; FF_EPOCHS=2; TF_EPOCHS=2; RELABEL=1; EVAL_SAMPLES=5
       shift ;;
-    -h|--help) sed -n '2,24p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
     *) echo "reproduce-models.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
   esac
 done
@@ -58,7 +62,7 @@ done
 cargo build --release --locked -p toast-solver -p toast-predictor
 SOLVER=target/release/toast-solver
 PREDICTOR=target/release/toast-predictor
-mkdir -p "$DATA" "$MODELS" "$RESULTS"
+mkdir -p "$DATA/relabel" "$MODELS" "$RESULTS"
 
 # Datasets (resumable). PDG: infeasible draws are detected in well under 300 IPOPT
 # iterations and every solved one needs fewer than 100, so max_iter 300 only saves the
@@ -105,14 +109,35 @@ for loss in primal-mse lagrangian-mse; do
   train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" --lr 1e-4 --lr-final 1e-5 --repair 3 \
     $(loss_flags pdg "$loss" "$TF_EPOCHS")
 done
+# Rover labels. The SPEC cold start (straight line, zero multipliers) ends in a poor
+# local optimum on most rover instances: warm starts from a trained network reach a
+# lower cost on about 70% of them, and labels that jump between local optima are noise
+# that no network fits. Each relabel pass trains a feedforward lagrangian-mse on the
+# current labels, re-solves every record from its warm start and keeps the lower-cost
+# optimum (`toast-predictor relabel`); the shipped rover models train on the last
+# pass's labels. The pass models stay in $DATA/relabel/ (not shipped).
+ROVER_DATA="$DATA/rover"
+for pass in $(seq 1 "$RELABEL"); do
+  next="$DATA/rover-relabel-$pass"
+  if [ ! -f "$next/dataset.json" ]; then
+    stem="$DATA/relabel/rover-ff-lagrangian-mse-pass-$pass"
+    if [ ! -f "$stem.json" ]; then
+      # shellcheck disable=SC2046
+      $PREDICTOR train --data "$ROVER_DATA" --arch ff --loss lagrangian-mse --epochs "$FF_EPOCHS" --lr-final 1e-4 \
+        --floor-duals $(loss_flags rover lagrangian-mse "$FF_EPOCHS") --out "$stem"
+    fi
+    $PREDICTOR relabel --model "$stem" --data "$ROVER_DATA" --out "$next"
+  fi
+  ROVER_DATA=$next
+done
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046
-  train "rover-ff-$loss" "$DATA/rover" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 --floor-duals \
+  train "rover-ff-$loss" "$ROVER_DATA" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 --floor-duals \
     $(loss_flags rover "$loss" "$FF_EPOCHS")
 done
 for loss in lagrangian-mse mse primal-mse lagrangian lagrangian-grad; do
   # shellcheck disable=SC2046
-  train "rover-lstm-$loss" "$DATA/rover" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 --floor-duals "${lstm_cap[@]}" \
+  train "rover-lstm-$loss" "$ROVER_DATA" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 --floor-duals "${lstm_cap[@]}" \
     $(loss_flags rover "$loss" "$LSTM_EPOCHS")
 done
 
@@ -122,7 +147,7 @@ cap=()
 evals=()
 for json in "$MODELS"/*.json; do
   name=$(basename "$json" .json)
-  case "$name" in rover-*) data="$DATA/rover" ;; pdg-*) data="$DATA/pdg" ;; *) continue ;; esac
+  case "$name" in rover-*) data="$ROVER_DATA" ;; pdg-*) data="$DATA/pdg" ;; *) continue ;; esac
   $PREDICTOR eval --model "$MODELS/$name" --data "$data" --solve "${cap[@]}" --out "$MODELS/$name.eval" > /dev/null
   evals+=("$MODELS/$name.eval")
 done

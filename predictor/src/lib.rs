@@ -9,6 +9,7 @@
 //! * [`normalize`]: min-max scaling fit on the training split.
 //! * [`losses`]: the five losses with exact gradients, from the planner.
 //! * [`eval`]: test-split metrics, solves, the paper's tables and figures.
+//! * [`relabel`]: better dataset labels from a model's warm starts.
 #![forbid(unsafe_code)]
 
 pub mod eval;
@@ -18,4 +19,5 @@ pub mod model_file;
 pub mod net;
 pub mod normalize;
 pub mod outputs;
+pub mod relabel;
 pub mod train;

@@ -24,6 +24,7 @@ enum Command {
     Predict(commands::predict::Args),
     Serve(commands::serve::Args),
     Eval(commands::eval::Args),
+    Relabel(commands::relabel::Args),
     Compare(commands::compare::Args),
     Sensitivity(commands::sensitivity::Args),
 }
@@ -34,6 +35,7 @@ fn main() -> ExitCode {
         Command::Predict(args) => commands::predict::run(args),
         Command::Serve(args) => commands::serve::run(args),
         Command::Eval(args) => commands::eval::run(args),
+        Command::Relabel(args) => commands::relabel::run(args),
         Command::Compare(args) => commands::compare::run(args),
         Command::Sensitivity(args) => commands::sensitivity::run(args),
     };

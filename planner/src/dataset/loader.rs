@@ -1,6 +1,7 @@
 //! Opening a dataset directory: what the trainer and `dataset info` read.
 
 use super::{DatasetError, DatasetMeta, Records, chunk_file_name, plan_chunks};
+use std::collections::HashMap;
 use std::path::Path;
 
 /// A dataset read into memory: its description and every record, sorted by index.
@@ -55,6 +56,49 @@ impl Dataset {
             sorted.status.push(records.status[k]);
         }
         Ok(Self { meta, records: sorted, missing_chunks })
+    }
+
+    /// Writes the dataset into the new directory `dir`, chunk by chunk as its plan lays
+    /// them out, then `dataset.json` (so a directory without it is an unfinished write).
+    /// Every planned chunk must be in memory: an unfinished dataset is refused.
+    pub fn save(&self, dir: &Path) -> Result<(), DatasetError> {
+        if self.missing_chunks > 0 {
+            return Err(DatasetError::Mismatch(format!(
+                "the dataset is unfinished ({} chunks missing): finish it with `toast-solver dataset` first",
+                self.missing_chunks
+            )));
+        }
+        std::fs::create_dir_all(dir).map_err(|source| DatasetError::Io { path: dir.into(), source })?;
+        let (meta, r) = (&self.meta, &self.records);
+        let status_codes = serde_json::to_string(&meta.status_codes).unwrap_or_default();
+        for shard in meta.shard_list() {
+            for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
+                let mut chunk = Records::new(r.n_theta, r.n_w, r.n_g);
+                for index in &plan.indices {
+                    let k = r.index.binary_search(index).map_err(|_| {
+                        DatasetError::Mismatch(format!("sample {index} is planned but not among the records"))
+                    })?;
+                    chunk.index.push(*index);
+                    chunk.theta.extend_from_slice(r.theta_of(k));
+                    chunk.w.extend_from_slice(r.w_of(k));
+                    chunk.lambda.extend_from_slice(r.lambda_of(k));
+                    chunk.nu.extend_from_slice(r.nu_of(k));
+                    chunk.cost.push(r.cost[k]);
+                    chunk.iterations.push(r.iterations[k]);
+                    chunk.solve_time_s.push(r.solve_time_s[k]);
+                    chunk.status.push(r.status[k]);
+                }
+                let metadata = HashMap::from([
+                    ("problem".to_string(), meta.settings.problem.clone()),
+                    ("shard".to_string(), shard.to_string()),
+                    ("chunk".to_string(), plan.number.to_string()),
+                    ("code_version".to_string(), meta.code_version.clone()),
+                    ("status_codes".to_string(), status_codes.clone()),
+                ]);
+                chunk.write(&dir.join(chunk_file_name(shard, plan.number)), metadata)?;
+            }
+        }
+        meta.write(dir)
     }
 
     /// Whether sample `index` is in the test split.

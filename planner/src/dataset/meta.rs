@@ -109,6 +109,27 @@ pub struct DatasetMeta {
     pub status_codes: BTreeMap<i32, String>,
     /// Version (and git commit, when built from a checkout) of the generating code.
     pub code_version: String,
+    /// Label replacements made by `toast-predictor relabel`, oldest first (empty: every
+    /// record is the cold-start solve the dataset was generated with).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub relabeled: Vec<Relabeling>,
+}
+
+/// One pass of `toast-predictor relabel`: every record re-solved from a model's warm
+/// start, its label replaced where that solve found a better optimum.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Relabeling {
+    /// The model whose predictions warm-started the solves.
+    pub model: String,
+    /// When a record's label was replaced.
+    pub rule: String,
+    /// Records re-solved.
+    pub tried: u64,
+    /// Labels replaced by a lower-cost optimum.
+    pub improved: u64,
+    /// Version of the relabeling code.
+    pub code_version: String,
 }
 
 impl DatasetMeta {
@@ -149,5 +170,9 @@ impl DatasetMeta {
             .or_else(|| (self.layout != other.layout).then(|| "the row layout differs (another code version?)".into()))
             .or_else(|| field("shard count", self.shard_count.to_string(), other.shard_count.to_string()))
             .or_else(|| (self.split != other.split).then(|| "the train/test split differs".into()))
+            .or_else(|| {
+                (self.relabeled != other.relabeled)
+                    .then(|| "the labels were replaced by `toast-predictor relabel`".into())
+            })
     }
 }

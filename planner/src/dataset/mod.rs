@@ -25,7 +25,7 @@ mod plan;
 mod records;
 
 pub use loader::Dataset;
-pub use meta::{DatasetMeta, FORMAT, LayoutInfo, Settings, Split};
+pub use meta::{DatasetMeta, FORMAT, LayoutInfo, Relabeling, Settings, Split};
 pub use plan::{ChunkPlan, Shard, chunk_file_name, plan_chunks, test_indices};
 pub use records::{Record, Records};
 

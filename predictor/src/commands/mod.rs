@@ -3,6 +3,7 @@
 pub mod compare;
 pub mod eval;
 pub mod predict;
+pub mod relabel;
 pub mod sensitivity;
 pub mod serve;
 pub mod train;

@@ -20,7 +20,14 @@ pub fn ok(out: &Output) {
 }
 
 /// Writes a dataset of `samples` synthetic records of `problem` into `dir`.
+#[allow(dead_code)] // not every test binary uses every helper
 pub fn synthetic_dataset<P: Ocp>(problem: P, dir: &Path, samples: u64) {
+    synthetic_dataset_with_costs(problem, dir, samples, |_| 0.0);
+}
+
+/// [`synthetic_dataset`] with the label of sample `i` claiming the cost `cost(i)`.
+#[allow(dead_code)]
+pub fn synthetic_dataset_with_costs<P: Ocp>(problem: P, dir: &Path, samples: u64, cost: impl Fn(u64) -> f64) {
     let mut nlp = Nlp::new(problem).unwrap();
     let layout = LayoutInfo::of(&nlp);
     let meta = DatasetMeta {
@@ -39,6 +46,7 @@ pub fn synthetic_dataset<P: Ocp>(problem: P, dir: &Path, samples: u64) {
         split: Split { rule: "test".into(), test_fraction: 0.2, test_indices: test_indices(samples, 1, 0.2) },
         status_codes: BTreeMap::from([(0, "Solve_Succeeded".to_string())]),
         code_version: "test".into(),
+        relabeled: Vec::new(),
     };
     std::fs::create_dir_all(dir).unwrap();
     meta.write(dir).unwrap();
@@ -59,7 +67,7 @@ pub fn synthetic_dataset<P: Ocp>(problem: P, dir: &Path, samples: u64) {
             index: i,
             theta: &theta,
             optimum: Some((&w, &lambda, &nu)),
-            cost: 0.0,
+            cost: cost(i),
             iterations: 1,
             solve_time_s: 0.0,
             status: 0,

@@ -337,6 +337,7 @@ struct InfoReport {
     split: SplitSizes,
     check: Option<CheckReport>,
     code_version: String,
+    relabeled: Vec<toast_planner::dataset::Relabeling>,
 }
 
 #[derive(Debug, Serialize)]
@@ -434,6 +435,7 @@ fn info(a: InfoArgs) -> Outcome {
         },
         check,
         code_version: meta.code_version.clone(),
+        relabeled: meta.relabeled.clone(),
     };
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?);
@@ -508,4 +510,10 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
         );
     }
     println!("made by {}", r.code_version);
+    for pass in &meta.relabeled {
+        println!(
+            "relabeled from the warm starts of {} ({}): {} of {} labels replaced by lower-cost optima",
+            pass.model, pass.code_version, pass.improved, pass.tried
+        );
+    }
 }

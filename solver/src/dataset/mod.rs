@@ -93,6 +93,7 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
         },
         status_codes: status_codes(),
         code_version: code_version(),
+        relabeled: Vec::new(),
     })
 }
 
