@@ -19,8 +19,9 @@ use toast_solver::SolverOptions;
 /// OUT with the same samples, split and chunks (DATA is left as it is); OUT/dataset.json
 /// records the model and how many labels changed. Train the next model on OUT.
 ///
-/// One process, one solve at a time (MUMPS is not thread-safe): about 20 ms per rover
-/// record on one core. The records are written when every solve is done.
+/// One process, one solve at a time (MUMPS is not thread-safe): about 26 ms per rover
+/// record, 3 minutes for the paper-size set. The records are written when every solve
+/// is done.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Model stem whose predictions warm-start the solves (MODEL.json, MODEL.safetensors).
