@@ -47,16 +47,9 @@ pub struct Args {
     /// Initial barrier parameter of the warm solves (the SPEC's 1e-6 when absent).
     #[arg(long)]
     mu_init: Option<f64>,
-    /// Gauss-Newton repair steps on the predicted controls before the warm start
-    /// (default: the model's own setting, its JSON's `repair`; 0: the paper's plain rollout).
-    #[arg(long)]
-    repair: Option<usize>,
-    /// Raise the multipliers of the inequality rows and state bounds that the predicted
-    /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
-    /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
-    /// setting, its JSON's `floor_duals`).
-    #[arg(long, value_name = "BOOL")]
-    floor_duals: Option<bool>,
+    /// Overrides of the model's warm-start conditioning.
+    #[command(flatten)]
+    conditioning: super::ConditioningArgs,
 }
 
 struct Run<'a> {
@@ -81,8 +74,7 @@ impl ProblemTask for Run<'_> {
             max_samples: a.max_samples,
             solver,
             examples: a.examples,
-            repair: a.repair,
-            floor_duals: a.floor_duals,
+            conditioning: a.conditioning.get(),
         };
         let bar = progress_bar(if a.solve { "solve" } else { "predict" });
         let report = evaluate(problem, &a.model, &self.dataset, &a.data, &options, |done, total| {

@@ -9,6 +9,31 @@ pub mod serve;
 pub mod train;
 
 use std::fmt::Display;
+use toast_predictor::infer::Conditioning;
+
+/// The options that override a model's warm-start conditioning (`eval`, `predict`,
+/// `serve`).
+#[derive(Debug, clap::Args)]
+pub struct ConditioningArgs {
+    /// Gauss-Newton repair steps on the predicted controls so that their rollout meets
+    /// the terminal, path and state-bound constraints it misses (default: the model's
+    /// own setting, its JSON's `repair`; 0: the paper's plain rollout).
+    #[arg(long)]
+    repair: Option<usize>,
+    /// Raise the multipliers of the inequality rows and state bounds that the predicted
+    /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
+    /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
+    /// setting, its JSON's `floor_duals`).
+    #[arg(long, value_name = "BOOL")]
+    floor_duals: Option<bool>,
+}
+
+impl ConditioningArgs {
+    /// The overrides given.
+    pub fn get(&self) -> Conditioning {
+        Conditioning { repair: self.repair, floor_duals: self.floor_duals }
+    }
+}
 
 /// Why a command failed, and its exit status.
 #[derive(Debug)]

@@ -22,17 +22,9 @@ pub struct Args {
     /// Also write the prediction to this file.
     #[arg(long)]
     out: Option<PathBuf>,
-    /// Gauss-Newton repair steps on the predicted controls so that their rollout meets
-    /// the terminal, path and state-bound constraints it misses
-    /// (default: the model's own setting, its JSON's `repair`; 0: the paper's plain rollout).
-    #[arg(long)]
-    repair: Option<usize>,
-    /// Raise the multipliers of the inequality rows and state bounds that the predicted
-    /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
-    /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
-    /// setting, its JSON's `floor_duals`).
-    #[arg(long, value_name = "BOOL")]
-    floor_duals: Option<bool>,
+    /// Overrides of the model's warm-start conditioning.
+    #[command(flatten)]
+    conditioning: super::ConditioningArgs,
 }
 
 struct Predict<'a> {
@@ -49,12 +41,7 @@ impl ProblemTask for Predict<'_> {
         // network's frame).
         let mut world = Nlp::new(problem.clone()).map_err(Failure::internal)?;
         let mut predictor = Predictor::load(&a.model, problem).map_err(Failure::input)?;
-        if let Some(r) = a.repair {
-            predictor.repair = r;
-        }
-        if let Some(f) = a.floor_duals {
-            predictor.floor_duals = f;
-        }
+        predictor.condition(a.conditioning.get());
         let started = Instant::now();
         predictor.predict(&self.theta).map_err(|e| Failure::input(format!("{}: {e}", a.instance.display())))?;
         let elapsed = started.elapsed().as_secs_f64();

@@ -50,16 +50,9 @@ pub struct Args {
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
     r_dist: Option<f64>,
-    /// Gauss-Newton repair steps on a model's predicted controls
-    /// (default: the model's own setting, its JSON's `repair`; 0: the paper's plain rollout).
-    #[arg(long)]
-    repair: Option<usize>,
-    /// Raise the multipliers of the inequality rows and state bounds that the predicted
-    /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
-    /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
-    /// setting, its JSON's `floor_duals`).
-    #[arg(long, value_name = "BOOL")]
-    floor_duals: Option<bool>,
+    /// Overrides of the model's warm-start conditioning.
+    #[command(flatten)]
+    conditioning: super::ConditioningArgs,
 }
 
 const STAGES: [&str; 3] = ["simulator->predictor transport", "predictor compute", "predictor overhead"];
@@ -105,12 +98,7 @@ impl ProblemTask for Serve<'_> {
         let (mut source, default_name) = match (&args.model, args.baseline.as_deref()) {
             (Some(m), _) => {
                 let mut p = Predictor::load(m, problem).map_err(Failure::input)?;
-                if let Some(r) = args.repair {
-                    p.repair = r;
-                }
-                if let Some(f) = args.floor_duals {
-                    p.floor_duals = f;
-                }
+                p.condition(args.conditioning.get());
                 let name = m.file_name().map_or_else(|| m.display().to_string(), |n| n.to_string_lossy().into_owned());
                 (Source::Network(Box::new(p)), name)
             }

@@ -12,7 +12,7 @@ pub mod paper;
 pub mod report;
 pub mod sensitivity;
 
-use crate::infer::Predictor;
+use crate::infer::{Conditioning, Predictor};
 use report::{Dist, EvalReport, Example, PredictionSummary, SampleResult, SolveRecord, SolveStats, SolveSummary};
 use std::path::Path;
 use std::time::Instant;
@@ -31,11 +31,8 @@ pub struct EvalOptions {
     pub solver: SolverOptions,
     /// Trajectories kept for the figures.
     pub examples: usize,
-    /// Repair steps after the rollout ([`toast_planner::Nlp::repair`]; `None`: the
-    /// model's own setting).
-    pub repair: Option<usize>,
-    /// Raise touched constraints' multipliers to a floor (`None`: the model's setting).
-    pub floor_duals: Option<bool>,
+    /// Overrides of the model's warm-start conditioning.
+    pub conditioning: Conditioning,
 }
 
 /// Min-max ranges of every state and control component over the test optima: the
@@ -125,12 +122,7 @@ pub fn evaluate<P: Ocp + Clone + 'static>(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<EvalReport, String> {
     let mut predictor = Predictor::load(stem, problem.clone()).map_err(|e| e.to_string())?;
-    if let Some(r) = o.repair {
-        predictor.repair = r;
-    }
-    if let Some(f) = o.floor_duals {
-        predictor.floor_duals = f;
-    }
+    predictor.condition(o.conditioning);
     let model = predictor.model.clone();
     if dataset.meta.settings.problem != model.problem || dataset.meta.layout != model.layout {
         return Err(format!("{} is not a dataset of the model's {} problem", dataset_dir.display(), model.problem));

@@ -14,6 +14,16 @@ use std::path::Path;
 use toast_planner::frame::{Frame, PointMut};
 use toast_planner::{Nlp, Ocp, RepairWork, Scratch, ThetaError};
 
+/// Overrides of a model's own warm-start conditioning (each `None`: keep the model's
+/// setting from its JSON).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Conditioning {
+    /// Repair steps after the rollout ([`Predictor::repair`]).
+    pub repair: Option<usize>,
+    /// The dual floor ([`Predictor::floor_duals`]).
+    pub floor_duals: Option<bool>,
+}
+
 /// A trained model ready to predict warm starts for one problem.
 pub struct Predictor<P: Ocp> {
     /// The model's description.
@@ -46,6 +56,16 @@ pub struct Predictor<P: Ocp> {
 }
 
 impl<P: Ocp> Predictor<P> {
+    /// Applies `c`'s overrides to the model's conditioning.
+    pub fn condition(&mut self, c: Conditioning) {
+        if let Some(r) = c.repair {
+            self.repair = r;
+        }
+        if let Some(f) = c.floor_duals {
+            self.floor_duals = f;
+        }
+    }
+
     /// Loads `stem.json` and `stem.safetensors` for `problem`, refusing a model of another
     /// problem or layout.
     pub fn load(stem: &Path, problem: P) -> Result<Self, ModelError> {
