@@ -161,6 +161,11 @@ pub fn model_paths(stem: &Path) -> (PathBuf, PathBuf) {
 }
 
 impl ModelFile {
+    /// Whether `dataset` holds instances of this model's problem, in its layout.
+    pub fn fits(&self, dataset: &DatasetMeta) -> bool {
+        dataset.settings.problem == self.problem && dataset.layout == self.layout
+    }
+
     /// Reads `NAME.json`.
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path).map_err(|source| ModelError::Read { path: path.into(), source })?;

@@ -45,9 +45,8 @@ pub fn relabel<P: Ocp + Clone + 'static>(
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Relabeled, String> {
     let mut predictor = Predictor::load(stem, problem.clone()).map_err(|e| e.to_string())?;
-    let model = &predictor.model;
-    if dataset.meta.settings.problem != model.problem || dataset.meta.layout != model.layout {
-        return Err(format!("the dataset is not one of the model's {} problem", model.problem));
+    if !predictor.model.fits(&dataset.meta) {
+        return Err(format!("the dataset is not one of the model's {} problem", predictor.model.problem));
     }
     let mut solver = Solver::new(problem, solver).map_err(|e| e.to_string())?;
     let solved = SolveStatus::SolveSucceeded.code();
@@ -57,10 +56,11 @@ pub fn relabel<P: Ocp + Clone + 'static>(
     let (mut before, mut after) = (0.0, 0.0);
     let (n_w, n_g) = (records.n_w, records.n_g);
     for (done, &k) in todo.iter().enumerate() {
-        let theta = records.theta_of(k).to_vec();
-        predictor.predict(&theta).map_err(|e| format!("sample {}: {e}", records.index[k]))?;
+        // theta from the untouched source: `records` is written below.
+        let theta = dataset.records.theta_of(k);
+        predictor.predict(theta).map_err(|e| format!("sample {}: {e}", records.index[k]))?;
         let warm = WarmStart { w: &predictor.w, lambda: &predictor.lambda, nu: &predictor.nu };
-        let s = solver.solve_warm(&theta, warm).map_err(|e| format!("sample {}: {e}", records.index[k]))?;
+        let s = solver.solve_warm(theta, warm).map_err(|e| format!("sample {}: {e}", records.index[k]))?;
         let old = records.cost[k];
         before += old;
         if s.status != SolveStatus::SolveSucceeded {

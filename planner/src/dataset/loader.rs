@@ -1,7 +1,6 @@
 //! Opening a dataset directory: what the trainer and `dataset info` read.
 
 use super::{DatasetError, DatasetMeta, Records, chunk_file_name, plan_chunks};
-use std::collections::HashMap;
 use std::path::Path;
 
 /// A dataset read into memory: its description and every record, sorted by index.
@@ -45,15 +44,7 @@ impl Dataset {
         order.sort_by_key(|&k| records.index[k]);
         let mut sorted = Records::new(l.n_theta, l.n_w, l.n_g);
         for k in order {
-            sorted.index.push(records.index[k]);
-            sorted.theta.extend_from_slice(records.theta_of(k));
-            sorted.w.extend_from_slice(records.w_of(k));
-            sorted.lambda.extend_from_slice(records.lambda_of(k));
-            sorted.nu.extend_from_slice(records.nu_of(k));
-            sorted.cost.push(records.cost[k]);
-            sorted.iterations.push(records.iterations[k]);
-            sorted.solve_time_s.push(records.solve_time_s[k]);
-            sorted.status.push(records.status[k]);
+            sorted.push_from(&records, k);
         }
         Ok(Self { meta, records: sorted, missing_chunks })
     }
@@ -70,7 +61,6 @@ impl Dataset {
         }
         std::fs::create_dir_all(dir).map_err(|source| DatasetError::Io { path: dir.into(), source })?;
         let (meta, r) = (&self.meta, &self.records);
-        let status_codes = serde_json::to_string(&meta.status_codes).unwrap_or_default();
         for shard in meta.shard_list() {
             for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
                 let mut chunk = Records::new(r.n_theta, r.n_w, r.n_g);
@@ -78,24 +68,10 @@ impl Dataset {
                     let k = r.index.binary_search(index).map_err(|_| {
                         DatasetError::Mismatch(format!("sample {index} is planned but not among the records"))
                     })?;
-                    chunk.index.push(*index);
-                    chunk.theta.extend_from_slice(r.theta_of(k));
-                    chunk.w.extend_from_slice(r.w_of(k));
-                    chunk.lambda.extend_from_slice(r.lambda_of(k));
-                    chunk.nu.extend_from_slice(r.nu_of(k));
-                    chunk.cost.push(r.cost[k]);
-                    chunk.iterations.push(r.iterations[k]);
-                    chunk.solve_time_s.push(r.solve_time_s[k]);
-                    chunk.status.push(r.status[k]);
+                    chunk.push_from(r, k);
                 }
-                let metadata = HashMap::from([
-                    ("problem".to_string(), meta.settings.problem.clone()),
-                    ("shard".to_string(), shard.to_string()),
-                    ("chunk".to_string(), plan.number.to_string()),
-                    ("code_version".to_string(), meta.code_version.clone()),
-                    ("status_codes".to_string(), status_codes.clone()),
-                ]);
-                chunk.write(&dir.join(chunk_file_name(shard, plan.number)), metadata)?;
+                let path = dir.join(chunk_file_name(shard, plan.number));
+                chunk.write(&path, meta.chunk_metadata(shard, plan.number))?;
             }
         }
         meta.write(dir)

@@ -3,7 +3,7 @@
 use super::{DatasetError, Shard};
 use crate::{BlockInfo, Nlp, Ocp};
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 /// Format tag written in every `dataset.json`.
@@ -149,6 +149,17 @@ impl DatasetMeta {
     pub fn write(&self, dir: &Path) -> Result<(), DatasetError> {
         let path = dir.join("dataset.json");
         crate::files::write_json(&path, self).map_err(|e| DatasetError::Io { path, source: std::io::Error::other(e) })
+    }
+
+    /// The metadata stored in the header of chunk `number` of `shard`.
+    pub fn chunk_metadata(&self, shard: Shard, number: u64) -> HashMap<String, String> {
+        HashMap::from([
+            ("problem".to_string(), self.settings.problem.clone()),
+            ("shard".to_string(), shard.to_string()),
+            ("chunk".to_string(), number.to_string()),
+            ("code_version".to_string(), self.code_version.clone()),
+            ("status_codes".to_string(), serde_json::to_string(&self.status_codes).unwrap_or_default()),
+        ])
     }
 
     /// The shards present, as `Shard`s.

@@ -102,6 +102,19 @@ impl Records {
         self.status.push(r.status);
     }
 
+    /// Appends record `k` of `other` (same lengths).
+    pub fn push_from(&mut self, other: &Records, k: usize) {
+        self.index.push(other.index[k]);
+        self.theta.extend_from_slice(other.theta_of(k));
+        self.w.extend_from_slice(other.w_of(k));
+        self.lambda.extend_from_slice(other.lambda_of(k));
+        self.nu.extend_from_slice(other.nu_of(k));
+        self.cost.push(other.cost[k]);
+        self.iterations.push(other.iterations[k]);
+        self.solve_time_s.push(other.solve_time_s[k]);
+        self.status.push(other.status[k]);
+    }
+
     /// Appends all records of `other` (same lengths).
     pub fn extend(&mut self, other: &Records) {
         assert!(other.n_theta == self.n_theta && other.n_w == self.n_w && other.n_g == self.n_g, "wrong lengths");

@@ -124,7 +124,7 @@ pub fn evaluate<P: Ocp + Clone + 'static>(
     let mut predictor = Predictor::load(stem, problem.clone()).map_err(|e| e.to_string())?;
     predictor.condition(o.conditioning);
     let model = predictor.model.clone();
-    if dataset.meta.settings.problem != model.problem || dataset.meta.layout != model.layout {
+    if !model.fits(&dataset.meta) {
         return Err(format!("{} is not a dataset of the model's {} problem", dataset_dir.display(), model.problem));
     }
     let (_, mut test) = dataset.split_with_status(0);

@@ -90,14 +90,7 @@ impl ProblemTask for Work<'_> {
                 .and_then(|_| output.flush())
                 .map_err(WorkerError::Coordinator)?;
             }
-            let metadata = HashMap::from([
-                ("problem".to_string(), s.problem.clone()),
-                ("shard".to_string(), shard.to_string()),
-                ("chunk".to_string(), number.to_string()),
-                ("code_version".to_string(), meta.code_version.clone()),
-                ("status_codes".to_string(), serde_json::to_string(&meta.status_codes).unwrap_or_default()),
-            ]);
-            records.write(&dir.join(chunk_file_name(shard, number)), metadata)?;
+            records.write(&dir.join(chunk_file_name(shard, number)), meta.chunk_metadata(shard, number))?;
             writeln!(output, "chunk {} {number}", shard.index)
                 .and_then(|_| output.flush())
                 .map_err(WorkerError::Coordinator)?;
