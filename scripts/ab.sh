@@ -11,6 +11,7 @@
 # next one started, and the simulator waits for it. Prints the per-stage latency table
 # and the A/B table; outputs in DIR (default out/ab-<problem>).
 set -euo pipefail
+USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTORS=()
@@ -19,13 +20,12 @@ while (($#)); do
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
     -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    -*) echo "unknown option $1 (see --help)" >&2; exit 2 ;;
+    -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;
   esac
 done
 if ((${#PREDICTORS[@]} < 1)); then
-  echo "give the predictors to compare (cold, shift or model stems); see --help" >&2
-  exit 2
+  usage_error "give the predictors to compare (cold, shift or model stems)"
 fi
 for p in "${PREDICTORS[@]}"; do
   if [[ $p != cold && $p != shift && ! -e "$p.json" ]]; then
@@ -35,8 +35,8 @@ for p in "${PREDICTORS[@]}"; do
 done
 [[ " ${PREDICTORS[*]} " == *" cold "* ]] || PREDICTORS=(cold "${PREDICTORS[@]}")
 OUT=${OUT:-$ROOT/out/ab-$PROBLEM}
-rm -rf "$OUT"
-mkdir -p "$OUT"
+fresh_out "$OUT"
+OUT=$(realpath -m -- "$OUT")
 PREFIX="toast-ab-$$"
 N=${#PREDICTORS[@]}
 echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= $CYCLES cycles each, cores $CORES ($(nproc) online), outputs in $OUT"

@@ -1,7 +1,8 @@
 # Shared by run.sh and ab.sh (sourced): launching, waiting for and stopping toast-rt
 # processes so that none outlives the script and no shared memory is left behind.
 
-ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
+ROOT=$CLI_ROOT
 BIN="$ROOT/target/release"
 for b in toast-simulator toast-predictor toast-solver; do
   if [[ ! -x "$BIN/$b" ]]; then
@@ -72,13 +73,13 @@ PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50
 common_option() {
   TAKEN=2
   case "$1" in
-    --problem) PROBLEM=$2 ;;
-    --scenarios) SCENARIOS=$2 ;;
-    --cycles) CYCLES=$2 ;;
-    --seed) SEED=$2 ;;
-    --out) OUT=$2 ;;
-    --cores) CORES=$2 ;;
-    --warm-deadline-ms) DEADLINE=$2 ;;
+    --problem) need "$@"; PROBLEM=$2 ;;
+    --scenarios) need "$@"; SCENARIOS=$2 ;;
+    --cycles) need "$@"; CYCLES=$2 ;;
+    --seed) need "$@"; SEED=$2 ;;
+    --out) need "$@"; OUT=$2 ;;
+    --cores) need "$@"; CORES=$2 ;;
+    --warm-deadline-ms) need "$@"; DEADLINE=$2 ;;
     --spin) SPIN=--spin; TAKEN=1 ;;
     *) TAKEN=0 ;;
   esac

@@ -24,7 +24,9 @@
 #   --models DIR         where the models go (default models/)
 #   --quick              small sizes for a smoke run (into target/quick/, not models/)
 set -euo pipefail
-ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+USAGE="scripts/reproduce-models.sh [--quick] [--data DIR] [--models DIR] [--rover-samples N] [--pdg-samples N] [--lstm-epochs E] [--lstm-samples N] [--ff-epochs E] [--tf-epochs E] [--relabel K] [--eval-samples N]"
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
+ROOT=$CLI_ROOT
 cd "$ROOT"
 
 DATA=data
@@ -40,28 +42,29 @@ RELABEL=3
 EVAL_SAMPLES=
 while [ $# -gt 0 ]; do
   case "$1" in
-    --data) DATA=$2; shift 2 ;;
-    --models) MODELS=$2; shift 2 ;;
-    --rover-samples) ROVER_SAMPLES=$2; shift 2 ;;
-    --pdg-samples) PDG_SAMPLES=$2; shift 2 ;;
-    --lstm-epochs) LSTM_EPOCHS=$2; shift 2 ;;
-    --lstm-samples) LSTM_SAMPLES=$2; shift 2 ;;
-    --ff-epochs) FF_EPOCHS=$2; shift 2 ;;
-    --tf-epochs) TF_EPOCHS=$2; shift 2 ;;
-    --relabel) RELABEL=$2; shift 2 ;;
-    --eval-samples) EVAL_SAMPLES=$2; shift 2 ;;
+    --data) need "$@"; DATA=$2; shift 2 ;;
+    --models) need "$@"; MODELS=$2; shift 2 ;;
+    --rover-samples) need "$@"; ROVER_SAMPLES=$2; shift 2 ;;
+    --pdg-samples) need "$@"; PDG_SAMPLES=$2; shift 2 ;;
+    --lstm-epochs) need "$@"; LSTM_EPOCHS=$2; shift 2 ;;
+    --lstm-samples) need "$@"; LSTM_SAMPLES=$2; shift 2 ;;
+    --ff-epochs) need "$@"; FF_EPOCHS=$2; shift 2 ;;
+    --tf-epochs) need "$@"; TF_EPOCHS=$2; shift 2 ;;
+    --relabel) need "$@"; RELABEL=$2; shift 2 ;;
+    --eval-samples) need "$@"; EVAL_SAMPLES=$2; shift 2 ;;
     --quick)
       DATA=target/quick/data; MODELS=target/quick/models; RESULTS=target/quick/results
       ROVER_SAMPLES=60; PDG_SAMPLES=60; LSTM_EPOCHS=2; FF_EPOCHS=2; TF_EPOCHS=2; RELABEL=1; EVAL_SAMPLES=5
       shift ;;
     -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
-    *) echo "reproduce-models.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
+    *) usage_error "unknown option $1 (see --help)" ;;
   esac
 done
 
-cargo build --release --locked -p toast-solver -p toast-predictor
+cargo build --release --locked -p toast-solver -p toast-predictor -p toast-lab
 SOLVER=target/release/toast-solver
 PREDICTOR=target/release/toast-predictor
+LAB=target/release/toast-lab
 mkdir -p "$DATA/relabel" "$MODELS" "$RESULTS"
 
 # Datasets (resumable). PDG: infeasible draws are detected in well under 300 IPOPT
@@ -114,7 +117,7 @@ done
 # lower cost on about 70% of them, and labels that jump between local optima are noise
 # that no network fits. Each relabel pass trains a feedforward lagrangian-mse on the
 # current labels, re-solves every record from its warm start and keeps the lower-cost
-# optimum (`toast-predictor relabel`); the shipped rover models train on the last
+# optimum (`toast-lab relabel`); the shipped rover models train on the last
 # pass's labels. The pass models stay in $DATA/relabel/ (not shipped).
 ROVER_DATA="$DATA/rover"
 for pass in $(seq 1 "$RELABEL"); do
@@ -126,7 +129,7 @@ for pass in $(seq 1 "$RELABEL"); do
       $PREDICTOR train --data "$ROVER_DATA" --arch ff --loss lagrangian-mse --epochs "$FF_EPOCHS" --lr-final 1e-4 \
         --floor-duals $(loss_flags rover lagrangian-mse "$FF_EPOCHS") --out "$stem"
     fi
-    $PREDICTOR relabel --model "$stem" --data "$ROVER_DATA" --out "$next"
+    $LAB relabel --model "$stem" --data "$ROVER_DATA" --out "$next"
   fi
   ROVER_DATA=$next
 done
@@ -148,9 +151,9 @@ evals=()
 for json in "$MODELS"/*.json; do
   name=$(basename "$json" .json)
   case "$name" in rover-*) data="$ROVER_DATA" ;; pdg-*) data="$DATA/pdg" ;; *) continue ;; esac
-  $PREDICTOR eval --model "$MODELS/$name" --data "$data" --solve "${cap[@]}" --out "$MODELS/$name.eval" > /dev/null
+  $LAB eval --model "$MODELS/$name" --data "$data" --solve "${cap[@]}" --out "$MODELS/$name.eval" > /dev/null
   evals+=("$MODELS/$name.eval")
 done
-$PREDICTOR compare "${evals[@]}" --out "$RESULTS"
-$PREDICTOR sensitivity --out "$RESULTS"
+$LAB compare "${evals[@]}" --out "$RESULTS"
+$LAB sensitivity --out "$RESULTS"
 echo "reproduce: models in $MODELS, tables and figures in $RESULTS"

@@ -10,6 +10,7 @@
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
 set -euo pipefail
+USAGE="scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [-- toast-simulator run flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTOR=shift
@@ -18,15 +19,15 @@ while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    --predictor) PREDICTOR=$2; shift 2 ;;
+    --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
     --) shift; EXTRA=("$@"); break ;;
     -h | --help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
-    *) echo "unknown argument $1 (see --help)" >&2; exit 2 ;;
+    *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
 OUT=${OUT:-$ROOT/out/run-$PROBLEM-$(basename "$PREDICTOR")}
-rm -rf "$OUT"
-mkdir -p "$OUT"
+fresh_out "$OUT"
+OUT=$(realpath -m -- "$OUT")
 PREFIX="toast-run-$$"
 echo "toast-rt pipeline: $PROBLEM, predictor $PREDICTOR, $SCENARIOS scenarios x <= $CYCLES cycles, cores $CORES ($(nproc) online), outputs in $OUT"
 

@@ -19,6 +19,8 @@
 //!   tables need.
 //! * [`files`]: the instance and solution JSON files of `SPEC.md` section 5;
 //!   [`dataset`]: the safetensors datasets of solved instances.
+//! * [`SolveStatus`]: how a solve ended (IPOPT's codes, as stored in datasets and sent on
+//!   the wire) and the one rule of what counts as solved.
 #![forbid(unsafe_code)]
 
 pub mod dataset;
@@ -38,6 +40,7 @@ mod sampling;
 mod scalar;
 mod shift;
 mod sparsity;
+mod status;
 
 pub use layout::Layout;
 pub use metrics::{DualSignReport, Violations};
@@ -45,8 +48,9 @@ pub use metrics::{KktReport, LAGRANGIAN_GAP_TOLERANCE, VIOLATION_TOLERANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};
 pub use ocp::{BlockSpec, Ocp, Stage};
 pub use pdg::{Pdg, PdgParams};
-pub use problem::{ProblemKind, ProblemTask, UnknownProblem};
+pub use problem::{ProblemError, ProblemKind, ProblemTask, UnknownProblem};
 pub use repair::{ACTIVE_TOL, DUAL_FLOOR, MAX_REPAIR_ROWS, RepairWork};
 pub use rover::{Rover, RoverParams};
 pub use sampling::Sampler;
 pub use scalar::Scalar;
+pub use status::{SolveStatus, UnknownStatus};

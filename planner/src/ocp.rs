@@ -124,4 +124,20 @@ pub trait Ocp: Send + Sync {
     fn n_theta(&self) -> usize {
         self.theta_names().len()
     }
+
+    /// Distance from the state `z` to the goal of instance `theta` (rover: metres to the
+    /// goal position; lander: metres to the landing site). What a closed loop reports.
+    fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64;
+
+    /// Whether a closed-loop run of instance `theta` is over at state `z`.
+    fn arrived(&self, theta: &[f64], z: &[f64]) -> bool;
+
+    /// The command a plant applies at state `z` when it has no plan left, before it is
+    /// clipped to the control bounds (rover: brake, holding the steering; lander: hold
+    /// its weight).
+    fn safe_control(&self, theta: &[f64], z: &[f64], u: &mut [f64]);
+
+    /// Typical magnitude of each state: the unit of process noise in a closed loop
+    /// (zero for a state that no disturbance moves, such as the lander's mass).
+    fn state_scale(&self) -> &'static [f64];
 }

@@ -207,6 +207,26 @@ impl Ocp for Pdg {
 
     /// Positions and velocities linear from `z_init` to zero, thrust `(0, 0, 33 kN)`,
     /// mass propagated with that thrust.
+    fn goal_distance(&self, _theta: &[f64], z: &[f64]) -> f64 {
+        (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt()
+    }
+
+    /// Within 1 m of the site at under 0.5 m/s.
+    fn arrived(&self, theta: &[f64], z: &[f64]) -> bool {
+        self.goal_distance(theta, z) < 1.0 && (z[3] * z[3] + z[4] * z[4] + z[5] * z[5]).sqrt() < 0.5
+    }
+
+    /// Vertical thrust that holds the lander's weight.
+    fn safe_control(&self, _theta: &[f64], z: &[f64], u: &mut [f64]) {
+        u[0] = 0.0;
+        u[1] = 0.0;
+        u[2] = z[6] * self.params.gravity;
+    }
+
+    fn state_scale(&self) -> &'static [f64] {
+        &[100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 0.0]
+    }
+
     fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
         let p = &self.params;
         let layout = self.layout();

@@ -69,6 +69,10 @@ const XI: usize = 2;
 const DELTA: usize = 3;
 const V: usize = 4;
 const A: usize = 5;
+/// Where the goal `(x_g, y_g, xi_g)` sits in theta.
+const GOAL_X: usize = 6;
+/// A closed loop has arrived within this distance of the goal, m.
+pub const ARRIVAL_RADIUS: f64 = 0.05;
 
 impl Rover {
     /// The rover with the given constants.
@@ -275,6 +279,25 @@ impl Ocp for Rover {
         let goal = obstacles + (layout.nodes - 1) * k;
         f.rotate_pair(p.lambda, goal, goal + 1, to_frame);
         p.lambda[goal + 2] = f.signed(p.lambda[goal + 2]);
+    }
+
+    fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64 {
+        (z[X] - theta[GOAL_X]).hypot(z[Y] - theta[GOAL_X + 1])
+    }
+
+    /// Within 5 cm of the goal position.
+    fn arrived(&self, theta: &[f64], z: &[f64]) -> bool {
+        self.goal_distance(theta, z) < ARRIVAL_RADIUS
+    }
+
+    /// Brake to a stop within one step, holding the steering angle.
+    fn safe_control(&self, _theta: &[f64], z: &[f64], u: &mut [f64]) {
+        u[0] = z[DELTA];
+        u[1] = -z[V] / self.dt();
+    }
+
+    fn state_scale(&self) -> &'static [f64] {
+        &[1.0, 1.0, 1.0, 0.1, 0.1, 0.05]
     }
 
     fn cold_start(&self, theta: &[f64], w: &mut [f64]) {

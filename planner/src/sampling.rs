@@ -29,6 +29,15 @@ impl Sampler {
         let u = k as f64 * (1.0 / (1u64 << 53) as f64);
         lo + (hi - lo) * u
     }
+
+    /// Shuffles `items` in place (Fisher-Yates, one draw per position from the end), so
+    /// that a seeded order is the same on every machine.
+    pub fn shuffle<T>(&mut self, items: &mut [T]) {
+        for i in (1..items.len()).rev() {
+            let j = ((self.uniform(0.0, 1.0) * (i + 1) as f64) as usize).min(i);
+            items.swap(i, j);
+        }
+    }
 }
 
 #[cfg(test)]
@@ -42,6 +51,21 @@ mod tests {
         let mut s3 = Sampler::for_sample(7, 3);
         let mut s4 = Sampler::for_sample(7, 4);
         assert_ne!(s3.uniform(0.0, 1.0), s4.uniform(0.0, 1.0));
+    }
+
+    #[test]
+    fn shuffle_is_a_seeded_permutation() {
+        let mut a: Vec<usize> = (0..50).collect();
+        let mut b = a.clone();
+        Sampler::for_sample(3, 1).shuffle(&mut a);
+        Sampler::for_sample(3, 1).shuffle(&mut b);
+        assert_eq!(a, b);
+        assert_ne!(a, (0..50).collect::<Vec<_>>());
+        let mut sorted = a.clone();
+        sorted.sort();
+        assert_eq!(sorted, (0..50).collect::<Vec<_>>());
+        let mut empty: [u8; 0] = [];
+        Sampler::for_sample(3, 1).shuffle(&mut empty);
     }
 
     #[test]

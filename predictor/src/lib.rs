@@ -8,16 +8,21 @@
 //! * [`outputs`]: the fixed map between network outputs and the SPEC layout.
 //! * [`normalize`]: min-max scaling fit on the training split.
 //! * [`losses`]: the five losses with exact gradients, from the planner.
-//! * [`eval`]: test-split metrics, solves, the paper's tables and figures.
-//! * [`relabel`]: better dataset labels from a model's warm starts.
+//! * [`net`] and [`train`]: the networks in candle and their training.
+//! * [`infer`]: real-time inference, rollout and warm-start conditioning.
+//! * [`serving`]: the predictor process's policy ([`serving::WarmStarter`]): which warm
+//!   start answers each problem.
+//!
+//! Depends on the planner and the wire only: evaluation against IPOPT, relabeling and
+//! the paper's figures are the offline lab's (`toast-lab`).
 #![forbid(unsafe_code)]
 
-pub mod eval;
+pub mod cli;
 pub mod infer;
 pub mod losses;
 pub mod model_file;
 pub mod net;
 pub mod normalize;
 pub mod outputs;
-pub mod relabel;
+pub mod serving;
 pub mod train;

@@ -1,4 +1,5 @@
-//! `toast-predictor`: train TOAST networks and predict warm starts with them.
+//! `toast-predictor`: train TOAST networks, predict warm starts with them, and serve them
+//! in the online pipeline.
 //!
 //! Exit status: 0 on success, 2 for bad input (a one-line message names the file and
 //! what is wrong), 1 for anything else.
@@ -23,10 +24,9 @@ enum Command {
     Train(commands::train::Args),
     Predict(commands::predict::Args),
     Serve(commands::serve::Args),
-    Eval(commands::eval::Args),
-    Relabel(commands::relabel::Args),
-    Compare(commands::compare::Args),
-    Sensitivity(commands::sensitivity::Args),
+    /// Moved: `toast-lab eval`, `relabel`, `compare` and `sensitivity` (the offline lab).
+    #[command(external_subcommand)]
+    Moved(Vec<String>),
 }
 
 fn main() -> ExitCode {
@@ -34,16 +34,21 @@ fn main() -> ExitCode {
         Command::Train(args) => commands::train::run(args),
         Command::Predict(args) => commands::predict::run(args),
         Command::Serve(args) => commands::serve::run(args),
-        Command::Eval(args) => commands::eval::run(args),
-        Command::Relabel(args) => commands::relabel::run(args),
-        Command::Compare(args) => commands::compare::run(args),
-        Command::Sensitivity(args) => commands::sensitivity::run(args),
+        Command::Moved(words) => Err(moved(words.first().map_or("", String::as_str))),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => {
-            eprintln!("toast-predictor: error: {}", failure.message.replace('\n', "; "));
-            ExitCode::from(failure.code)
-        }
+    toast_shared::exit::finish("toast-predictor", result)
+}
+
+/// The commands of the offline lab, which left this binary so that the real-time
+/// predictor links neither IPOPT nor plotters.
+const LAB: [&str; 4] = ["eval", "relabel", "compare", "sensitivity"];
+
+fn moved(command: &str) -> commands::Failure {
+    if LAB.contains(&command) {
+        commands::Failure::input(format!("`{command}` is a command of the offline lab now: run `toast-lab {command}`"))
+    } else {
+        commands::Failure::input(format!(
+            "unrecognized subcommand `{command}` (commands: train, predict, serve; see --help)"
+        ))
     }
 }

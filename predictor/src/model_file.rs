@@ -177,12 +177,67 @@ impl ModelFile {
                 message: format!("format `{}`, expected `{MODEL_FORMAT}`", m.format),
             });
         }
-        if m.output_map.n_pred() != m.normalization.pred_min.len()
-            || m.normalization.theta_min.len() != m.layout.n_theta
-        {
-            return Err(ModelError::Parse { path: path.into(), message: "normalization and layout disagree".into() });
-        }
+        m.check().map_err(|message| ModelError::Parse { path: path.into(), message })?;
         Ok(m)
+    }
+
+    /// Whether the parts of the description agree with one another: every vector the
+    /// predictor indexes has the length it is indexed with, the network's shape emits
+    /// what the output map reads, and every scale is finite. What is checked here cannot
+    /// panic later in `predict` or `serve`.
+    pub fn check(&self) -> Result<(), String> {
+        let (map, norm, l) = (&self.output_map, &self.normalization, &self.layout);
+        let n_pred = map.n_controls() + map.n_g + map.n_w;
+        let lengths = [
+            ("normalization.theta_min", norm.theta_min.len(), l.n_theta),
+            ("normalization.theta_scale", norm.theta_scale.len(), l.n_theta),
+            ("normalization.pred_min", norm.pred_min.len(), n_pred),
+            ("normalization.pred_scale", norm.pred_scale.len(), n_pred),
+            ("normalization.pred_mean", norm.pred_mean.len(), n_pred),
+            ("normalization.w_scale", norm.w_scale.len(), l.n_w),
+            ("output_map.slot", map.slot.len(), n_pred),
+            ("output_map.n_g", map.n_g, l.n_g),
+            ("output_map.n_w", map.n_w, l.n_w),
+            ("net.inputs", self.net.inputs, l.n_theta),
+            ("net.steps", self.net.steps, map.steps),
+            ("net.width", self.net.width, map.width),
+        ];
+        for (what, got, expected) in lengths {
+            if got != expected {
+                return Err(format!("{what} is {got}, the layout needs {expected}"));
+            }
+        }
+        if let Some(k) = map.slot.iter().position(|&s| s >= map.n_outputs()) {
+            return Err(format!(
+                "output_map.slot[{k}] = {} is past the {} network outputs",
+                map.slot[k],
+                map.n_outputs()
+            ));
+        }
+        let n = &self.net;
+        if n.hidden == 0
+            || n.layers == 0
+            || (n.arch == crate::net::Arch::Transformer && (n.heads == 0 || n.hidden % n.heads != 0))
+        {
+            return Err(format!("net: hidden {}, layers {}, heads {} is not a network", n.hidden, n.layers, n.heads));
+        }
+        let vectors = [
+            ("normalization.theta_min", &norm.theta_min),
+            ("normalization.theta_scale", &norm.theta_scale),
+            ("normalization.pred_min", &norm.pred_min),
+            ("normalization.pred_scale", &norm.pred_scale),
+            ("normalization.pred_mean", &norm.pred_mean),
+            ("normalization.w_scale", &norm.w_scale),
+        ];
+        for (what, v) in vectors {
+            if let Some(k) = v.iter().position(|x| !x.is_finite()) {
+                return Err(format!("{what}[{k}] is {}", v[k]));
+            }
+        }
+        if let Some(k) = norm.theta_scale.iter().position(|&x| x == 0.0) {
+            return Err(format!("normalization.theta_scale[{k}] is 0"));
+        }
+        Ok(())
     }
 }
 

@@ -195,17 +195,10 @@ pub fn train<P: Ocp + Clone>(
     }
     let map = OutputMap::new(&nlp);
     // (dataset, record) of every solved training sample.
-    let mut train_idx: Vec<(usize, usize)> = sets
-        .iter()
-        .enumerate()
-        .flat_map(|(s, (d, _))| d.split_with_status(0).0.into_iter().map(move |k| (s, k)))
-        .collect();
+    let mut train_idx: Vec<(usize, usize)> =
+        sets.iter().enumerate().flat_map(|(s, (d, _))| d.solved_split().0.into_iter().map(move |k| (s, k))).collect();
     // A seeded shuffle, then the validation hold-out, then the cap.
-    let mut rng = Sampler::for_sample(o.seed, 0x7A11);
-    for i in (1..train_idx.len()).rev() {
-        let j = ((rng.uniform(0.0, 1.0) * (i + 1) as f64) as usize).min(i);
-        train_idx.swap(i, j);
-    }
+    Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut train_idx);
     if let Some(m) = o.max_samples {
         train_idx.truncate(m);
     }
@@ -314,11 +307,7 @@ pub fn train<P: Ocp + Clone>(
             loss.beta_grad *= ramp;
         }
         let t0 = Instant::now();
-        let mut shuffle = Sampler::for_sample(o.seed, epoch as u64);
-        for i in (1..order.len()).rev() {
-            let j = ((shuffle.uniform(0.0, 1.0) * (i + 1) as f64) as usize).min(i);
-            order.swap(i, j);
-        }
+        Sampler::for_sample(o.seed, epoch as u64).shuffle(&mut order);
         let mut total = 0.0;
         for (b, chunk) in order.chunks(o.batch.max(1)).enumerate() {
             let refs: Vec<&Sample> = chunk.iter().map(|&k| &train_set[k]).collect();

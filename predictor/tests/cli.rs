@@ -127,3 +127,74 @@ fn bad_models_instances_and_datasets_exit_2() {
     bad(&train(&data, &d.join("x"), "ff", "mse", "1"), "layout differs");
     bad(&train(&d.join("nothing"), &d.join("x"), "ff", "mse", "1"), "dataset.json");
 }
+
+/// Model descriptions whose parts disagree, chunk files with non-finite parameters and a
+/// dataset description without shards: each is refused on reading with one line and
+/// exit 2, never a panic later in `predict`, `serve` or training.
+#[test]
+fn crafted_bad_files_are_refused_where_they_are_read() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let data = d.join("pdg");
+    synthetic_dataset(Pdg::default(), &data, 20);
+    let model = d.join("pdg-ff");
+    ok(&train(&data, &model, "ff", "mse", "1"));
+    let json = model.with_extension("json");
+    let original: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let inst = d.join("i.json");
+    std::fs::write(&inst, r#"{"problem": "pdg", "theta": [100, 200, 1500, 10, -10, -50, 4000]}"#).unwrap();
+    let (m, i) = (model.to_str().unwrap(), inst.to_str().unwrap());
+    ok(&run(&["predict", "--model", m, "--instance", i]));
+
+    type Edit = fn(&mut Value);
+    let edits: [(Edit, &str); 5] = [
+        (|v| drop(v["normalization"]["pred_mean"].as_array_mut().unwrap().pop()), "normalization.pred_mean is"),
+        (|v| drop(v["normalization"]["pred_scale"].as_array_mut().unwrap().pop()), "normalization.pred_scale is"),
+        (|v| v["output_map"]["slot"][4] = Value::from(1_000_000), "output_map.slot[4]"),
+        (|v| v["net"]["width"] = Value::from(3), "net.width is 3"),
+        (|v| v["normalization"]["theta_scale"][0] = Value::from(0.0), "theta_scale[0] is 0"),
+    ];
+    for (edit, needle) in edits {
+        let mut v = original.clone();
+        edit(&mut v);
+        std::fs::write(&json, serde_json::to_string(&v).unwrap()).unwrap();
+        bad(&run(&["predict", "--model", m, "--instance", i]), needle);
+        // The predictor process refuses it before it says it is ready.
+        let ready = d.join("serve.ready");
+        let serve =
+            run(&["serve", "--model", m, "--prefix", "toast-bad-model", "--ready-file", ready.to_str().unwrap()]);
+        bad(&serve, needle);
+        assert!(!ready.exists());
+    }
+    // A consistent description of another output map than this build's.
+    let mut v = original.clone();
+    let slot = v["output_map"]["slot"].as_array_mut().unwrap();
+    slot.swap(0, 1);
+    std::fs::write(&json, serde_json::to_string(&v).unwrap()).unwrap();
+    bad(&run(&["predict", "--model", m, "--instance", i]), "output_map is not the one");
+    std::fs::write(&json, serde_json::to_string(&original).unwrap()).unwrap();
+
+    // A chunk whose first record's theta is NaN: refused when the dataset is opened.
+    let chunk = std::fs::read_dir(&data)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .find(|p| p.extension().is_some_and(|x| x == "safetensors"))
+        .unwrap();
+    let meta = DatasetMeta::read(&data).unwrap();
+    let l = &meta.layout;
+    let (mut records, header) = toast_planner::dataset::Records::read(&chunk, l.n_theta, l.n_w, l.n_g).unwrap();
+    let good_chunk = std::fs::read(&chunk).unwrap();
+    records.theta[2] = f64::NAN;
+    records.write(&chunk, header).unwrap();
+    bad(&train(&data, &d.join("x"), "ff", "mse", "1"), "theta is not finite");
+    std::fs::write(&chunk, good_chunk).unwrap();
+
+    // No shards to walk.
+    let mut zero = meta.clone();
+    zero.shard_count = 0;
+    zero.write(&data).unwrap();
+    bad(&train(&data, &d.join("x"), "ff", "mse", "1"), "shard_count is 0");
+    meta.write(&data).unwrap();
+    ok(&train(&data, &d.join("x"), "ff", "mse", "1"));
+}

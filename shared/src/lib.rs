@@ -4,7 +4,8 @@
 //! shared memory ([`ProblemMsg`], [`WarmStartMsg`], [`TrajectoryMsg`]), sized by `const`
 //! maxima that fit both problems, the service names, and what every process needs to use
 //! them the same way: a monotonic clock all processes read alike, in-place loans, the
-//! start-up cleanup of dead peers, and the per-stage latency histograms.
+//! start-up cleanup of dead peers, the per-stage latency histograms, and the rules every
+//! binary applies alike ([`exit`]: failures and exit statuses; [`stats`]: percentiles).
 //!
 //! ```text
 //! simulator --ProblemMsg--> predictor --WarmStartMsg--> solver --TrajectoryMsg--> simulator
@@ -13,12 +14,13 @@
 #![deny(unsafe_code)]
 
 pub mod clock;
-pub mod font;
+pub mod exit;
 pub mod ipc;
 pub mod latency;
 mod loan;
 pub mod msg;
 pub mod names;
+pub mod stats;
 
 pub use loan::loan_zeroed;
 pub use msg::{ProblemMsg, TrajectoryMsg, WarmSource, WarmStartMsg, WarmUsed};

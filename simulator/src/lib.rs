@@ -6,12 +6,17 @@
 //! forward-Euler step the optimizer plans with, plus optional process noise), and writes
 //! one record per cycle: nothing that happens in a cycle goes unrecorded.
 //!
-//! - [`plant`]: what is problem-specific: goal test, safe fallback command, noise.
-//! - [`run`]: the loop (deadlines, fallbacks, pacing, phases for A/B runs).
+//! - [`closed_loop`]: the loop without IPC ([`ClosedLoop`]): the problem of each cycle,
+//!   the plan it follows, the fallbacks, the plant's step.
+//! - [`plant`]: the process noise (what is problem-specific is asked of the OCP).
+//! - [`run`]: the process adapter (IPC, deadlines, pacing, phases for A/B runs).
 //! - [`record`]: the per-cycle record and the reports built from records and summaries.
 //! - [`plot`]: the latency figure (PNG).
 #![forbid(unsafe_code)]
 
+pub use closed_loop::ClosedLoop;
+
+pub mod closed_loop;
 pub mod plant;
 pub mod plot;
 pub mod record;

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
 use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_shared::exit::{Failure, Outcome};
 use toast_simulator::plant::Plant;
 use toast_simulator::record::{phase_table, phases, read_records, read_summaries, stage_table};
 use toast_simulator::run::{Config, run};
@@ -99,7 +100,7 @@ struct ReportArgs {
 struct Task<'a>(&'a RunArgs, ProblemKind);
 
 impl ProblemTask for Task<'_> {
-    type Output = Result<(), (u8, String)>;
+    type Output = Outcome;
 
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
         let a = self.0;
@@ -113,9 +114,9 @@ impl ProblemTask for Task<'_> {
             spin: a.spin,
             out: a.out.clone(),
             phases: a.phases.max(1),
-            plant: Plant { kind: self.1, noise: a.noise },
+            plant: Plant { noise: a.noise },
         };
-        let records = run(problem, &cfg).map_err(|e| (1, e.to_string()))?;
+        let records = run(problem, &cfg).map_err(Failure::internal)?;
         print!("{}", phase_table(&phases(&records), self.1.name()));
         Ok(())
     }
@@ -124,24 +125,21 @@ impl ProblemTask for Task<'_> {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(a) => (|| {
-            let kind: ProblemKind = a.problem.parse().map_err(|e: toast_planner::UnknownProblem| (2, e.to_string()))?;
-            if a.r_dist.is_some() && kind != ProblemKind::Rover {
-                return Err((2, "--r-dist applies to the rover only".into()));
-            }
+            let kind: ProblemKind = a.problem.parse().map_err(Failure::input)?;
             if !(a.solver_deadline_ms.is_finite() && a.solver_deadline_ms > 0.0) {
-                return Err((2, format!("--solver-deadline-ms {} is not a duration", a.solver_deadline_ms)));
+                return Err(Failure::input(format!("--solver-deadline-ms {} is not a duration", a.solver_deadline_ms)));
             }
             if a.rate.is_some_and(|r| !(r.is_finite() && r > 0.0)) || !(a.noise.is_finite() && a.noise >= 0.0) {
-                return Err((2, "--rate must be positive and --noise non-negative".into()));
+                return Err(Failure::input("--rate must be positive and --noise non-negative"));
             }
-            kind.run(a.r_dist, Task(&a, kind))
+            kind.run(a.r_dist, Task(&a, kind)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
         })(),
         Command::Cleanup => toast_shared::ipc::remove_dead_nodes()
             .map(|n| println!("removed the stale resources of {n} dead process(es)"))
-            .map_err(|e| (1, e.to_string())),
+            .map_err(Failure::internal),
         Command::Report(a) => (|| {
-            let records = read_records(&a.dir.join("records.jsonl")).map_err(|e| (2, e))?;
-            let summaries = read_summaries(&a.dir).map_err(|e| (2, e))?;
+            let records = read_records(&a.dir.join("records.jsonl")).map_err(Failure::input)?;
+            let summaries = read_summaries(&a.dir).map_err(Failure::input)?;
             print!("{}", stage_table(&summaries));
             println!();
             let reports = phases(&records);
@@ -155,17 +153,11 @@ fn main() -> ExitCode {
                 }
             }
             if let Some(path) = &a.json {
-                let json = serde_json::to_string_pretty(&reports).map_err(|e| (1, e.to_string()))?;
-                std::fs::write(path, json + "\n").map_err(|e| (1, format!("{}: {e}", path.display())))?;
+                let json = serde_json::to_string_pretty(&reports).map_err(Failure::internal)?;
+                std::fs::write(path, json + "\n").map_err(|e| Failure::internal(format!("{}: {e}", path.display())))?;
             }
             Ok(())
         })(),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err((code, message)) => {
-            eprintln!("toast-simulator: error: {}", message.replace('\n', "; "));
-            ExitCode::from(code)
-        }
-    }
+    toast_shared::exit::finish("toast-simulator", result)
 }

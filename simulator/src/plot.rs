@@ -3,7 +3,6 @@
 
 use plotters::prelude::*;
 use std::path::Path;
-use toast_shared::font::load_font;
 use toast_shared::latency::Summary;
 
 /// `-log10(1 - p)`: 1 at 90%, 2 at 99%, 3 at 99.9%.
@@ -13,10 +12,8 @@ fn nines(percent: f64) -> f64 {
 
 /// Draws the percentile curves of every stage of `summaries` into a PNG at `path`.
 pub fn latency_figure(summaries: &[Summary], title: &str, path: &Path) -> Result<(), String> {
-    load_font()?;
-    let e = |e: &dyn std::fmt::Display| format!("{}: {e}", path.display());
-    let root = BitMapBackend::new(path, (1100, 700)).into_drawing_area();
-    root.fill(&WHITE).map_err(|x| e(&x))?;
+    let e = toast_figures::err(path);
+    let root = toast_figures::canvas(path, (1100, 700))?;
     let values = summaries.iter().flat_map(|s| s.stages.iter().flat_map(|st| st.curve.iter().map(|c| c.1)));
     let (lo, hi) = values.filter(|v| *v > 0.0).fold((f64::INFINITY, 0.0f64), |(a, b), v| (a.min(v), b.max(v)));
     let (lo, hi) = if lo.is_finite() { (lo / 2.0, hi * 2.0) } else { (1.0, 10.0) };
@@ -52,7 +49,7 @@ pub fn latency_figure(summaries: &[Summary], title: &str, path: &Path) -> Result
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
                 .map_err(|x| e(&x))?
                 .label(format!("{}: {}", s.process, st.stage))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2)));
+                .legend(toast_figures::line_key(colour.stroke_width(2)));
         }
     }
     chart

@@ -4,6 +4,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
 use toast_shared::latency::Summary;
+use toast_shared::stats::{quantile, sorted};
 
 /// What happened in one cycle.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
@@ -75,16 +76,8 @@ pub fn read_summaries(dir: &Path) -> Result<Vec<Summary>, String> {
     Ok(out)
 }
 
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = q * (sorted.len() - 1) as f64;
-    let (lo, hi) = (pos.floor() as usize, pos.ceil() as usize);
-    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
-}
-
-/// Mean, median and p99 of some values.
+/// Mean, median and p99 of some values (percentiles by
+/// [`toast_shared::stats::PERCENTILE_METHOD`]).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct Stats {
     /// Mean.
@@ -97,8 +90,8 @@ pub struct Stats {
 
 impl Stats {
     /// Statistics of `v` (NaN when empty).
-    pub fn of(mut v: Vec<f64>) -> Self {
-        v.sort_by(f64::total_cmp);
+    pub fn of(v: Vec<f64>) -> Self {
+        let v = sorted(v);
         let mean = if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
         Self { mean, p50: quantile(&v, 0.5), p99: quantile(&v, 0.99) }
     }
@@ -230,6 +223,7 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
              (against its cold start, on its own hardware)\n"
         );
     }
+    out += &format!("percentiles: {}\n", toast_shared::stats::PERCENTILE_METHOD);
     out
 }
 
@@ -247,5 +241,6 @@ pub fn stage_table(summaries: &[Summary]) -> String {
             );
         }
     }
+    out += "percentiles: HdrHistogram's (3 significant digits), of every recorded value\n";
     out
 }

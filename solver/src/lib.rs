@@ -8,6 +8,8 @@
 //!   `unsafe` code; its invariants are written at its top. (The `ipopt` crate is not
 //!   used: version 0.6 prints `dbg!` lines on every solve.)
 //! * [`dataset`]: generation of datasets of solved instances in worker processes.
+//! * [`serving`]: the solver process's policy ([`serving::SolveServer`]): which warm
+//!   start to solve from, the cold-start fallback, the trajectory sent back.
 //! * The `toast-solver` binary: `sample`, `solve`, `bench` and `dataset` commands over instance
 //!   and solution files (`SPEC.md` section 5).
 #![deny(unsafe_code)]
@@ -17,10 +19,10 @@ pub mod dataset;
 #[allow(unsafe_code)]
 mod ipopt;
 mod options;
+pub mod serving;
 mod solver;
 pub mod stats;
-mod status;
 
 pub use options::{OptionsError, SolverOptions, WarmOptions};
 pub use solver::{Solution, SolveError, Solver, SolverError, WarmStart};
-pub use status::{SolveStatus, UnknownStatus};
+pub use toast_planner::{SolveStatus, UnknownStatus};

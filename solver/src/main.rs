@@ -44,13 +44,5 @@ fn main() -> ExitCode {
         Command::Serve(args) => commands::serve::run(args),
         Command::DatasetWorker(args) => commands::dataset::run_worker_command(args),
     };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(failure) => {
-            if !failure.message.is_empty() {
-                eprintln!("toast-solver: error: {}", failure.message.replace('\n', "; "));
-            }
-            ExitCode::from(failure.code)
-        }
-    }
+    toast_shared::exit::finish("toast-solver", result)
 }

@@ -1,11 +1,10 @@
 //! Summary statistics of iteration counts and solve times.
 
 use serde::Serialize;
+use toast_shared::stats::{quantile, sorted};
 
-/// Mean and percentiles of a sample.
-///
-/// Percentiles interpolate linearly between the two nearest order statistics (NumPy's
-/// default), so they are comparable with numbers computed in Python.
+/// Mean and percentiles of a sample (percentiles by
+/// [`toast_shared::stats::PERCENTILE_METHOD`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Summary {
     /// Number of values.
@@ -24,22 +23,13 @@ pub struct Summary {
     pub max: f64,
 }
 
-/// The `q`-quantile (`0 <= q <= 1`) of sorted, non-empty `values`.
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = pos.ceil() as usize;
-    sorted[lo] + (sorted[hi] - sorted[lo]) * (pos - lo as f64)
-}
-
 impl Summary {
     /// Summary of `values`; `None` when there are none.
     pub fn of(values: &[f64]) -> Option<Self> {
         if values.is_empty() {
             return None;
         }
-        let mut sorted = values.to_vec();
-        sorted.sort_by(f64::total_cmp);
+        let sorted = sorted(values.to_vec());
         Some(Self {
             count: sorted.len(),
             mean: sorted.iter().sum::<f64>() / sorted.len() as f64,

@@ -5,6 +5,7 @@ use serde_json::Value;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
+use toast_planner::SolveStatus;
 use toast_planner::dataset::{Dataset, Records};
 
 const BIN: &str = env!("CARGO_BIN_EXE_toast-solver");
@@ -65,7 +66,7 @@ fn unsolved_records_keep_nan() {
     ok(&generate(&dir, "pdg", "8", "3", &[]));
     let d = Dataset::open(&dir).unwrap();
     let r = &d.records;
-    let unsolved: Vec<usize> = (0..r.len()).filter(|&k| !matches!(r.status[k], 0 | 1)).collect();
+    let unsolved: Vec<usize> = (0..r.len()).filter(|&k| !SolveStatus::code_is_success(r.status[k])).collect();
     assert!(!unsolved.is_empty(), "expected some infeasible PDG draws");
     for k in unsolved {
         assert!(r.w_of(k).iter().chain(r.lambda_of(k)).chain(r.nu_of(k)).all(|x| x.is_nan()));

@@ -1,6 +1,7 @@
 //! Opening a dataset directory: what the trainer and `dataset info` read.
 
 use super::{DatasetError, DatasetMeta, Records, chunk_file_name, plan_chunks};
+use crate::SolveStatus;
 use std::path::Path;
 
 /// A dataset read into memory: its description and every record, sorted by index.
@@ -82,11 +83,11 @@ impl Dataset {
         self.meta.split.test_indices.binary_search(&index).is_ok()
     }
 
-    /// Positions (into `records`) of the records with status `code`, split into
-    /// (train, test).
-    pub fn split_with_status(&self, code: i32) -> (Vec<usize>, Vec<usize>) {
+    /// Positions (into `records`) of the solved records ([`SolveStatus::is_success`]),
+    /// split into (train, test).
+    pub fn solved_split(&self) -> (Vec<usize>, Vec<usize>) {
         (0..self.records.len())
-            .filter(|&k| self.records.status[k] == code)
+            .filter(|&k| SolveStatus::code_is_success(self.records.status[k]))
             .partition(|&k| !self.is_test(self.records.index[k]))
     }
 }

@@ -109,13 +109,13 @@ pub struct DatasetMeta {
     pub status_codes: BTreeMap<i32, String>,
     /// Version (and git commit, when built from a checkout) of the generating code.
     pub code_version: String,
-    /// Label replacements made by `toast-predictor relabel`, oldest first (empty: every
+    /// Label replacements made by `toast-lab relabel`, oldest first (empty: every
     /// record is the cold-start solve the dataset was generated with).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub relabeled: Vec<Relabeling>,
 }
 
-/// One pass of `toast-predictor relabel`: every record re-solved from a model's warm
+/// One pass of `toast-lab relabel`: every record re-solved from a model's warm
 /// start, its label replaced where that solve found a better optimum.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -142,7 +142,29 @@ impl DatasetMeta {
         if meta.format != FORMAT {
             return Err(DatasetError::Meta { path, message: format!("format `{}`, expected `{FORMAT}`", meta.format) });
         }
+        meta.check().map_err(|message| DatasetError::Meta { path, message })?;
         Ok(meta)
+    }
+
+    /// Whether the description is one that the readers can walk without panicking:
+    /// shards that exist, chunks of at least one record, test indices inside the samples.
+    pub fn check(&self) -> Result<(), String> {
+        if self.shard_count == 0 {
+            return Err("shard_count is 0".into());
+        }
+        if let Some(s) = self.shards.iter().find(|&&s| s >= self.shard_count) {
+            return Err(format!("shard {s} is not one of the {} shards", self.shard_count));
+        }
+        if self.settings.chunk_size == 0 {
+            return Err("settings.chunk_size is 0".into());
+        }
+        if let Some(i) = self.split.test_indices.iter().find(|&&i| i >= self.settings.samples) {
+            return Err(format!("test index {i} is past the {} samples", self.settings.samples));
+        }
+        if !self.split.test_indices.is_sorted() {
+            return Err("split.test_indices are not sorted".into());
+        }
+        Ok(())
     }
 
     /// Writes `dir/dataset.json` atomically.
@@ -182,8 +204,7 @@ impl DatasetMeta {
             .or_else(|| field("shard count", self.shard_count.to_string(), other.shard_count.to_string()))
             .or_else(|| (self.split != other.split).then(|| "the train/test split differs".into()))
             .or_else(|| {
-                (self.relabeled != other.relabeled)
-                    .then(|| "the labels were replaced by `toast-predictor relabel`".into())
+                (self.relabeled != other.relabeled).then(|| "the labels were replaced by `toast-lab relabel`".into())
             })
     }
 }

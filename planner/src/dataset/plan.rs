@@ -80,10 +80,7 @@ const SPLIT_STREAM: u64 = 0x5B11_7000;
 pub fn test_indices(samples: u64, seed: u64, fraction: f64) -> Vec<u64> {
     let mut all: Vec<u64> = (0..samples).collect();
     let mut rng = Sampler::for_sample(seed ^ 0x7E57_5B11_7000_0000, SPLIT_STREAM);
-    for i in (1..all.len()).rev() {
-        let j = (rng.uniform(0.0, 1.0) * (i + 1) as f64) as usize;
-        all.swap(i, j.min(i));
-    }
+    rng.shuffle(&mut all);
     let n_test = (fraction * samples as f64).round() as usize;
     let mut test = all[..n_test].to_vec();
     test.sort_unstable();

@@ -184,8 +184,32 @@ impl Records {
         std::fs::rename(&tmp, path).map_err(io)
     }
 
+    /// Whether every parameter vector is finite, and so is the optimum and cost of every
+    /// solved record (unsolved records hold NaN optima by design).
+    pub fn check_finite(&self) -> Result<(), String> {
+        for k in 0..self.len() {
+            if self.theta_of(k).iter().any(|x| !x.is_finite()) {
+                return Err(format!("record {k} (sample {}): theta is not finite", self.index[k]));
+            }
+            if !crate::SolveStatus::code_is_success(self.status[k]) {
+                continue;
+            }
+            let optimum = [("w", self.w_of(k)), ("lambda", self.lambda_of(k)), ("nu", self.nu_of(k))];
+            for (what, v) in optimum {
+                if v.iter().any(|x| !x.is_finite()) {
+                    return Err(format!("record {k} (sample {}): solved, but its {what} is not finite", self.index[k]));
+                }
+            }
+            if !self.cost[k].is_finite() {
+                return Err(format!("record {k} (sample {}): solved, but its cost is not finite", self.index[k]));
+            }
+        }
+        Ok(())
+    }
+
     /// Reads a chunk file written by [`write`](Records::write), checking every tensor's
-    /// dtype and shape against the expected lengths.
+    /// dtype and shape against the expected lengths and its numbers with
+    /// [`check_finite`](Records::check_finite).
     pub fn read(
         path: &Path,
         n_theta: usize,
@@ -230,6 +254,7 @@ impl Records {
                 .map(|c| i32::from_le_bytes(c.try_into().unwrap()))
                 .collect(),
         };
+        records.check_finite().map_err(corrupt)?;
         Ok((records, metadata))
     }
 }

@@ -24,7 +24,7 @@ pub struct Args {
     out: Option<PathBuf>,
     /// Overrides of the model's warm-start conditioning.
     #[command(flatten)]
-    conditioning: super::ConditioningArgs,
+    conditioning: toast_predictor::cli::ConditioningArgs,
 }
 
 struct Predict<'a> {
@@ -68,8 +68,6 @@ pub fn run(args: Args) -> Outcome {
     let inst = read_instance(&args.instance).map_err(Failure::input)?;
     let kind: ProblemKind =
         inst.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", args.instance.display())))?;
-    if kind == ProblemKind::Pdg && inst.r_dist.is_some() {
-        return Err(Failure::input(format!("{}: r_dist applies to the rover only", args.instance.display())));
-    }
-    kind.run(inst.r_dist, Predict { args: &args, theta: inst.theta })
+    kind.check(inst.r_dist).map_err(|e| Failure::input(format!("{}: {e}", args.instance.display())))?;
+    kind.run(inst.r_dist, Predict { args: &args, theta: inst.theta }).map_err(Failure::input)?
 }

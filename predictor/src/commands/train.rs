@@ -217,5 +217,5 @@ pub fn run(args: Args) -> Outcome {
         }
         extra.push((d, dir.clone()));
     }
-    kind.run(r_dist, Run { args: &args, dataset, extra })
+    kind.run(r_dist, Run { args: &args, dataset, extra }).map_err(Failure::input)?
 }

@@ -82,6 +82,12 @@ impl<P: Ocp> Predictor<P> {
                 ),
             });
         }
+        if model.output_map != OutputMap::new(&nlp) {
+            return Err(ModelError::Parse {
+                path: json,
+                message: "its output_map is not the one of this build's problem (retrain the model)".into(),
+            });
+        }
         let engine = Engine::load(&model.net, &Weights::read(&weights)?)?;
         let signs =
             if model.dual_feasible { model.output_map.dual_signs(&nlp) } else { vec![0.0; model.output_map.n_pred()] };

@@ -184,13 +184,11 @@ fn print_table(r: &Report) {
     }
     let statuses: Vec<String> = r.cold.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
     println!("cold statuses: {}", statuses.join(", "));
+    println!("percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
-    if args.r_dist.is_some() && args.problem != ProblemKind::Rover {
-        return Err(Failure::input("--r-dist applies to the rover only"));
-    }
     args.ipopt.options().validate().map_err(Failure::input)?;
-    args.problem.run(args.r_dist, Bench(&args))
+    args.problem.run(args.r_dist, Bench(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
 }

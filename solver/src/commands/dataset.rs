@@ -8,7 +8,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, Shard, chunk_file_name, plan_chunks};
-use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Ocp, ProblemKind, ProblemTask};
+use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Ocp, ProblemKind, ProblemTask, SolveStatus};
 use toast_solver::dataset::{DatasetRequest, Progress, generate, prepare, run_worker};
 use toast_solver::stats::Summary;
 
@@ -137,9 +137,7 @@ fn generate_command(a: GenerateArgs) -> Outcome {
     let (Some(problem), Some(samples), Some(out)) = (a.problem, a.samples, a.out.clone()) else {
         return Err(Failure::input("dataset needs --problem, --samples and --out"));
     };
-    if a.r_dist.is_some() && problem != ProblemKind::Rover {
-        return Err(Failure::input("--r-dist applies to the rover only"));
-    }
+    problem.check(a.r_dist).map_err(|e| Failure::input(format!("--r-dist: {e}")))?;
     if samples == 0 || a.chunk_size == 0 {
         return Err(Failure::input("--samples and --chunk-size must be at least 1"));
     }
@@ -375,7 +373,7 @@ impl ProblemTask for Check<'_> {
             max_lagrangian_gap: 0.0,
         };
         for k in 0..r.len() {
-            if !matches!(r.status[k], 0 | 1) {
+            if !SolveStatus::code_is_success(r.status[k]) {
                 continue;
             }
             nlp.set_theta(r.theta_of(k)).map_err(|e| e.to_string())?;
@@ -401,7 +399,7 @@ fn info(a: InfoArgs) -> Outcome {
     for &s in &r.status {
         *statuses.entry(name(s)).or_insert(0) += 1;
     }
-    let solved: Vec<usize> = (0..r.len()).filter(|&k| matches!(r.status[k], 0 | 1)).collect();
+    let solved: Vec<usize> = (0..r.len()).filter(|&k| SolveStatus::code_is_success(r.status[k])).collect();
     let col = |ks: &[usize], f: &dyn Fn(usize) -> f64| Summary::of(&ks.iter().map(|&k| f(k)).collect::<Vec<_>>());
     let all: Vec<usize> = (0..r.len()).collect();
     let test_all = all.iter().filter(|&&k| d.is_test(r.index[k])).count();
@@ -409,7 +407,7 @@ fn info(a: InfoArgs) -> Outcome {
     let planned: u64 = meta.shard_list().iter().map(|s| s.indices(meta.settings.samples).count() as u64).sum();
     let check = if a.check {
         let kind: ProblemKind = meta.settings.problem.parse().map_err(Failure::input)?;
-        Some(kind.run(meta.settings.r_dist, Check(&d)).map_err(Failure::internal)?)
+        Some(kind.run(meta.settings.r_dist, Check(&d)).map_err(Failure::input)?.map_err(Failure::internal)?)
     } else {
         None
     };
@@ -494,6 +492,7 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
     line("IPOPT time (solved)", &r.time_s_solved, 1e3, " ms");
     line("iterations (all)", &r.iterations_all, 1.0, "");
     line("IPOPT time (all)", &r.time_s_all, 1e3, " ms");
+    println!("percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
     let sp = &r.split;
     println!(
         "split (80:20 by sample index): train {} ({} solved), test {} ({} solved)",

@@ -6,33 +6,10 @@ pub mod sample;
 pub mod serve;
 pub mod solve;
 
-use std::fmt::Display;
 use toast_planner::ProblemKind;
 use toast_solver::{SolverOptions, WarmOptions};
 
-/// Why a command failed, and its exit status.
-#[derive(Debug)]
-pub struct Failure {
-    /// 2 for bad input, 1 otherwise.
-    pub code: u8,
-    /// One line.
-    pub message: String,
-}
-
-impl Failure {
-    /// Bad input: exit 2.
-    pub fn input(message: impl Display) -> Self {
-        Self { code: 2, message: message.to_string() }
-    }
-
-    /// Anything else: exit 1.
-    pub fn internal(message: impl Display) -> Self {
-        Self { code: 1, message: message.to_string() }
-    }
-}
-
-/// Result of a command.
-pub type Outcome = Result<(), Failure>;
+pub use toast_shared::exit::{Failure, Outcome};
 
 /// Parses a problem name for clap.
 pub fn parse_problem(s: &str) -> Result<ProblemKind, String> {

@@ -56,13 +56,5 @@ impl ProblemTask for Write<'_> {
 
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
-    if let Some(r) = args.r_dist {
-        if args.problem != ProblemKind::Rover {
-            return Err(Failure::input("--r-dist applies to the rover only"));
-        }
-        if !(r.is_finite() && r >= 0.0) {
-            return Err(Failure::input(format!("--r-dist {r}: must be a finite number >= 0")));
-        }
-    }
-    args.problem.run(args.r_dist, Write(&args))
+    args.problem.run(args.r_dist, Write(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
 }

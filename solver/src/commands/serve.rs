@@ -1,4 +1,5 @@
-//! `toast-solver serve`: the solver process of the online pipeline.
+//! `toast-solver serve`: the solver process of the online pipeline, the IPC adapter of
+//! [`SolveServer`].
 
 use super::{Failure, IpoptArgs, Outcome, parse_problem};
 use std::path::PathBuf;
@@ -7,9 +8,8 @@ use toast_planner::{Ocp, ProblemKind, ProblemTask};
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
-use toast_shared::msg::Dims;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg, WarmUsed, write_name};
-use toast_solver::{SolveStatus, Solver, WarmStart};
+use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg, WarmUsed};
+use toast_solver::serving::{SolveServer, Verdict};
 
 /// Answer each ProblemMsg with a TrajectoryMsg, solved from the predictor's warm start.
 ///
@@ -58,13 +58,10 @@ const STAGES: [&str; 5] = [
 ];
 
 pub fn run(args: Args) -> Outcome {
-    if args.r_dist.is_some() && args.problem != ProblemKind::Rover {
-        return Err(Failure::input("--r-dist applies to the rover only"));
-    }
     if !(args.warm_deadline_ms.is_finite() && args.warm_deadline_ms >= 0.0) {
         return Err(Failure::input(format!("--warm-deadline-ms {} is not a duration", args.warm_deadline_ms)));
     }
-    args.problem.run(args.r_dist, Serve(&args))
+    args.problem.run(args.r_dist, Serve(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
 }
 
 struct Serve<'a>(&'a Args);
@@ -75,10 +72,7 @@ impl ProblemTask for Serve<'_> {
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
-        let mut solver = Solver::new(problem, args.ipopt.options()).map_err(Failure::input)?;
-        let nlp = solver.nlp();
-        let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
-            .ok_or_else(|| Failure::internal("no wire code"))?;
+        let mut server = SolveServer::new(problem, args.ipopt.options()).map_err(Failure::input)?;
         let node = ipc::node("toast-solver").map_err(Failure::internal)?;
         let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let warms =
@@ -88,40 +82,35 @@ impl ProblemTask for Serve<'_> {
         let mut stages = Stages::new("solver", &STAGES);
         let deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
         let (mut answered, mut refused, mut fallbacks) = (0u64, 0u64, 0u64);
-        let mut theta = vec![0.0; dims.n_theta];
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
             let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
             };
             let received = now_ns();
             stages.record(STAGES[0], since(p.sent_ns, received));
-            if let Err(e) = p.check(&dims) {
+            if let Err(e) = server.check(&p) {
                 refused += 1;
                 eprintln!("toast-solver: refused problem {}: {e}", p.seq);
                 continue;
             }
-            theta.copy_from_slice(p.theta());
             let problem_msg = *p;
             drop(p);
 
             // The warm start of this very problem, until the deadline.
-            let mut used = WarmUsed::FallbackLate;
+            let mut fallback = WarmUsed::FallbackLate;
             let mut warm = None;
             loop {
                 let left = deadline.saturating_sub(Duration::from_nanos(since(received, now_ns())));
                 let Some(w) = warms.receive_within(left).map_err(Failure::internal)? else { break };
-                if w.seq < problem_msg.seq {
-                    continue; // an earlier cycle's, arrived late
-                }
-                match w.check(&problem_msg, &dims) {
-                    Ok(()) => {
+                match server.judge(&problem_msg, &w) {
+                    Verdict::Stale => continue,
+                    Verdict::Use => {
                         stages.record(STAGES[1], since(w.sent_ns, now_ns()));
-                        used = WarmUsed::Predictor;
                         warm = Some(w);
                     }
-                    Err(e) => {
+                    Verdict::Refuse(e) => {
                         eprintln!("toast-solver: problem {}: refused warm start: {e}", problem_msg.seq);
-                        used = WarmUsed::FallbackInvalid;
+                        fallback = WarmUsed::FallbackInvalid;
                     }
                 }
                 break;
@@ -129,57 +118,24 @@ impl ProblemTask for Serve<'_> {
             let warm_received = if warm.is_some() { now_ns() } else { 0 };
             let wait = since(received, now_ns());
             stages.record(STAGES[2], wait);
-            if used != WarmUsed::Predictor {
-                fallbacks += 1;
-            }
-
-            let result = match &warm {
-                Some(w) => solver.solve_warm(
-                    &theta,
-                    WarmStart { w: &w.w[..dims.n_w], lambda: &w.lambda[..dims.n_g], nu: &w.nu[..dims.n_w] },
-                ),
-                None => solver.solve_cold(&theta),
-            };
-            let (status, solution) = match result {
-                Ok(s) => (s.status, Some(s)),
-                Err(e) => {
-                    eprintln!("toast-solver: problem {}: {e}", problem_msg.seq);
-                    (SolveStatus::InternalError, None)
-                }
-            };
-            stages.record(STAGES[3], solution.map_or(0, |s| s.solve_time.as_nanos() as u64));
+            let mut solved = None;
             let sent = out
                 .send(|t| {
-                    t.seq = problem_msg.seq;
-                    t.problem_sent_ns = problem_msg.sent_ns;
+                    let a = server.answer(&problem_msg, warm.as_deref(), fallback, t);
                     t.problem_received_ns = received;
                     t.warm_received_ns = warm_received;
                     t.wait_ns = wait;
-                    t.problem = dims.problem;
-                    (t.n_w, t.n_g) = (dims.n_w as u32, dims.n_g as u32);
-                    t.warm = used as u32;
-                    t.status = status.code();
-                    if let Some(w) = &warm {
-                        t.warm_sent_ns = w.sent_ns;
-                        t.warm_source = w.source;
-                        t.predictor_compute_ns = w.compute_ns;
-                        t.predictor = w.predictor;
-                    } else {
-                        write_name(&mut t.predictor, "");
-                    }
-                    if let Some(s) = solution {
-                        t.cost = s.cost;
-                        t.iterations = s.iterations as u32;
-                        t.ipopt_ns = s.solve_time.as_nanos() as u64;
-                        t.w[..dims.n_w].copy_from_slice(&s.w);
-                        t.lambda[..dims.n_g].copy_from_slice(&s.lambda);
-                        t.nu[..dims.n_w].copy_from_slice(&s.nu);
-                    }
                     t.sent_ns = now_ns();
-                    since(received, t.sent_ns).saturating_sub(wait + t.ipopt_ns)
+                    solved = Some(a);
+                    since(received, t.sent_ns).saturating_sub(wait + a.ipopt_ns)
                 })
                 .map_err(Failure::internal)?;
+            let a = solved.ok_or_else(|| Failure::internal("no answer written"))?;
+            stages.record(STAGES[3], a.ipopt_ns);
             stages.record(STAGES[4], sent);
+            if a.used != WarmUsed::Predictor {
+                fallbacks += 1;
+            }
             drop(warm);
             answered += 1;
         }

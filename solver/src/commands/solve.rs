@@ -30,14 +30,9 @@ pub struct Args {
 /// Checks the parts of an instance file that do not depend on the problem's size.
 pub fn check_instance(path: &Path, inst: &InstanceFile) -> Result<ProblemKind, Failure> {
     let kind: ProblemKind = inst.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
-    match (kind, inst.r_dist) {
-        (ProblemKind::Pdg, Some(_)) => {
-            Err(Failure::input(format!("{}: r_dist applies to the rover only, not to pdg", path.display())))
-        }
-        (ProblemKind::Rover, Some(r)) if !(r.is_finite() && r >= 0.0) => {
-            Err(Failure::input(format!("{}: r_dist = {r}, must be a finite number >= 0", path.display())))
-        }
-        _ => Ok(kind),
+    match kind.check(inst.r_dist) {
+        Err(e) => Err(Failure::input(format!("{}: {e}", path.display()))),
+        Ok(()) => Ok(kind),
     }
 }
 
@@ -97,5 +92,5 @@ pub fn run(args: Args) -> Outcome {
     let inst = read_instance(&args.instance).map_err(Failure::input)?;
     let kind = check_instance(&args.instance, &inst)?;
     args.ipopt.options().validate().map_err(Failure::input)?;
-    kind.run(inst.r_dist, Solve { args: &args, theta: inst.theta })
+    kind.run(inst.r_dist, Solve { args: &args, theta: inst.theta }).map_err(Failure::input)?
 }

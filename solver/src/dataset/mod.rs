@@ -69,7 +69,11 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
         ProblemKind::Rover => Some(request.r_dist.unwrap_or(toast_planner::RoverParams::default().r_dist)),
         ProblemKind::Pdg => None,
     };
-    let layout = request.problem.run(r_dist, Layout).map_err(DatasetError::Mismatch)?;
+    let layout = request
+        .problem
+        .run(r_dist, Layout)
+        .map_err(|e| DatasetError::Mismatch(e.to_string()))?
+        .map_err(DatasetError::Mismatch)?;
     let solver = serde_json::to_value(&request.options).map_err(|e| DatasetError::Mismatch(e.to_string()))?;
     Ok(DatasetMeta {
         format: FORMAT.into(),

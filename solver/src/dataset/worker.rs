@@ -105,5 +105,5 @@ pub fn run_worker(dir: &Path, input: &mut dyn BufRead, output: &mut dyn Write) -
     let options: SolverOptions =
         serde_json::from_value(meta.settings.solver.clone()).map_err(|e| WorkerError::Solver(e.to_string()))?;
     let r_dist = meta.settings.r_dist;
-    kind.run(r_dist, Work { dir, meta, options, input, output })
+    kind.run(r_dist, Work { dir, meta, options, input, output }).map_err(|e| WorkerError::Protocol(e.to_string()))?
 }

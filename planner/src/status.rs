@@ -1,4 +1,6 @@
-//! IPOPT's return statuses, by their IPOPT names.
+//! IPOPT's return statuses, by their IPOPT names: pure data, so that every crate (the
+//! solver that produces them, the datasets and the wire that store their codes, the
+//! trainer and the simulator that read them) asks one definition what "solved" means.
 
 use std::fmt;
 use std::str::FromStr;
@@ -62,6 +64,11 @@ impl SolveStatus {
     /// Converged: `Solve_Succeeded` or `Solved_To_Acceptable_Level`.
     pub fn is_success(self) -> bool {
         matches!(self, SolveStatus::SolveSucceeded | SolveStatus::SolvedToAcceptableLevel)
+    }
+
+    /// [`is_success`](Self::is_success) of a stored or received code.
+    pub fn code_is_success(code: i32) -> bool {
+        Self::from_code(code).is_success()
     }
 }
 

@@ -1,11 +1,11 @@
-//! `toast-predictor relabel`.
+//! `toast-lab relabel`.
 
 use super::eval::progress_bar;
 use super::{Failure, Outcome};
 use std::path::PathBuf;
+use toast_lab::relabel::{RULE, relabel};
 use toast_planner::dataset::{Dataset, Relabeling};
 use toast_planner::{Ocp, ProblemKind, ProblemTask};
-use toast_predictor::relabel::{RULE, relabel};
 use toast_solver::SolverOptions;
 
 /// Re-solve a dataset from a model's warm starts and keep the better optima as labels.
@@ -93,5 +93,5 @@ pub fn run(args: Args) -> Outcome {
     }
     let kind: ProblemKind = dataset.meta.settings.problem.parse().map_err(Failure::input)?;
     let r_dist = dataset.meta.settings.r_dist;
-    kind.run(r_dist, Run { args: &args, dataset })
+    kind.run(r_dist, Run { args: &args, dataset }).map_err(Failure::input)?
 }

@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{ok, run, synthetic_dataset};
+use common::{ok, predictor, run, synthetic_dataset};
 use serde_json::Value;
 use std::path::Path;
 use toast_planner::frame::Frame;
@@ -11,7 +11,7 @@ use toast_planner::{Ocp, Pdg, Rover, Sampler};
 use toast_predictor::infer::Predictor;
 
 fn train(data: &Path, out: &Path, loss: &str) {
-    ok(&run(&[
+    ok(&predictor(&[
         "train",
         "--data",
         data.to_str().unwrap(),

@@ -1,5 +1,5 @@
 //! The paper's published numbers (`shared/paper/toast-paper.tex`, Tables 4-6 and the
-//! timing claims of its text), printed beside ours by `toast-predictor compare`.
+//! timing claims of its text), printed beside ours by `toast-lab compare`.
 
 /// One row block of the paper's tables.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,10 +9,10 @@
 //! lower-cost of the two optima, so the next model learns one consistent family of
 //! optima, nearer to where its warm starts converge.
 
-use crate::infer::Predictor;
 use std::path::Path;
 use toast_planner::Ocp;
 use toast_planner::dataset::{Dataset, Records};
+use toast_predictor::infer::Predictor;
 use toast_solver::{SolveStatus, Solver, SolverOptions, WarmStart};
 
 /// When a label is replaced, as recorded in `dataset.json`.

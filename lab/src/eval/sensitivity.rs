@@ -9,9 +9,9 @@
 //! network, no rollout: the states are perturbed on their own, as in the paper), in raw
 //! units.
 
-use crate::losses::LossKind;
 use serde::{Deserialize, Serialize};
 use toast_planner::{Nlp, Ocp, Rover, RoverParams, Sampler};
+use toast_predictor::losses::LossKind;
 use toast_solver::{Solver, SolverOptions};
 
 /// The perturbed groups, in the paper's panel order.

@@ -1,13 +1,14 @@
-//! `toast-predictor eval`.
+//! `toast-lab eval`.
 
 use super::{Failure, Outcome};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use toast_lab::eval::report::EvalReport;
+use toast_lab::eval::{EvalOptions, evaluate};
+use toast_lab::figures;
 use toast_planner::dataset::Dataset;
 use toast_planner::{Layout, Ocp, ProblemKind, ProblemTask};
-use toast_predictor::eval::report::EvalReport;
-use toast_predictor::eval::{EvalOptions, evaluate, figures};
 use toast_solver::SolverOptions;
 
 /// Evaluate a model on the test split of a dataset (SPEC section 7).
@@ -49,7 +50,7 @@ pub struct Args {
     mu_init: Option<f64>,
     /// Overrides of the model's warm-start conditioning.
     #[command(flatten)]
-    conditioning: super::ConditioningArgs,
+    conditioning: toast_predictor::cli::ConditioningArgs,
 }
 
 struct Run<'a> {
@@ -137,5 +138,5 @@ pub fn run(args: Args) -> Outcome {
     let kind: ProblemKind = dataset.meta.settings.problem.parse().map_err(Failure::input)?;
     let r_dist = dataset.meta.settings.r_dist;
     let out = args.out.clone().unwrap_or_else(|| args.model.with_extension("eval"));
-    kind.run(r_dist, Run { args: &args, dataset, out })
+    kind.run(r_dist, Run { args: &args, dataset, out }).map_err(Failure::input)?
 }

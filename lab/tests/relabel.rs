@@ -1,9 +1,9 @@
-//! `toast-predictor relabel` as a user runs it: better optima replace worse labels, and
+//! `toast-lab relabel` as a user runs it: better optima replace worse labels, and
 //! nothing else of the dataset changes.
 
 mod common;
 
-use common::{ok, run, synthetic_dataset_with_costs};
+use common::{ok, predictor, run, synthetic_dataset_with_costs};
 use toast_planner::dataset::Dataset;
 use toast_planner::{Nlp, Rover};
 
@@ -20,7 +20,7 @@ fn relabel_replaces_exactly_the_worse_labels_and_keeps_the_dataset_layout() {
     let model = tmp.path().join("model");
     let d = data.to_str().unwrap();
     let common = ["--arch", "ff", "--loss", "mse", "--epochs", "1", "--batch", "4", "--hidden", "8", "--layers", "1"];
-    ok(&run(&[&["train", "--data", d, "--out", model.to_str().unwrap()], &common[..]].concat()));
+    ok(&predictor(&[&["train", "--data", d, "--out", model.to_str().unwrap()], &common[..]].concat()));
     let out = tmp.path().join("relabeled");
     let args = ["relabel", "--model", model.to_str().unwrap(), "--data", d, "--out", out.to_str().unwrap()];
     let printed = run(&args);
@@ -59,7 +59,9 @@ fn relabel_replaces_exactly_the_worse_labels_and_keeps_the_dataset_layout() {
 
     // The relabeled dataset trains, and a second pass onto it is refused: nothing is lost.
     let again = tmp.path().join("again");
-    ok(&run(&[&["train", "--data", out.to_str().unwrap(), "--out", again.to_str().unwrap()], &common[..]].concat()));
+    ok(&predictor(
+        &[&["train", "--data", out.to_str().unwrap(), "--out", again.to_str().unwrap()], &common[..]].concat(),
+    ));
     let refused = run(&args);
     assert_eq!(refused.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&refused.stderr).contains("already holds a dataset"));

@@ -2,69 +2,11 @@
 //! against constraint satisfaction (Figs. 6, 9, 12), solve-time distributions (Figs. 7,
 //! 10, 13), powered-descent trajectories (Fig. 8) and loss sensitivity (Fig. 3).
 
-use super::report::Example;
-use plotters::coord::{CoordTranslate, Shift};
+use crate::eval::report::Example;
 use plotters::prelude::*;
 use std::path::Path;
+use toast_figures::{GREY, PALETTE, canvas, err, legend_box, line_key, span};
 use toast_planner::Layout;
-use toast_shared::font::load_font;
-
-/// One colour per series, in order (loss order of the paper's legends).
-pub const PALETTE: [RGBColor; 7] = [
-    RGBColor(31, 119, 180),
-    RGBColor(255, 127, 14),
-    RGBColor(44, 160, 44),
-    RGBColor(148, 103, 189),
-    RGBColor(214, 39, 40),
-    RGBColor(140, 86, 75),
-    RGBColor(227, 119, 194),
-];
-
-const GREY: RGBColor = RGBColor(128, 128, 128);
-
-type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
-
-fn err(path: &Path) -> impl Fn(&dyn std::fmt::Display) -> String + '_ {
-    move |e| format!("{}: {e}", path.display())
-}
-
-fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, String> {
-    load_font()?;
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| err(path)(&e))?;
-    Ok(root)
-}
-
-/// A legend key: a short line drawn in `style`.
-fn line_key(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
-    move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style)
-}
-
-/// Every figure's legend: framed, on a translucent white box, at `position`.
-fn legend_box<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
-    chart: &mut ChartContext<'a, DB, CT>,
-    position: SeriesLabelPosition,
-    path: &Path,
-) -> Result<(), String> {
-    chart
-        .configure_series_labels()
-        .position(position)
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(|x| err(path)(&x))
-}
-
-/// `[lo, hi]` of `values` with 5% margin (a unit span if empty or flat).
-fn span(values: impl Iterator<Item = f64>) -> (f64, f64) {
-    let (lo, hi) =
-        values.filter(|v| v.is_finite()).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
-    if !lo.is_finite() {
-        return (0.0, 1.0);
-    }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
-    (lo - pad, hi + pad)
-}
 
 fn node_xy(layout: &Layout, w: &[f64], i: usize, j: usize) -> Vec<(f64, f64)> {
     (0..layout.nodes).map(|t| (w[layout.state(t) + i], w[layout.state(t) + j])).collect()

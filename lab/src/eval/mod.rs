@@ -1,23 +1,21 @@
 //! Evaluation of a trained model on the test split of a dataset (SPEC section 7): the
 //! quality of its predictions before any solve, and, if asked, what they do for IPOPT
-//! against the cold start. What `toast-predictor eval` and `compare` print and plot.
+//! against the cold start. What `toast-lab eval` and `compare` print and plot.
 //!
 //! * [`report`]: the JSON figures and their Markdown tables.
 //! * [`paper`]: the paper's published numbers, to print beside ours.
-//! * [`figures`]: the paper's figures as PNG.
 //! * [`sensitivity`]: the loss-sensitivity study of the paper's Fig. 3.
 
-pub mod figures;
 pub mod paper;
 pub mod report;
 pub mod sensitivity;
 
-use crate::infer::{Conditioning, Predictor};
 use report::{Dist, EvalReport, Example, PredictionSummary, SampleResult, SolveRecord, SolveStats, SolveSummary};
 use std::path::Path;
 use std::time::Instant;
 use toast_planner::dataset::Dataset;
 use toast_planner::{Nlp, Ocp};
+use toast_predictor::infer::{Conditioning, Predictor};
 use toast_solver::{Solver, SolverOptions, WarmStart};
 
 /// What to evaluate.
@@ -127,7 +125,7 @@ pub fn evaluate<P: Ocp + Clone + 'static>(
     if !model.fits(&dataset.meta) {
         return Err(format!("{} is not a dataset of the model's {} problem", dataset_dir.display(), model.problem));
     }
-    let (_, mut test) = dataset.split_with_status(0);
+    let (_, mut test) = dataset.solved_split();
     if let Some(m) = o.max_samples {
         test.truncate(m);
     }

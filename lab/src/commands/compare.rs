@@ -1,19 +1,20 @@
-//! `toast-predictor compare`.
+//! `toast-lab compare`.
 
 use super::{Failure, Outcome};
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::PathBuf;
+use toast_lab::eval::paper;
+use toast_lab::eval::report::{EvalReport, arch_title, num};
+use toast_lab::figures;
 use toast_planner::{Ocp, Pdg, Rover};
-use toast_predictor::eval::report::{EvalReport, arch_title, num};
-use toast_predictor::eval::{figures, paper};
 
 /// Compare evaluations of several models: one table per problem and architecture across
 /// the losses, with the paper's published numbers (Tables 4-6 and its timing claims)
 /// beside ours, and the figures across losses (cost difference against CV, solve-time
 /// distributions, PDG trajectories).
 ///
-/// Reads the eval.json that `toast-predictor eval` wrote (give the files or their
+/// Reads the eval.json that `toast-lab eval` wrote (give the files or their
 /// directories). Writes OUT/compare.md and OUT/<problem>-<arch>-*.png; prints the
 /// Markdown.
 #[derive(Debug, clap::Args)]

@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 use std::fmt::Write;
 use std::path::{Path, PathBuf};
+use toast_shared::stats::{PERCENTILE_METHOD, quantile, sorted};
 use toast_solver::SolverOptions;
 
 /// Format tag of evaluation files.
@@ -18,9 +19,9 @@ pub struct Dist {
     pub std: f64,
     /// Median.
     pub median: f64,
-    /// 90th percentile (nearest rank).
+    /// 90th percentile ([`PERCENTILE_METHOD`]).
     pub p90: f64,
-    /// 99th percentile (nearest rank).
+    /// 99th percentile ([`PERCENTILE_METHOD`]).
     pub p99: f64,
     /// Smallest value.
     pub min: f64,
@@ -30,17 +31,17 @@ pub struct Dist {
 
 impl Dist {
     /// The figures of `values` (all NaN when empty).
-    pub fn of(mut values: Vec<f64>) -> Self {
+    pub fn of(values: Vec<f64>) -> Self {
         if values.is_empty() {
             let n = f64::NAN;
             return Dist { mean: n, std: n, median: n, p90: n, p99: n, min: n, max: n };
         }
-        values.sort_by(f64::total_cmp);
+        let values = sorted(values);
         let n = values.len();
         let mean = values.iter().sum::<f64>() / n as f64;
         let std = (values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n as f64).sqrt();
-        let rank = |p: f64| values[((p * n as f64).ceil() as usize).clamp(1, n) - 1];
-        Dist { mean, std, median: rank(0.5), p90: rank(0.9), p99: rank(0.99), min: values[0], max: values[n - 1] }
+        let q = |p: f64| quantile(&values, p);
+        Dist { mean, std, median: q(0.5), p90: q(0.9), p99: q(0.99), min: values[0], max: values[n - 1] }
     }
 }
 
@@ -156,7 +157,7 @@ pub struct Example {
     pub converged: Option<Vec<f64>>,
 }
 
-/// Everything `toast-predictor eval` measured (its `eval.json`).
+/// Everything `toast-lab eval` measured (its `eval.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
     /// [`EVAL_FORMAT`].
@@ -274,6 +275,7 @@ impl EvalReport {
                 v.warm_lower_cost,
                 v.warm_higher_cost
             );
+            let _ = writeln!(s, "\nPercentiles: {PERCENTILE_METHOD}.");
         }
         s
     }
@@ -299,9 +301,11 @@ mod tests {
     use super::*;
 
     #[test]
-    fn dist_by_nearest_rank() {
+    fn dist_by_the_shared_percentile() {
+        let d = Dist::of((1..=101).map(f64::from).collect());
+        assert_eq!((d.median, d.p90, d.p99, d.min, d.max), (51.0, 91.0, 100.0, 1.0, 101.0));
         let d = Dist::of((1..=100).map(f64::from).collect());
-        assert_eq!((d.median, d.p90, d.p99, d.min, d.max), (50.0, 90.0, 99.0, 1.0, 100.0));
+        assert!((d.median - 50.5).abs() < 1e-12 && (d.p90 - 90.1).abs() < 1e-9);
         assert!((d.mean - 50.5).abs() < 1e-12);
         assert!(Dist::of(vec![]).mean.is_nan());
     }

@@ -1,0 +1,8 @@
+//! The subcommands.
+
+pub mod compare;
+pub mod eval;
+pub mod relabel;
+pub mod sensitivity;
+
+pub use toast_shared::exit::{Failure, Outcome};

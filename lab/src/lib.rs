@@ -1,0 +1,14 @@
+//! # toast-lab: the offline lab
+//!
+//! What is measured about the learned warm starts away from the real-time loop: it runs
+//! IPOPT ([`toast_solver`]) on the predictions of trained models ([`toast_predictor`]).
+//!
+//! * [`eval`]: test-split metrics, IPOPT solves from cold and warm starts, the paper's
+//!   tables, and the loss-sensitivity study.
+//! * [`relabel`]: better dataset labels from a model's warm starts.
+//! * [`figures`]: the paper's figures as PNG.
+#![forbid(unsafe_code)]
+
+pub mod eval;
+pub mod figures;
+pub mod relabel;

@@ -1,0 +1,46 @@
+# Shared by the scripts (sourced): the rules of their command lines and output folders.
+# The sourcing script sets USAGE (its usage line) first.
+
+CLI_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+
+# Fails with the usage line: usage_error MESSAGE
+usage_error() {
+  echo "$(basename "$0"): $1" >&2
+  echo "usage: $USAGE" >&2
+  exit 2
+}
+
+# Fails with the usage line unless option $1 is followed by a value: need "$@"
+need() {
+  (($# >= 2)) || usage_error "$1 needs a value"
+}
+
+# The file that marks a folder as one of these scripts' output folders.
+OUT_MARK=.toast-rt-output
+
+# Empties output folder $1 for a new run, or makes it, and marks it. Refuses what is no
+# output folder of these scripts: `.`, `/`, the repository root or a folder above it, the
+# home folder, and any folder with files that lacks the mark.
+fresh_out() {
+  local dir=$1 real here
+  [[ -n $dir ]] || usage_error "--out needs a folder"
+  real=$(realpath -m -- "$dir")
+  here=$(pwd -P)
+  if [[ $real == / || $real == "$here" || $real == "$(realpath -m -- "${HOME:-/}")" || $CLI_ROOT/ == "$real"/* ]]; then
+    echo "$(basename "$0"): refusing --out $dir: it would delete $real" >&2
+    exit 2
+  fi
+  if [[ -e $real ]]; then
+    if [[ ! -d $real ]]; then
+      echo "$(basename "$0"): --out $dir is a file, not a folder" >&2
+      exit 2
+    fi
+    if [[ -n $(ls -A -- "$real") && ! -e $real/$OUT_MARK ]]; then
+      echo "$(basename "$0"): refusing --out $dir: it holds files this script did not write (no $OUT_MARK); give a new or empty folder" >&2
+      exit 2
+    fi
+    rm -rf -- "$real"
+  fi
+  mkdir -p -- "$real"
+  echo "written by $(basename "$0"); deleted and rewritten by its next run into this folder" >"$real/$OUT_MARK"
+}

@@ -1,0 +1,286 @@
+//! The receding-horizon loop of one scenario at a time, without IPC: what problem to
+//! send, what to do with the trajectory that answers it (or with none), how the plant
+//! moves. The adapter in [`crate::run`] only carries its messages and keeps the time.
+
+use crate::plant::Plant;
+use crate::record::CycleRecord;
+use toast_planner::{Nlp, Ocp, Sampler, SolveStatus};
+use toast_shared::msg::Dims;
+use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmUsed, read_name};
+
+/// The status of a cycle without a trajectory.
+pub const NO_STATUS: i32 = i32::MIN;
+
+/// Seed offset of the process noise, so that noise and scenario draws never share a
+/// stream.
+const NOISE_SEED: u64 = 0x05ee_d0f1_015e;
+
+/// Why a closed loop cannot be set up.
+#[derive(Debug, thiserror::Error)]
+pub enum LoopError {
+    /// The problem cannot be transcribed, has no wire code, or rejects a state.
+    #[error("{0}")]
+    Problem(String),
+}
+
+/// The plan being followed: the last good trajectory (its buffer allocated once) and how
+/// many of its controls were applied (`None`: no plan yet in this scenario).
+struct Plan {
+    w: Vec<f64>,
+    used: Option<usize>,
+}
+
+/// The simulated plant in closed loop with whatever answers its problems.
+///
+/// Each cycle: [`problem`](Self::problem) writes the current state into `theta` and the
+/// message; [`apply`](Self::apply) takes the trajectory of that cycle, if one came in
+/// time, applies its first control (without one: the next control of the last good plan,
+/// else the problem's safe command), steps the dynamics, adds process noise and returns
+/// the cycle's record. Only converged trajectories become the plan.
+pub struct ClosedLoop<P: Ocp> {
+    nlp: Nlp<P>,
+    dims: Dims,
+    plant: Plant,
+    seed: u64,
+    u_lo: Vec<f64>,
+    u_hi: Vec<f64>,
+    theta: Vec<f64>,
+    z: Vec<f64>,
+    next: Vec<f64>,
+    u: Vec<f64>,
+    plan: Plan,
+    noise: Sampler,
+    phase: u32,
+    scenario: u32,
+    step: u32,
+    reached: bool,
+}
+
+impl<P: Ocp> ClosedLoop<P> {
+    /// A loop over `problem`'s scenarios: scenario `i` starts from its sampled instance
+    /// `i` of `seed`.
+    pub fn new(problem: P, seed: u64, plant: Plant) -> Result<Self, LoopError> {
+        let nlp = Nlp::new(problem).map_err(|e| LoopError::Problem(e.to_string()))?;
+        let layout = nlp.layout();
+        let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
+            .ok_or_else(|| LoopError::Problem(format!("{} has no wire code", nlp.problem().name())))?;
+        let (lower, upper) = nlp.w_bounds();
+        let (u_lo, u_hi) = (lower[layout.controls(0)].to_vec(), upper[layout.controls(0)].to_vec());
+        Ok(Self {
+            dims,
+            plant,
+            seed,
+            u_lo,
+            u_hi,
+            theta: vec![0.0; nlp.n_theta()],
+            z: vec![0.0; layout.nx],
+            next: vec![0.0; layout.nx],
+            u: vec![0.0; layout.nu],
+            plan: Plan { w: vec![0.0; nlp.n_w()], used: None },
+            noise: Sampler::for_sample(seed ^ NOISE_SEED, 0),
+            phase: 0,
+            scenario: 0,
+            step: 0,
+            reached: false,
+            nlp,
+        })
+    }
+
+    /// The message sizes of this problem.
+    pub fn dims(&self) -> &Dims {
+        &self.dims
+    }
+
+    /// Starts scenario `scenario` of phase `phase` from its initial instance, with no plan.
+    pub fn start(&mut self, phase: u32, scenario: u32) {
+        self.theta = self.nlp.problem().sample_theta(&mut Sampler::for_sample(self.seed, scenario as u64));
+        self.noise = Sampler::for_sample(self.seed ^ NOISE_SEED, scenario as u64);
+        let nx = self.z.len();
+        self.z.copy_from_slice(&self.theta[..nx]);
+        self.plan.used = None;
+        (self.phase, self.scenario, self.step, self.reached) = (phase, scenario, 0, false);
+    }
+
+    /// MPC steps taken in this scenario.
+    pub fn step(&self) -> u32 {
+        self.step
+    }
+
+    /// Whether the plant has arrived at the goal ([`Ocp::arrived`]).
+    pub fn reached(&self) -> bool {
+        self.reached
+    }
+
+    /// The current instance: `theta` with the plant's state as its initial state.
+    pub fn theta(&self) -> &[f64] {
+        &self.theta
+    }
+
+    /// Writes this cycle's problem into `m` (all but its send time) with sequence `seq`.
+    pub fn problem(&mut self, seq: u64, m: &mut ProblemMsg) {
+        let nx = self.z.len();
+        self.theta[..nx].copy_from_slice(&self.z);
+        m.seq = seq;
+        m.problem = self.dims.problem;
+        m.n_theta = self.dims.n_theta as u32;
+        m.mpc_step = self.step;
+        m.scenario = self.scenario;
+        m.theta[..self.dims.n_theta].copy_from_slice(&self.theta);
+    }
+
+    /// Closes cycle `seq` with `answer`, the checked trajectory of that cycle (`None`: none
+    /// came in time, or it was refused): moves the plant one step and returns the
+    /// record (its latency fields are the adapter's to fill).
+    pub fn apply(&mut self, seq: u64, answer: Option<&TrajectoryMsg>) -> Result<CycleRecord, LoopError> {
+        let mut rec = CycleRecord {
+            phase: self.phase,
+            scenario: self.scenario,
+            step: self.step,
+            seq,
+            answered: false,
+            status: NO_STATUS,
+            solved: false,
+            iterations: 0,
+            ipopt_us: 0.0,
+            warm: "none".into(),
+            warm_source: "none".into(),
+            predictor: String::new(),
+            predictor_compute_us: 0.0,
+            applied: "stop".into(),
+            cost: None,
+            cycle_us: 0.0,
+            solver_to_simulator_us: 0.0,
+            distance: 0.0,
+            reached: false,
+        };
+        if let Some(t) = answer {
+            rec.answered = true;
+            rec.status = t.status;
+            rec.solved = SolveStatus::code_is_success(t.status);
+            rec.iterations = t.iterations;
+            rec.ipopt_us = t.ipopt_ns as f64 / 1e3;
+            rec.warm = WarmUsed::from_code(t.warm).map_or("?", |w| w.name()).into();
+            rec.warm_source = WarmSource::from_code(t.warm_source).map_or("none", |w| w.name()).into();
+            rec.predictor = read_name(&t.predictor).into();
+            rec.predictor_compute_us = t.predictor_compute_ns as f64 / 1e3;
+            rec.cost = Some(t.cost);
+            if rec.solved {
+                self.plan.w.copy_from_slice(&t.w[..self.dims.n_w]);
+                self.plan.used = Some(0);
+            }
+        }
+        let layout = self.nlp.layout();
+        match self.plan.used {
+            Some(k) if k < layout.intervals() => {
+                self.u.copy_from_slice(&self.plan.w[layout.controls(k)]);
+                rec.applied = if rec.solved { "solver" } else { "last-plan" }.into();
+                self.plan.used = Some(k + 1);
+            }
+            _ => {
+                self.nlp.problem().safe_control(&self.theta, &self.z, &mut self.u);
+                for ((u, lo), hi) in self.u.iter_mut().zip(&self.u_lo).zip(&self.u_hi) {
+                    *u = u.clamp(*lo, *hi);
+                }
+                rec.applied = "stop".into();
+            }
+        }
+        self.nlp.set_theta(&self.theta).map_err(|e| LoopError::Problem(e.to_string()))?;
+        self.nlp.step(&self.z, &self.u, &mut self.next);
+        self.z.copy_from_slice(&self.next);
+        self.plant.disturb(&mut self.noise, self.nlp.problem().state_scale(), &mut self.z);
+        rec.distance = self.nlp.problem().goal_distance(&self.theta, &self.z);
+        self.reached = self.nlp.problem().arrived(&self.theta, &self.z);
+        rec.reached = self.reached;
+        self.step += 1;
+        Ok(rec)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use toast_planner::{Pdg, Rover};
+
+    fn trajectory<P: Ocp>(lp: &ClosedLoop<P>, w: &[f64], status: i32) -> Box<TrajectoryMsg> {
+        let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
+        t.problem = lp.dims.problem;
+        (t.n_w, t.n_g) = (lp.dims.n_w as u32, lp.dims.n_g as u32);
+        t.status = status;
+        t.iterations = 7;
+        t.w[..w.len()].copy_from_slice(w);
+        t
+    }
+
+    #[test]
+    fn a_converged_plan_is_followed_then_its_rest_then_the_safe_command() {
+        let mut lp = ClosedLoop::new(Rover::default(), 3, Plant { noise: 0.0 }).unwrap();
+        lp.start(0, 1);
+        let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
+        lp.problem(1, &mut m);
+        let theta = lp.theta().to_vec();
+        assert_eq!(&m.theta[..theta.len()], &theta[..]);
+        // The cold start as a "solved" plan: the plant applies its controls in order.
+        let mut w = vec![0.0; lp.dims.n_w];
+        lp.nlp.problem().cold_start(&theta, &mut w);
+        let layout = lp.nlp.layout();
+        for (k, u) in [[0.1, 0.2], [0.3, -0.4]].iter().enumerate() {
+            w[layout.controls(k)].copy_from_slice(u);
+        }
+        let rec = lp.apply(1, Some(&trajectory(&lp, &w, 0))).unwrap();
+        assert_eq!((rec.applied.as_str(), rec.solved, rec.iterations, rec.step), ("solver", true, 7, 0));
+        assert_eq!(lp.u, [0.1, 0.2]);
+        // No answer: the plan's next control; a failed solve: still the plan.
+        lp.problem(2, &mut m);
+        let rec = lp.apply(2, None).unwrap();
+        assert_eq!((rec.applied.as_str(), rec.answered, rec.status), ("last-plan", false, NO_STATUS));
+        assert_eq!(lp.u, [0.3, -0.4]);
+        lp.problem(3, &mut m);
+        let rec = lp.apply(3, Some(&trajectory(&lp, &vec![9.0; lp.dims.n_w], -1))).unwrap();
+        assert_eq!((rec.applied.as_str(), rec.solved), ("last-plan", false));
+        assert_ne!(lp.u[0], 9.0);
+        // A new scenario forgets the plan: the safe command (brake, holding the steering).
+        lp.start(0, 2);
+        lp.problem(4, &mut m);
+        let rec = lp.apply(4, None).unwrap();
+        assert_eq!(rec.applied, "stop");
+        assert_eq!(lp.u[0], lp.theta()[3]);
+    }
+
+    #[test]
+    fn the_lander_holds_its_weight_and_the_rover_arrives_at_its_goal() {
+        let mut lp = ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap();
+        lp.start(0, 0);
+        let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
+        lp.problem(1, &mut m);
+        let mass = lp.theta()[6];
+        lp.apply(1, None).unwrap();
+        assert_eq!(lp.u[..2], [0.0, 0.0]);
+        assert!((lp.u[2] - mass * Pdg::default().params.gravity).abs() < 1e-9);
+
+        let mut lp = ClosedLoop::new(Rover::default(), 0, Plant { noise: 0.0 }).unwrap();
+        lp.start(0, 0);
+        let goal = [lp.theta()[6], lp.theta()[7]];
+        lp.z[..2].copy_from_slice(&goal);
+        lp.z[4] = 0.0;
+        lp.problem(1, &mut m);
+        let rec = lp.apply(1, None).unwrap();
+        assert!(rec.reached && lp.reached() && rec.distance < 1e-9);
+    }
+
+    #[test]
+    fn noise_is_seeded_per_scenario_and_scaled_by_the_problem() {
+        let run = |noise: f64| {
+            let mut lp = ClosedLoop::new(Pdg::default(), 5, Plant { noise }).unwrap();
+            lp.start(0, 2);
+            let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
+            lp.problem(1, &mut m);
+            lp.apply(1, None).unwrap();
+            lp.z.clone()
+        };
+        let (quiet, a, b) = (run(0.0), run(0.01), run(0.01));
+        assert_eq!(a, b);
+        assert_ne!(a, quiet);
+        // The mass has no noise scale: only the dynamics move it.
+        assert_eq!(a[6], quiet[6]);
+    }
+}
