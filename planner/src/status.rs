@@ -50,6 +50,7 @@ statuses! {
     RestorationFailed = -2, "Restoration_Failed";
     ErrorInStepComputation = -3, "Error_In_Step_Computation";
     MaximumCpuTimeExceeded = -4, "Maximum_CpuTime_Exceeded";
+    MaximumWallTimeExceeded = -5, "Maximum_WallTime_Exceeded";
     NotEnoughDegreesOfFreedom = -10, "Not_Enough_Degrees_Of_Freedom";
     InvalidProblemDefinition = -11, "Invalid_Problem_Definition";
     InvalidOption = -12, "Invalid_Option";
@@ -64,6 +65,12 @@ impl SolveStatus {
     /// Converged: `Solve_Succeeded` or `Solved_To_Acceptable_Level`.
     pub fn is_success(self) -> bool {
         matches!(self, SolveStatus::SolveSucceeded | SolveStatus::SolvedToAcceptableLevel)
+    }
+
+    /// The solve ran out of its time budget (IPOPT's `max_wall_time` or `max_cpu_time`):
+    /// its point is the last iterate, not an optimum.
+    pub fn is_out_of_time(self) -> bool {
+        matches!(self, SolveStatus::MaximumWallTimeExceeded | SolveStatus::MaximumCpuTimeExceeded)
     }
 
     /// [`is_success`](Self::is_success) of a stored or received code.

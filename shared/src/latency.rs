@@ -6,6 +6,7 @@
 
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::Path;
 
@@ -16,6 +17,7 @@ const MAX_NS: u64 = 60_000_000_000;
 pub struct Stages {
     process: String,
     stages: Vec<(String, Histogram<u64>)>,
+    settings: BTreeMap<String, String>,
 }
 
 /// One stage's percentiles in microseconds, as written to `summary.json`.
@@ -50,6 +52,9 @@ pub struct Summary {
     pub cores: usize,
     /// Its stages.
     pub stages: Vec<StageSummary>,
+    /// The settings that shape these latencies (deadlines, budgets), by name.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub settings: BTreeMap<String, String>,
 }
 
 impl Stages {
@@ -59,7 +64,13 @@ impl Stages {
             .iter()
             .map(|s| (s.to_string(), Histogram::new_with_bounds(1, MAX_NS, 3).expect("valid fixed bounds")))
             .collect();
-        Self { process: process.into(), stages }
+        Self { process: process.into(), stages, settings: BTreeMap::new() }
+    }
+
+    /// Writes setting `name` (a deadline, a budget) into the summary, beside the stages
+    /// it shapes.
+    pub fn note(&mut self, name: &str, value: impl Into<String>) {
+        self.settings.insert(name.into(), value.into());
     }
 
     /// Records `ns` for `stage` (a stage not declared is ignored).
@@ -95,7 +106,7 @@ impl Stages {
             })
             .collect();
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-        Summary { process: self.process.clone(), cores, stages }
+        Summary { process: self.process.clone(), cores, stages, settings: self.settings.clone() }
     }
 
     /// The percentile table printed at exit.

@@ -17,6 +17,9 @@ pub struct ProblemMsg {
     pub seq: u64,
     /// Simulator clock at send ([`crate::clock::now_ns`]).
     pub sent_ns: u64,
+    /// Simulator clock by which the trajectory must be back, or the simulator stops
+    /// waiting for it (0: no deadline). The solver budgets its solve from it.
+    pub deadline_ns: u64,
     /// [`crate::problem_id`] code.
     pub problem: u32,
     /// Used entries of `theta`.
@@ -163,8 +166,8 @@ pub struct TrajectoryMsg {
     pub warm: u32,
     /// [`WarmSource`] code of the warm start used (0 if none).
     pub warm_source: u32,
-    /// Zero.
-    pub reserved: u32,
+    /// The solve's wall-time budget, microseconds (0: none; saturates at `u32::MAX`).
+    pub budget_us: u32,
     /// The predictor whose warm start was used (empty if none).
     pub predictor: [u8; NAME_LEN],
     /// Optimal (or last) primal point.

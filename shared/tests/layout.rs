@@ -5,14 +5,15 @@ use toast_shared::*;
 
 #[test]
 fn problem_msg_layout() {
-    assert_eq!((size_of::<ProblemMsg>(), align_of::<ProblemMsg>()), (184, 8));
+    assert_eq!((size_of::<ProblemMsg>(), align_of::<ProblemMsg>()), (192, 8));
     assert_eq!(offset_of!(ProblemMsg, seq), 0);
     assert_eq!(offset_of!(ProblemMsg, sent_ns), 8);
-    assert_eq!(offset_of!(ProblemMsg, problem), 16);
-    assert_eq!(offset_of!(ProblemMsg, n_theta), 20);
-    assert_eq!(offset_of!(ProblemMsg, mpc_step), 24);
-    assert_eq!(offset_of!(ProblemMsg, scenario), 28);
-    assert_eq!(offset_of!(ProblemMsg, theta), 32);
+    assert_eq!(offset_of!(ProblemMsg, deadline_ns), 16);
+    assert_eq!(offset_of!(ProblemMsg, problem), 24);
+    assert_eq!(offset_of!(ProblemMsg, n_theta), 28);
+    assert_eq!(offset_of!(ProblemMsg, mpc_step), 32);
+    assert_eq!(offset_of!(ProblemMsg, scenario), 36);
+    assert_eq!(offset_of!(ProblemMsg, theta), 40);
 }
 
 #[test]

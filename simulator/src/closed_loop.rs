@@ -152,6 +152,9 @@ impl<P: Ocp> ClosedLoop<P> {
             solver_to_simulator_us: 0.0,
             distance: 0.0,
             reached: false,
+            budget_ms: 0.0,
+            timed_out: false,
+            late: 0,
         };
         if let Some(t) = answer {
             rec.answered = true;
@@ -164,6 +167,8 @@ impl<P: Ocp> ClosedLoop<P> {
             rec.predictor = read_name(&t.predictor).into();
             rec.predictor_compute_us = t.predictor_compute_ns as f64 / 1e3;
             rec.cost = Some(t.cost);
+            rec.budget_ms = f64::from(t.budget_us) / 1e3;
+            rec.timed_out = SolveStatus::from_code(t.status).is_out_of_time();
             if rec.solved {
                 self.plan.w.copy_from_slice(&t.w[..self.dims.n_w]);
                 self.plan.used = Some(0);

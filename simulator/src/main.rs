@@ -57,9 +57,12 @@ struct RunArgs {
     /// Process noise: standard deviation per step as a fraction of each state's scale.
     #[arg(long, default_value_t = 0.0)]
     noise: f64,
-    /// How long to wait for the solver's trajectory, ms.
-    #[arg(long, default_value_t = 5000.0)]
-    solver_deadline_ms: f64,
+    /// How long to wait for the solver's trajectory, ms (default: the period with --rate,
+    /// so that a hung solver costs the plant one period per cycle on its last plan, never
+    /// a stall; 5000 without). Sent with each problem: the solver budgets its solve by it.
+    /// Trajectories that come later are dropped and counted.
+    #[arg(long)]
+    solver_deadline_ms: Option<f64>,
     /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
     #[arg(long)]
     spin: bool,
@@ -110,7 +113,7 @@ impl ProblemTask for Task<'_> {
             seed: a.seed,
             cycles: a.cycles,
             rate: a.rate,
-            solver_deadline: Duration::from_secs_f64(a.solver_deadline_ms / 1e3),
+            solver_deadline: Duration::from_secs_f64(solver_deadline_ms(a) / 1e3),
             spin: a.spin,
             out: a.out.clone(),
             phases: a.phases.max(1),
@@ -122,15 +125,21 @@ impl ProblemTask for Task<'_> {
     }
 }
 
+/// The solver deadline: as given, else the period at --rate, else 5 s.
+fn solver_deadline_ms(a: &RunArgs) -> f64 {
+    a.solver_deadline_ms.unwrap_or_else(|| a.rate.map_or(5000.0, |r| 1e3 / r))
+}
+
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Run(a) => (|| {
             let kind: ProblemKind = a.problem.parse().map_err(Failure::input)?;
-            if !(a.solver_deadline_ms.is_finite() && a.solver_deadline_ms > 0.0) {
-                return Err(Failure::input(format!("--solver-deadline-ms {} is not a duration", a.solver_deadline_ms)));
-            }
             if a.rate.is_some_and(|r| !(r.is_finite() && r > 0.0)) || !(a.noise.is_finite() && a.noise >= 0.0) {
                 return Err(Failure::input("--rate must be positive and --noise non-negative"));
+            }
+            let deadline = solver_deadline_ms(&a);
+            if !(deadline.is_finite() && deadline > 0.0) {
+                return Err(Failure::input(format!("--solver-deadline-ms {deadline} is not a duration")));
             }
             kind.run(a.r_dist, Task(&a, kind)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
         })(),

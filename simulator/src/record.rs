@@ -48,6 +48,15 @@ pub struct CycleRecord {
     pub distance: f64,
     /// Whether the goal was reached at this step.
     pub reached: bool,
+    /// The solve's wall-time budget, ms (0: none; absent in older records).
+    #[serde(default)]
+    pub budget_ms: f64,
+    /// Whether the solve ran out of its budget (its point is no plan).
+    #[serde(default)]
+    pub timed_out: bool,
+    /// Trajectories of earlier cycles that arrived during this cycle's wait, dropped.
+    #[serde(default)]
+    pub late: u32,
 }
 
 /// Reads `records.jsonl`.
@@ -86,6 +95,9 @@ pub struct Stats {
     pub p50: f64,
     /// 99th percentile.
     pub p99: f64,
+    /// Largest value.
+    #[serde(default)]
+    pub max: f64,
 }
 
 impl Stats {
@@ -93,7 +105,7 @@ impl Stats {
     pub fn of(v: Vec<f64>) -> Self {
         let v = sorted(v);
         let mean = if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
-        Self { mean, p50: quantile(&v, 0.5), p99: quantile(&v, 0.99) }
+        Self { mean, p50: quantile(&v, 0.5), p99: quantile(&v, 0.99), max: quantile(&v, 1.0) }
     }
 }
 
@@ -116,6 +128,12 @@ pub struct PhaseReport {
     pub missed: usize,
     /// Scenarios that reached the goal.
     pub reached: usize,
+    /// Cycles whose solve ran out of its time budget.
+    #[serde(default)]
+    pub timed_out: usize,
+    /// Trajectories that arrived after their cycle's deadline, dropped.
+    #[serde(default)]
+    pub late: usize,
     /// IPOPT iterations over answered cycles.
     pub iterations: Stats,
     /// IPOPT time over answered cycles, ms.
@@ -152,6 +170,8 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 fallbacks: rs.iter().filter(|r| r.warm.starts_with("fallback")).count(),
                 missed: rs.iter().filter(|r| r.applied != "solver").count(),
                 reached: rs.iter().filter(|r| r.reached).count(),
+                timed_out: rs.iter().filter(|r| r.timed_out).count(),
+                late: rs.iter().map(|r| r.late as usize).sum(),
                 iterations: Stats::of(col(&|r| r.iterations as f64)),
                 ipopt_ms: Stats::of(col(&|r| r.ipopt_us / 1e3)),
                 cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
@@ -175,12 +195,14 @@ pub fn paper_claim(problem: &str) -> Option<f64> {
 pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     let cold = reports.iter().find(|r| r.predictors.iter().any(|p| p == "cold"));
     let mut out = format!(
-        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
+        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
         "phase",
         "predictor",
         "cycles",
         "fall",
         "miss",
+        "out",
+        "late",
         "goal",
         "it mean",
         "it p50",
@@ -188,6 +210,7 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
         "ms mean",
         "ms p50",
         "ms p99",
+        "ms max",
         "cyc p50",
         "cyc p99",
         "speedup",
@@ -198,12 +221,14 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             .filter(|c| c.phase != r.phase)
             .map_or("-".to_string(), |c| format!("{:.0}%", 100.0 * (1.0 - r.ipopt_ms.mean / c.ipopt_ms.mean)));
         out += &format!(
-            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
+            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
             r.phase,
             if r.predictors.is_empty() { "(none)".to_string() } else { r.predictors.join("+") },
             r.cycles,
             r.fallbacks,
             r.missed,
+            r.timed_out,
+            r.late,
             r.reached,
             r.iterations.mean,
             r.iterations.p50,
@@ -211,6 +236,7 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             r.ipopt_ms.mean,
             r.ipopt_ms.p50,
             r.ipopt_ms.p99,
+            r.ipopt_ms.max,
             r.cycle_ms.p50,
             r.cycle_ms.p99,
             speedup,
@@ -223,6 +249,8 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
              (against its cold start, on its own hardware)\n"
         );
     }
+    out += "fall: solved from the solver's own cold start; miss: the plant moved without a new plan; \
+            out: the solve ran out of its time budget; late: trajectories dropped after their deadline\n";
     out += &format!("percentiles: {}\n", toast_shared::stats::PERCENTILE_METHOD);
     out
 }

@@ -77,6 +77,8 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     let problems = Sender::<ProblemMsg>::open(&node, &services.problem)?;
     let trajectories = Receiver::<TrajectoryMsg>::open(&node, &services.trajectory, cfg.spin)?;
     let mut stages = Stages::new("simulator", &STAGES);
+    stages.note("solver deadline (ms)", format!("{}", cfg.solver_deadline.as_secs_f64() * 1e3));
+    stages.note("rate (Hz)", cfg.rate.map_or("as fast as it goes".into(), |r| r.to_string()));
     let mut records = Vec::new();
     let mut seq = 0u64;
     'phases: for phase in 0..cfg.phases {
@@ -101,17 +103,20 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 }
                 let started = Instant::now();
                 seq += 1;
+                let deadline = Instant::now() + cfg.solver_deadline;
                 let sent = problems.send(|m| {
                     lp.problem(seq, m);
                     m.sent_ns = now_ns();
+                    m.deadline_ns = m.sent_ns + cfg.solver_deadline.as_nanos() as u64;
                     m.sent_ns
                 })?;
                 // This cycle's trajectory, until the deadline; older ones are dropped.
-                let deadline = Instant::now() + cfg.solver_deadline;
                 let mut answer = None;
                 let mut latency = (0.0, 0.0);
+                let mut late = 0;
                 while let Some(t) = trajectories.receive_within(deadline.saturating_duration_since(Instant::now()))? {
                     if t.seq != seq {
+                        late += 1;
                         continue;
                     }
                     let got = now_ns();
@@ -131,6 +136,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 let mut rec = lp.apply(seq, answer.as_deref()).map_err(|e| RunError::Problem(e.to_string()))?;
                 drop(answer);
                 (rec.cycle_us, rec.solver_to_simulator_us) = latency;
+                rec.late = late;
                 serde_json::to_writer(&mut records_file, &rec).map_err(|e| RunError::Io(e.to_string()))?;
                 records_file.write_all(b"\n").map_err(io(&records_path))?;
                 // Each cycle reaches the file at once: a watcher (or a crash) sees it.

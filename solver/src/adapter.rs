@@ -1,6 +1,7 @@
 //! Feeds IPOPT from any planner OCP: the NLP callbacks over [`toast_planner::Nlp`].
 
 use crate::ipopt::{Callbacks, Sizes};
+use std::time::Instant;
 use toast_planner::{Nlp, Ocp};
 
 /// An [`Nlp`] plus the starting point of the next solve.
@@ -12,6 +13,10 @@ pub(crate) struct Adapter<P: Ocp> {
     pub start_lambda: Vec<f64>,
     /// IPOPT's iteration counter at its last callback.
     pub iterations: usize,
+    /// When the running solve must stop (its time budget), if ever.
+    pub deadline: Option<Instant>,
+    /// Whether the running solve was stopped at its deadline.
+    pub ran_out: bool,
 }
 
 impl<P: Ocp> Adapter<P> {
@@ -24,6 +29,8 @@ impl<P: Ocp> Adapter<P> {
             start_z_u: vec![0.0; n],
             start_lambda: vec![0.0; m],
             iterations: 0,
+            deadline: None,
+            ran_out: false,
         }
     }
 }
@@ -111,8 +118,11 @@ impl<P: Ocp> Callbacks for Adapter<P> {
         all_finite(values)
     }
 
+    /// Stops the solve once its deadline has passed: IPOPT asks once per iteration, so a
+    /// solve overruns its budget by at most the iteration it is in.
     fn iteration(&mut self, iteration: usize) -> bool {
         self.iterations = iteration;
-        true
+        self.ran_out = self.deadline.is_some_and(|d| Instant::now() >= d);
+        !self.ran_out
     }
 }

@@ -18,6 +18,12 @@ pub struct SolverOptions {
     pub cold_mu_init: Option<f64>,
     /// Settings of warm-started solves.
     pub warm: WarmOptions,
+    /// Wall-time budget of every solve, seconds (`None`: none). A solve that runs out
+    /// ends as `Maximum_WallTime_Exceeded` with its last iterate
+    /// ([`crate::Solver::set_time_budget`]). Not written when `None`, so the settings of
+    /// solves without a budget stay as they were.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_wall_time_s: Option<f64>,
     /// Further IPOPT options as `(name, value)`, applied last. A value that parses as an
     /// integer is set as an Integer option, one that parses as a number as a Number
     /// option (write `1.0`, not `1`, for a Number), anything else as a String option.
@@ -33,6 +39,7 @@ impl Default for SolverOptions {
             print_level: 0,
             cold_mu_init: None,
             warm: WarmOptions::default(),
+            max_wall_time_s: None,
             extra: Vec::new(),
         }
     }
@@ -110,6 +117,9 @@ impl SolverOptions {
             }
         };
         positive("tol", self.tol)?;
+        if let Some(t) = self.max_wall_time_s {
+            positive("max_wall_time_s", t)?;
+        }
         if let Some(mu) = self.cold_mu_init {
             positive("mu_init", mu)?;
         }

@@ -3,6 +3,7 @@
 //! carries the messages and keeps the warm-start deadline.
 
 use crate::{SolveStatus, Solver, SolverError, SolverOptions, WarmStart};
+use std::time::Duration;
 use thiserror::Error;
 use toast_planner::Ocp;
 use toast_shared::msg::{Dims, Malformed};
@@ -44,21 +45,40 @@ pub enum ServeError {
 /// The solver process's algorithm: IPOPT built once for the problem and re-solved for
 /// each cycle from the predictor's warm start, or from the SPEC cold start when the warm
 /// start is late or malformed, so that the loop never stalls on the predictor.
+///
+/// No solve outlives its cycle: each gets a wall-time budget, what is left until the
+/// problem's deadline less the reply margin, or the fixed budget of the options
+/// ([`SolverOptions::max_wall_time_s`]) when one is set. A solve that runs out returns
+/// its last iterate under its own status ([`SolveStatus::is_out_of_time`]), which no
+/// one takes for a plan.
 pub struct SolveServer<P: Ocp> {
     solver: Solver<P>,
     dims: Dims,
     theta: Vec<f64>,
+    margin: Duration,
 }
 
 impl<P: Ocp> SolveServer<P> {
-    /// The server of `problem` with IPOPT's `options`.
-    pub fn new(problem: P, options: SolverOptions) -> Result<Self, ServeError> {
+    /// The server of `problem` with IPOPT's `options`, keeping `margin` of each cycle for
+    /// the reply.
+    pub fn new(problem: P, options: SolverOptions, margin: Duration) -> Result<Self, ServeError> {
         let solver = Solver::new(problem, options)?;
         let nlp = solver.nlp();
         let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
             .ok_or(ServeError::NoWireCode(nlp.problem().name()))?;
         let theta = vec![0.0; dims.n_theta];
-        Ok(Self { solver, dims, theta })
+        Ok(Self { solver, dims, theta, margin })
+    }
+
+    /// The budget of a solve of `problem` starting at `now_ns` (the shared clock): the
+    /// options' fixed budget if set, else what is left until the problem's deadline less
+    /// the margin (zero if nothing is left), else none.
+    pub fn budget(&self, problem: &ProblemMsg, now_ns: u64) -> Option<Duration> {
+        if let Some(s) = self.solver.options().max_wall_time_s {
+            return Some(Duration::from_secs_f64(s));
+        }
+        (problem.deadline_ns > 0)
+            .then(|| Duration::from_nanos(problem.deadline_ns.saturating_sub(now_ns)).saturating_sub(self.margin))
     }
 
     /// The message sizes of this problem.
@@ -83,18 +103,22 @@ impl<P: Ocp> SolveServer<P> {
     }
 
     /// Solves `problem` (checked) from `warm` (judged [`Verdict::Use`]) or, without one,
-    /// from the cold start for the reason `fallback`, and writes the answer into `t`:
-    /// everything but the process's clock readings (`*_ns` of receipt, wait and send).
+    /// from the cold start for the reason `fallback`, within `budget`
+    /// ([`budget`](Self::budget)), and writes the answer into `t`: everything but the
+    /// process's clock readings (`*_ns` of receipt, wait and send).
     pub fn answer(
         &mut self,
         problem: &ProblemMsg,
         warm: Option<&WarmStartMsg>,
         fallback: WarmUsed,
+        budget: Option<Duration>,
         t: &mut TrajectoryMsg,
     ) -> Answered {
         let n = self.dims;
         self.theta.copy_from_slice(&problem.theta[..n.n_theta]);
         let used = if warm.is_some() { WarmUsed::Predictor } else { fallback };
+        t.budget_us = budget.map_or(0, |b| u32::try_from(b.as_micros()).unwrap_or(u32::MAX));
+        self.solver.set_time_budget(budget);
         let result = match warm {
             Some(w) => self.solver.solve_warm(
                 &self.theta,
@@ -146,6 +170,8 @@ mod tests {
     use toast_planner::{Ocp, Pdg, Sampler};
     use toast_shared::WarmSource;
 
+    const MARGIN: Duration = Duration::from_millis(5);
+
     fn problem(server: &SolveServer<Pdg>, seq: u64, index: u64) -> Box<ProblemMsg> {
         let theta = Pdg::default().sample_theta(&mut Sampler::for_sample(11, index));
         let mut p: Box<ProblemMsg> = bytemuck::zeroed_box();
@@ -176,7 +202,7 @@ mod tests {
         let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
         for index in 0..20 {
             let p = problem(server, 5, index);
-            if server.answer(&p, None, WarmUsed::FallbackLate, &mut t).status.is_success() {
+            if server.answer(&p, None, WarmUsed::FallbackLate, None, &mut t).status.is_success() {
                 return (p, t);
             }
         }
@@ -185,7 +211,7 @@ mod tests {
 
     #[test]
     fn a_warm_start_of_the_optimum_is_used_and_converges_at_once() {
-        let mut server = SolveServer::new(Pdg::default(), SolverOptions::default()).unwrap();
+        let mut server = SolveServer::new(Pdg::default(), SolverOptions::default(), MARGIN).unwrap();
         let (p, cold) = solvable(&mut server);
         assert_eq!(cold.warm, WarmUsed::FallbackLate as u32);
         assert_eq!((cold.seq, cold.warm_source), (5, 0));
@@ -195,7 +221,7 @@ mod tests {
         warm.nu[..n.n_w].copy_from_slice(&cold.nu[..n.n_w]);
         assert_eq!(server.judge(&p, &warm), Verdict::Use);
         let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
-        let a = server.answer(&p, Some(&warm), WarmUsed::FallbackLate, &mut t);
+        let a = server.answer(&p, Some(&warm), WarmUsed::FallbackLate, None, &mut t);
         assert_eq!(a.used, WarmUsed::Predictor);
         assert!(a.status.is_success());
         assert!(t.iterations < cold.iterations / 2, "{} vs cold {}", t.iterations, cold.iterations);
@@ -205,7 +231,7 @@ mod tests {
 
     #[test]
     fn late_wrong_and_garbage_warm_starts_are_told_apart() {
-        let server = SolveServer::new(Pdg::default(), SolverOptions::default()).unwrap();
+        let server = SolveServer::new(Pdg::default(), SolverOptions::default(), MARGIN).unwrap();
         let p = problem(&server, 9, 0);
         let w = vec![0.0; server.dims.n_w];
         let mut old = warm_for(&server, &p, &w);
@@ -220,5 +246,46 @@ mod tests {
         let mut bad = problem(&server, 10, 0);
         bad.n_theta = 3;
         assert!(server.check(&bad).is_err());
+    }
+
+    #[test]
+    fn the_budget_is_what_is_left_of_the_cycle_or_the_fixed_one() {
+        let server = SolveServer::new(Pdg::default(), SolverOptions::default(), MARGIN).unwrap();
+        let mut p = problem(&server, 1, 0);
+        assert_eq!(server.budget(&p, 1_000), None);
+        p.deadline_ns = 100_000_000;
+        assert_eq!(server.budget(&p, 20_000_000), Some(Duration::from_millis(75)));
+        assert_eq!(server.budget(&p, 99_000_000), Some(Duration::ZERO));
+        assert_eq!(server.budget(&p, 200_000_000), Some(Duration::ZERO));
+        let fixed = SolverOptions { max_wall_time_s: Some(0.05), ..SolverOptions::default() };
+        let server = SolveServer::new(Pdg::default(), fixed, MARGIN).unwrap();
+        assert_eq!(server.budget(&p, 99_000_000), Some(Duration::from_millis(50)));
+    }
+
+    #[test]
+    fn a_solve_that_cannot_converge_stops_at_its_budget_and_the_next_one_converges() {
+        let mut server = SolveServer::new(Pdg::default(), SolverOptions::default(), MARGIN).unwrap();
+        let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
+        // The first sampled instance that does not converge within a 20 ms budget.
+        let (p, a) = (0..40)
+            .map(|index| {
+                let p = problem(&server, 3, index);
+                let a = server.answer(&p, None, WarmUsed::FallbackLate, Some(Duration::from_millis(20)), &mut t);
+                (p, a)
+            })
+            .find(|(_, a)| a.status.is_out_of_time())
+            .expect("an instance that runs out of 20 ms");
+        assert_eq!(SolveStatus::from_code(t.status), SolveStatus::MaximumWallTimeExceeded);
+        assert_eq!(t.budget_us, 20_000);
+        assert!(!SolveStatus::code_is_success(t.status) && a.ipopt_ns > 0);
+        let cut_at = t.iterations;
+        // Without a budget the same solve runs on, past where the budget stopped it.
+        let unbounded = server.answer(&p, None, WarmUsed::FallbackLate, None, &mut t);
+        assert!(!unbounded.status.is_out_of_time());
+        assert!(t.iterations > cut_at, "{} vs {cut_at}", t.iterations);
+        assert_eq!(t.budget_us, 0);
+        // The budget does not stay with the server: a solvable instance converges after it.
+        let (_, solved) = solvable(&mut server);
+        assert!(SolveStatus::code_is_success(solved.status));
     }
 }

@@ -139,6 +139,7 @@ pub struct Solver<P: Ocp> {
     solution: Solution,
     mult_x_l: Vec<f64>,
     mult_x_u: Vec<f64>,
+    budget: Option<Duration>,
 }
 
 impl<P: Ocp> Solver<P> {
@@ -163,6 +164,7 @@ impl<P: Ocp> Solver<P> {
             },
             mult_x_l: vec![0.0; n],
             mult_x_u: vec![0.0; n],
+            budget: None,
         };
         solver.apply_common_options()?;
         Ok(solver)
@@ -253,6 +255,18 @@ impl<P: Ocp> Solver<P> {
         Ok(())
     }
 
+    /// Sets the wall-time budget of the solves that follow (`None`: the options' own
+    /// [`max_wall_time_s`](SolverOptions::max_wall_time_s)). A real-time caller sets
+    /// what is left of its cycle before each solve.
+    ///
+    /// The budget is kept by IPOPT's per-iteration callback, not by its `max_wall_time`
+    /// option: ipopt-sys 0.6 reports IPOPT 3.14's `Maximum_WallTime_Exceeded` as an
+    /// internal error. A solve stopped by it ends as
+    /// [`SolveStatus::MaximumWallTimeExceeded`] with its last iterate.
+    pub fn set_time_budget(&mut self, budget: Option<Duration>) {
+        self.budget = budget;
+    }
+
     /// Solves for `theta` from the problem's cold start (multipliers zero).
     pub fn solve_cold(&mut self, theta: &[f64]) -> Result<&Solution, SolveError> {
         self.adapter.nlp.set_theta(theta)?;
@@ -295,6 +309,9 @@ impl<P: Ocp> Solver<P> {
         self.adapter.iterations = 0;
         let s = &mut self.solution;
         let started = Instant::now();
+        let budget = self.budget.or(self.options.max_wall_time_s.map(Duration::from_secs_f64));
+        self.adapter.deadline = budget.map(|b| started + b);
+        self.adapter.ran_out = false;
         let outcome = self.app.solve(
             &mut self.adapter,
             Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u },
@@ -314,7 +331,10 @@ impl<P: Ocp> Solver<P> {
         for ((nu, &l), &u) in s.nu.iter_mut().zip(&self.mult_x_l).zip(&self.mult_x_u) {
             *nu = u - l;
         }
-        s.status = SolveStatus::from_code(outcome.status);
+        s.status = match SolveStatus::from_code(outcome.status) {
+            SolveStatus::UserRequestedStop if self.adapter.ran_out => SolveStatus::MaximumWallTimeExceeded,
+            status => status,
+        };
         s.iterations = self.adapter.iterations;
         s.cost = self.adapter.nlp.objective(&s.w);
         Ok(&self.solution)

@@ -35,6 +35,11 @@ pub struct IpoptArgs {
     /// IPOPT print level: 0 is silent, 5 prints IPOPT's iteration log (to stdout).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=12))]
     pub print_level: u8,
+    /// Wall-time budget of each solve, ms (default: none). A solve that runs out returns
+    /// its last iterate as `Maximum_WallTime_Exceeded` (checked once per IPOPT
+    /// iteration). In `serve` it replaces the budget taken from each cycle's deadline.
+    #[arg(long, value_name = "MS")]
+    pub max_solve_ms: Option<f64>,
     /// Any other IPOPT option, as NAME=VALUE (repeatable), e.g. --ipopt mumps_pivot_order=5.
     /// Write Number options with a decimal point (1.0, 1e-6).
     #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = parse_option)]
@@ -58,6 +63,7 @@ impl IpoptArgs {
             print_level: self.print_level,
             cold_mu_init: self.cold_mu_init,
             warm: WarmOptions { mu_init: self.mu_init.unwrap_or(defaults.mu_init), ..defaults },
+            max_wall_time_s: self.max_solve_ms.map(|ms| ms / 1e3),
             extra: self.extra.clone(),
             ..SolverOptions::default()
         }

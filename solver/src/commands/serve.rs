@@ -17,8 +17,11 @@ use toast_solver::serving::{SolveServer, Verdict};
 /// for at most --warm-deadline-ms (counted from the problem's arrival). If none comes,
 /// or it is malformed (other sequence, lengths, theta echo, NaN), it solves from its own
 /// cold start and says so in the trajectory (`fallback-late` / `fallback-invalid`): the
-/// loop never stalls on the predictor. Stops on SIGINT/SIGTERM (or after --cycles
-/// problems), then prints its per-stage latency table and writes the histograms.
+/// loop never stalls on the predictor. Nor on IPOPT: each solve gets what is left of its
+/// cycle (see --reply-margin-ms, --max-solve-ms) and one that runs out answers with its
+/// last iterate as `Maximum_WallTime_Exceeded`, which the simulator does not follow.
+/// Stops on SIGINT/SIGTERM (or after --cycles problems), then prints its per-stage
+/// latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Problem: rover or pdg.
@@ -30,6 +33,12 @@ pub struct Args {
     /// How long to wait for the warm start after the problem arrives, ms.
     #[arg(long, default_value_t = 50.0)]
     warm_deadline_ms: f64,
+    /// Of each cycle, what to keep for the reply, ms: a solve's budget is what is left
+    /// until the problem's deadline (the simulator's solver deadline) less this margin,
+    /// unless --max-solve-ms fixes it. IPOPT checks its clock once per iteration, so a
+    /// solve can overrun its budget by up to one iteration.
+    #[arg(long, default_value_t = 5.0)]
+    reply_margin_ms: f64,
     /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
     #[arg(long)]
     spin: bool,
@@ -61,6 +70,10 @@ pub fn run(args: Args) -> Outcome {
     if !(args.warm_deadline_ms.is_finite() && args.warm_deadline_ms >= 0.0) {
         return Err(Failure::input(format!("--warm-deadline-ms {} is not a duration", args.warm_deadline_ms)));
     }
+    if !(args.reply_margin_ms.is_finite() && args.reply_margin_ms >= 0.0) {
+        return Err(Failure::input(format!("--reply-margin-ms {} is not a duration", args.reply_margin_ms)));
+    }
+    args.ipopt.options().validate().map_err(Failure::input)?;
     args.problem.run(args.r_dist, Serve(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
 }
 
@@ -72,7 +85,8 @@ impl ProblemTask for Serve<'_> {
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
-        let mut server = SolveServer::new(problem, args.ipopt.options()).map_err(Failure::input)?;
+        let margin = Duration::from_secs_f64(args.reply_margin_ms / 1e3);
+        let mut server = SolveServer::new(problem, args.ipopt.options(), margin).map_err(Failure::input)?;
         let node = ipc::node("toast-solver").map_err(Failure::internal)?;
         let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let warms =
@@ -80,6 +94,14 @@ impl ProblemTask for Serve<'_> {
         let out = Sender::<TrajectoryMsg>::open(&node, &services.trajectory).map_err(Failure::internal)?;
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
         let mut stages = Stages::new("solver", &STAGES);
+        stages.note("warm-start deadline (ms)", args.warm_deadline_ms.to_string());
+        stages.note(
+            "solve budget",
+            match args.ipopt.max_solve_ms {
+                Some(ms) => format!("{ms} ms (--max-solve-ms)"),
+                None => format!("what is left until the cycle's deadline, less {} ms", args.reply_margin_ms),
+            },
+        );
         let deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
         let (mut answered, mut refused, mut fallbacks) = (0u64, 0u64, 0u64);
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
@@ -121,7 +143,8 @@ impl ProblemTask for Serve<'_> {
             let mut solved = None;
             let sent = out
                 .send(|t| {
-                    let a = server.answer(&problem_msg, warm.as_deref(), fallback, t);
+                    let budget = server.budget(&problem_msg, now_ns());
+                    let a = server.answer(&problem_msg, warm.as_deref(), fallback, budget, t);
                     t.problem_received_ns = received;
                     t.warm_received_ns = warm_received;
                     t.wait_ns = wait;
