@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian (bookworm) machine for toast-rt: the Debian packages, IPOPT 3.14
-# with MUMPS 5.7 (scripts/build-ipopt.sh, into .deps/), and the release build.
+# with MUMPS 5.7 (scripts/build-ipopt.sh, into .deps/), and the release build of the
+# pipeline's binaries.
 # Idempotent: run it again after a pull. Needs Rust (rustup) already installed.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -21,5 +22,7 @@ fi
 command -v cargo >/dev/null || { echo "setup: error: cargo not found; install Rust from https://rustup.rs" >&2; exit 1; }
 
 scripts/build-ipopt.sh
-cargo build --release --locked --workspace
-echo "setup: done; binaries in target/release (toast-solver)" >&2
+# The three processes of the pipeline, all the main job runs; the lab (toast-lab) and the
+# benchmarks build on demand (scripts/reproduce-models.sh, cargo bench).
+cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator --bins
+echo "setup: done; binaries in target/release (toast-solver, toast-predictor, toast-simulator)" >&2
