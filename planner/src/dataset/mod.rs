@@ -23,11 +23,13 @@ mod loader;
 mod meta;
 mod plan;
 mod records;
+mod synthetic;
 
 pub use loader::Dataset;
 pub use meta::{DatasetMeta, FORMAT, LayoutInfo, Relabeling, Settings, Split};
 pub use plan::{ChunkPlan, Shard, chunk_file_name, plan_chunks, test_indices};
 pub use records::{Record, Records};
+pub use synthetic::write_synthetic;
 
 use std::path::PathBuf;
 
