@@ -10,7 +10,8 @@
 //! * [`losses`]: the five losses with exact gradients, from the planner.
 //! * [`eval`]: test-split metrics, solves, the paper's tables and figures.
 //! * [`relabel`]: better dataset labels from a model's warm starts.
-#![forbid(unsafe_code)]
+// Denied, not forbidden: `net::gemm` allows it for its one call into the `gemm` crate.
+#![deny(unsafe_code)]
 
 pub mod eval;
 pub mod infer;

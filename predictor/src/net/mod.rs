@@ -13,6 +13,7 @@
 //! [`crate::infer`], which loads the same safetensors file.
 
 mod ff;
+mod gemm;
 mod lstm;
 mod params;
 mod transformer;
