@@ -2,7 +2,7 @@
 //! full warm start `(w, lambda, nu)` for IPOPT. What the predictor process runs.
 
 mod engines;
-mod kernels;
+pub(crate) mod kernels;
 mod weights;
 
 pub use engines::Engine;

@@ -7,7 +7,10 @@
 //! (its CPU device cannot be seeded), the layers are written from differentiable
 //! primitives (`ops::sigmoid`, `ops::softmax`, `ops::layer_norm_slow`; the fused
 //! `LayerNorm`, `softmax_last_dim` and `sdpa` have no backward), and a test checks that
-//! every parameter receives a gradient.
+//! every parameter receives a gradient. On the CPU an LSTM layer is one fused operation
+//! with its own backward pass ([`lstm_fused`]): candle's autograd over the per-step
+//! primitives, not the arithmetic, bounded LSTM training; the primitives stay as the
+//! reference it is tested against and as the GPU path.
 //!
 //! Parameter names and shapes are the contract with the real-time inference in
 //! [`crate::infer`], which loads the same safetensors file.
@@ -15,6 +18,7 @@
 mod ff;
 mod gemm;
 mod lstm;
+mod lstm_fused;
 mod params;
 mod transformer;
 
