@@ -8,14 +8,16 @@
 //! * [`outputs`]: the fixed map between network outputs and the SPEC layout.
 //! * [`normalize`]: min-max scaling fit on the training split.
 //! * [`losses`]: the five losses with exact gradients, from the planner.
-//! * [`net`] and [`train`]: the networks in candle and their training.
+//! * [`net`] and [`train`]: the networks in candle and their training (the LSTM through
+//!   one fused forward/BPTT operation per layer).
 //! * [`infer`]: real-time inference, rollout and warm-start conditioning.
 //! * [`serving`]: the predictor process's policy ([`serving::WarmStarter`]): which warm
 //!   start answers each problem.
 //!
 //! Depends on the planner and the wire only: evaluation against IPOPT, relabeling and
 //! the paper's figures are the offline lab's (`toast-lab`).
-#![forbid(unsafe_code)]
+// Denied, not forbidden: `net::gemm` allows it for its one call into the `gemm` crate.
+#![deny(unsafe_code)]
 
 pub mod cli;
 pub mod infer;
