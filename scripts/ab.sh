@@ -3,15 +3,21 @@
 # process while the simulator and the solver keep running.
 #
 #   scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S]
-#                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] A B [C ...]
+#                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS]
+#                 [--events goal=10,obstacle=0,...] A B [C ...]
 #
-# Each of A, B, ... is `cold`, `shift` or a model stem (models/rover-lstm-lagrangian-mse).
+# Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse)
+# or `select:STEM`, the selecting predictor over that model (the best of the model's
+# prediction, the shift and the shifted controls' rollout by merit). --events: scenario
+# events every K cycles, the same in every phase (toast-simulator run --help). The
+# scenarios start from the first N draws of the seed whose SPEC cold solve converges
+# (OUT/starts, written by toast-solver sample --feasible).
 # A `cold` phase runs first unless listed: the speedups are against it. Phase k runs the
 # whole scenario set with predictor k; between phases the predictor is stopped and the
 # next one started, and the simulator waits for it. Prints the per-stage latency table
 # and the A/B table; outputs in DIR (default out/ab-<problem>).
 set -euo pipefail
-USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] A B [C ...]"
+USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTORS=()
@@ -19,7 +25,7 @@ while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;
   esac
@@ -28,8 +34,9 @@ if ((${#PREDICTORS[@]} < 1)); then
   usage_error "give the predictors to compare (cold, shift or model stems)"
 fi
 for p in "${PREDICTORS[@]}"; do
-  if [[ $p != cold && $p != shift && ! -e "$p.json" ]]; then
-    echo "$p: neither a baseline (cold, shift) nor a model ($p.json is missing)" >&2
+  stem=${p#select:}
+  if [[ $p != cold && $p != shift && ! -e "$stem.json" ]]; then
+    echo "$p: neither a baseline (cold, shift) nor a model ($stem.json is missing)" >&2
     exit 2
   fi
 done
@@ -39,8 +46,9 @@ fresh_out "$OUT"
 OUT=$(realpath -m -- "$OUT")
 PREFIX="toast-ab-$$"
 N=${#PREDICTORS[@]}
-echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= $CYCLES cycles each, cores $CORES ($(nproc) online), outputs in $OUT"
+echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= $CYCLES cycles each, events $EVENTS, cores $CORES ($(nproc) online), outputs in $OUT"
 
+make_starts
 start_solver
 
 for k in $(seq 0 $((N - 1))); do
@@ -49,6 +57,7 @@ for k in $(seq 0 $((N - 1))); do
   if ((k == 0)); then
     taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
       --scenarios "$SCENARIOS" --cycles "$CYCLES" --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
+      --events "$EVENTS" --starts "$OUT/starts" \
       2>"$OUT/simulator.log" >/dev/null &
     SIM=$!
     PIDS+=("$SIM")

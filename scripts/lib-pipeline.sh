@@ -69,7 +69,7 @@ trap 'exit 143' TERM
 
 # Options both scripts take, with their defaults. common_option parses one (from "$@")
 # and sets TAKEN to the number of words it used (0: not a common option).
-PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50
+PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50 EVENTS=none
 common_option() {
   TAKEN=2
   case "$1" in
@@ -80,9 +80,18 @@ common_option() {
     --out) need "$@"; OUT=$2 ;;
     --cores) need "$@"; CORES=$2 ;;
     --warm-deadline-ms) need "$@"; DEADLINE=$2 ;;
+    --events) need "$@"; EVENTS=$2 ;;
     --spin) SPIN=--spin; TAKEN=1 ;;
     *) TAKEN=0 ;;
   esac
+}
+
+# Writes the scenario starts to OUT/starts: the first $SCENARIOS draws of $SEED whose
+# SPEC cold solve converges (many raw PDG draws are infeasible: a scenario of missed
+# cycles measures nothing), so every phase and both scripts start from the same.
+make_starts() {
+  taskset -c "$CORES" "$BIN/toast-solver" sample --problem "$PROBLEM" --feasible --count "$SCENARIOS" \
+    --seed "$SEED" --out "$OUT/starts" 2>"$OUT/starts.log" || { cat "$OUT/starts.log" >&2; return 1; }
 }
 
 # Starts the solver for $PROBLEM under $PREFIX, logging to OUT/solver.log, and waits
@@ -94,11 +103,13 @@ start_solver() {
   wait_for_file "$OUT/solver.ready" "$SOLVER"
 }
 
-# Starts a predictor (a baseline name or a model stem) writing its histograms to $2 and
+# Starts a predictor (a baseline name, a model stem, or select:STEM for the selecting
+# predictor over that model) writing its histograms to $2 and
 # its log to $3, and waits until it is ready; sets PRED to its pid: start_predictor P DIR LOG
 start_predictor() {
   local which=(--model "$1")
   [[ $1 == cold || $1 == shift ]] && which=(--baseline "$1")
+  [[ $1 == select:* ]] && which=(--model "${1#select:}" --select)
   start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" \
     --out "$2" --ready-file "${3%.log}.ready" $SPIN
   PRED=$LAST_PID

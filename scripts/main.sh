@@ -1,10 +1,14 @@
 #!/usr/bin/env bash
 # The main job on a fresh machine: set up (scripts/setup.sh), then run the online
-# pipeline (simulator, predictor, solver over iceoryx2, two cores) on the rover with the
-# cold start, the shift baseline and the shipped TOAST model, swapping only the
-# predictor, and print the per-stage latency and A/B tables.
+# pipeline (simulator, predictor, solver over iceoryx2, two cores) on the rover with a
+# new goal every 10 cycles, the same in every phase: the cold start, the shift baseline,
+# the shipped TOAST model, and the selecting predictor over it (the best of the model's
+# prediction, the shift and the shifted controls' rollout by merit), swapping only the
+# predictor. Prints the per-stage latency table, the A/B table, and the same split into
+# steady, event and start cycles.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 scripts/setup.sh
-scripts/ab.sh --problem rover shift models/rover-ff-lagrangian-mse
+MODEL=models/rover-ff-lagrangian-mse
+scripts/ab.sh --problem rover --events goal=10 shift "$MODEL" "select:$MODEL"

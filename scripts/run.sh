@@ -2,15 +2,16 @@
 # Launch the toast-rt pipeline (solver, predictor, simulator as separate processes over
 # iceoryx2), pinned to at most two cores, run seeded scenarios, print one summary.
 #
-#   scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM]
+#   scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM|select:STEM]
 #                  [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1]
-#                  [--spin] [--warm-deadline-ms MS] [-- more toast-simulator run flags]
+#                  [--spin] [--warm-deadline-ms MS] [--events goal=10,...]
+#                  [-- more toast-simulator run flags]
 #
 # Outputs in DIR (default out/run-<problem>-<predictor>): records.jsonl (one line per
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
 set -euo pipefail
-USAGE="scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [-- toast-simulator run flags]"
+USAGE="scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM|select:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] [-- toast-simulator run flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTOR=shift
@@ -21,21 +22,24 @@ while (($#)); do
   case "$1" in
     --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
     --) shift; EXTRA=("$@"); break ;;
-    -h | --help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
-OUT=${OUT:-$ROOT/out/run-$PROBLEM-$(basename "$PREDICTOR")}
+NAME=$(basename "${PREDICTOR#select:}")
+[[ $PREDICTOR == select:* ]] && NAME=select-$NAME
+OUT=${OUT:-$ROOT/out/run-$PROBLEM-$NAME}
 fresh_out "$OUT"
 OUT=$(realpath -m -- "$OUT")
 PREFIX="toast-run-$$"
 echo "toast-rt pipeline: $PROBLEM, predictor $PREDICTOR, $SCENARIOS scenarios x <= $CYCLES cycles, cores $CORES ($(nproc) online), outputs in $OUT"
 
+make_starts
 start_solver
 start_predictor "$PREDICTOR" "$OUT" "$OUT/predictor.log"
 
 taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --scenarios "$SCENARIOS" \
-  --cycles "$CYCLES" --seed "$SEED" --out "$OUT" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
+  --cycles "$CYCLES" --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
 SIM=$!
 PIDS+=("$SIM")
 wait "$SIM"

@@ -5,10 +5,13 @@
 //!
 //! * [`eval`]: test-split metrics, IPOPT solves from cold and warm starts, the paper's
 //!   tables, and the loss-sensitivity study.
+//! * [`candidates`]: the selecting predictor's merit against the iterations of every
+//!   candidate, in an in-process closed loop with scenario events.
 //! * [`relabel`]: better dataset labels from a model's warm starts.
 //! * [`figures`]: the paper's figures as PNG.
 #![forbid(unsafe_code)]
 
+pub mod candidates;
 pub mod eval;
 pub mod figures;
 pub mod relabel;

@@ -22,6 +22,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Eval(commands::eval::Args),
+    Candidates(commands::candidates::Args),
     Relabel(commands::relabel::Args),
     Compare(commands::compare::Args),
     Sensitivity(commands::sensitivity::Args),
@@ -30,6 +31,7 @@ enum Command {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Eval(args) => commands::eval::run(args),
+        Command::Candidates(args) => commands::candidates::run(args),
         Command::Relabel(args) => commands::relabel::run(args),
         Command::Compare(args) => commands::compare::run(args),
         Command::Sensitivity(args) => commands::sensitivity::run(args),

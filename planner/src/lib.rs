@@ -19,15 +19,20 @@
 //!   tables need.
 //! * [`files`]: the instance and solution JSON files of `SPEC.md` section 5;
 //!   [`dataset`]: the safetensors datasets of solved instances.
+//! * [`Merit`]: how far a warm start is from a KKT point, as IPOPT measures it.
+//! * [`Event`], [`EventSchedule`]: the changes of a closed loop's problem that make its
+//!   last plan stale, and when they happen.
 //! * [`SolveStatus`]: how a solve ended (IPOPT's codes, as stored in datasets and sent on
 //!   the wire) and the one rule of what counts as solved.
 #![forbid(unsafe_code)]
 
 pub mod dataset;
+mod events;
 pub mod files;
 pub mod frame;
 mod lagrangian;
 mod layout;
+mod merit;
 mod metrics;
 mod nlp;
 mod ocp;
@@ -42,7 +47,9 @@ mod shift;
 mod sparsity;
 mod status;
 
+pub use events::{Event, EventSchedule, ScheduleError};
 pub use layout::Layout;
+pub use merit::Merit;
 pub use metrics::{DualSignReport, Violations};
 pub use metrics::{KktReport, LAGRANGIAN_GAP_TOLERANCE, VIOLATION_TOLERANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};

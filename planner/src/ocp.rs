@@ -1,7 +1,7 @@
 //! The parametric optimal control problem, described stage by stage.
 
 use crate::frame::{Frame, PointMut};
-use crate::{Layout, Sampler, Scalar};
+use crate::{Event, Layout, Sampler, Scalar};
 use std::ops::Range;
 
 /// The variables one stage function sees: `z_t`, `u_t` and `z_{t+1}`.
@@ -140,4 +140,25 @@ pub trait Ocp: Send + Sync {
     /// Typical magnitude of each state: the unit of process noise in a closed loop
     /// (zero for a state that no disturbance moves, such as the lander's mass).
     fn state_scale(&self) -> &'static [f64];
+
+    /// The scenario events this problem has ([`apply_event`](Ocp::apply_event)).
+    fn events(&self) -> &'static [Event] {
+        &[]
+    }
+
+    /// Applies scenario event `event` to a closed loop: changes the instance `theta`
+    /// (goal, obstacles) and the true state `z` as the event does, drawing from `rng`.
+    /// `plan` holds the states of the plan being followed, from the current node on
+    /// (`nx` numbers a node; empty without a plan). Returns `false`, changing nothing,
+    /// where the problem has no such event.
+    fn apply_event(
+        &self,
+        _event: Event,
+        _rng: &mut Sampler,
+        _plan: &[f64],
+        _theta: &mut [f64],
+        _z: &mut [f64],
+    ) -> bool {
+        false
+    }
 }

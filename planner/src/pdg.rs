@@ -1,7 +1,8 @@
 //! Mars 3-DoF powered descent guidance of the paper (SPEC section 3).
 
 use crate::frame::{Frame, PointMut};
-use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
+use crate::{BlockSpec, Event, Layout, Ocp, Sampler, Scalar, Stage};
+use std::f64::consts::PI;
 
 /// Constants of the powered-descent problem; [`Default`] is the SPEC's (paper
 /// Tables 2-3).
@@ -225,6 +226,33 @@ impl Ocp for Pdg {
 
     fn state_scale(&self) -> &'static [f64] {
         &[100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 0.0]
+    }
+
+    fn events(&self) -> &'static [Event] {
+        &[Event::Divert, Event::Kick]
+    }
+
+    /// Divert: the landing site moves 100-300 m in any horizontal direction (so the
+    /// lander's position relative to it moves the other way). Kick: the velocity jumps
+    /// by 2-8 m/s in any direction.
+    fn apply_event(&self, event: Event, rng: &mut Sampler, _plan: &[f64], _theta: &mut [f64], z: &mut [f64]) -> bool {
+        match event {
+            Event::Divert => {
+                let (d, dir) = (rng.uniform(100.0, 300.0), rng.uniform(-PI, PI));
+                z[0] -= d * dir.cos();
+                z[1] -= d * dir.sin();
+                true
+            }
+            Event::Kick => {
+                let (d, dir, up) = (rng.uniform(2.0, 8.0), rng.uniform(-PI, PI), rng.uniform(-1.0, 1.0));
+                let flat = (1.0 - up * up).sqrt();
+                z[3] += d * flat * dir.cos();
+                z[4] += d * flat * dir.sin();
+                z[5] += d * up;
+                true
+            }
+            Event::Goal | Event::Obstacle | Event::Slip => false,
+        }
     }
 
     fn cold_start(&self, theta: &[f64], w: &mut [f64]) {

@@ -1,7 +1,7 @@
 //! The Lunar surface rover of the paper (SPEC section 2).
 
 use crate::frame::{Frame, PointMut};
-use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
+use crate::{BlockSpec, Event, Layout, Ocp, Sampler, Scalar, Stage};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, FRAC_PI_8, PI};
 
 /// Constants of the rover problem; [`Default`] is the SPEC's (paper Table 1).
@@ -300,6 +300,69 @@ impl Ocp for Rover {
         &[1.0, 1.0, 1.0, 0.1, 0.1, 0.05]
     }
 
+    fn events(&self) -> &'static [Event] {
+        &[Event::Goal, Event::Obstacle, Event::Slip]
+    }
+
+    /// Goal: a new goal pose drawn from the current pose as [`Ocp::sample_theta`] draws
+    /// one from the start (3-6 m away, within 45 degrees of the heading). Obstacle: the
+    /// obstacle farthest behind the rover moves onto the plan, 0.3-1.2 m ahead along it
+    /// (the straight line to the goal without one), up to 5 cm off it, never within
+    /// 0.25 m of the rover or the goal. Slip: the rover jumps 5-20 cm in any direction
+    /// and turns by up to 0.2 rad.
+    fn apply_event(&self, event: Event, rng: &mut Sampler, plan: &[f64], theta: &mut [f64], z: &mut [f64]) -> bool {
+        match event {
+            Event::Goal => {
+                let d = rng.uniform(3.0, 6.0);
+                let beta = z[XI] + rng.uniform(-FRAC_PI_4, FRAC_PI_4);
+                let xi_g = beta + rng.uniform(-FRAC_PI_8, FRAC_PI_8);
+                theta[GOAL_X] = z[X] + d * beta.cos();
+                theta[GOAL_X + 1] = z[Y] + d * beta.sin();
+                theta[GOAL_X + 2] = xi_g;
+                true
+            }
+            Event::Obstacle => {
+                let (ahead, cross) = (rng.uniform(0.3, 1.2), rng.uniform(-0.05, 0.05));
+                let nx = self.layout().nx;
+                let goal = [theta[GOAL_X], theta[GOAL_X + 1]];
+                // The path: the plan's positions, or the straight line to the goal.
+                let straight = [z[X], z[Y], goal[0], goal[1]];
+                let points: Vec<[f64; 2]> = if plan.len() >= 2 * nx {
+                    plan.chunks_exact(nx).map(|s| [s[X], s[Y]]).collect()
+                } else {
+                    vec![[straight[0], straight[1]], [straight[2], straight[3]]]
+                };
+                let Some((point, dir)) = along(&points, ahead) else { return false };
+                let at = [point[0] - cross * dir[1], point[1] + cross * dir[0]];
+                let clear = |p: [f64; 2]| (at[0] - p[0]).hypot(at[1] - p[1]) >= 0.25;
+                if !clear([z[X], z[Y]]) || !clear(goal) {
+                    return false;
+                }
+                if self.params.n_obstacles == 0 {
+                    return false;
+                }
+                let (s, c) = z[XI].sin_cos();
+                let behind = (0..self.params.n_obstacles)
+                    .min_by(|&a, &b| {
+                        let along = |i: usize| (theta[9 + 2 * i] - z[X]) * c + (theta[10 + 2 * i] - z[Y]) * s;
+                        along(a).total_cmp(&along(b))
+                    })
+                    .unwrap_or(0);
+                theta[9 + 2 * behind] = at[0];
+                theta[10 + 2 * behind] = at[1];
+                true
+            }
+            Event::Slip => {
+                let (d, dir, turn) = (rng.uniform(0.05, 0.2), rng.uniform(-PI, PI), rng.uniform(-0.2, 0.2));
+                z[X] += d * dir.cos();
+                z[Y] += d * dir.sin();
+                z[XI] += turn;
+                true
+            }
+            Event::Divert | Event::Kick => false,
+        }
+    }
+
     fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
         let layout = self.layout();
         let (x0, y0, xi0) = (theta[0], theta[1], theta[2]);
@@ -317,4 +380,24 @@ impl Ocp for Rover {
             z[V] = v;
         }
     }
+}
+
+/// The point at arc length `s` along the polyline `points` and the unit direction of its
+/// segment (the last point if the line is shorter); `None` for a line of no length.
+fn along(points: &[[f64; 2]], mut s: f64) -> Option<([f64; 2], [f64; 2])> {
+    let mut last = None;
+    for pair in points.windows(2) {
+        let (a, b) = (pair[0], pair[1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        if len < 1e-9 {
+            continue;
+        }
+        let dir = [(b[0] - a[0]) / len, (b[1] - a[1]) / len];
+        if s <= len {
+            return Some(([a[0] + s * dir[0], a[1] + s * dir[1]], dir));
+        }
+        s -= len;
+        last = Some((b, dir));
+    }
+    last
 }

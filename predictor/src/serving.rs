@@ -3,7 +3,7 @@
 //! solver's trajectories. The `serve` command only carries the messages.
 
 use crate::infer::Predictor;
-use toast_planner::{Nlp, Ocp, SolveStatus, ThetaError};
+use toast_planner::{Merit, Nlp, Ocp, Scratch, SolveStatus, ThetaError};
 use toast_shared::msg::{Dims, Malformed};
 use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmStartMsg, write_name};
 
@@ -17,6 +17,27 @@ pub enum Source<P: Ocp> {
     /// The previous cycle's converged trajectory shifted by one node (classic MPC warm
     /// starting); the cold start where there is none.
     Shift,
+    /// The best of several candidates by their [`Merit`] at the new `theta`: the
+    /// network's prediction, and where the previous cycle converged, its shifted
+    /// trajectory and its shifted controls rolled out from the current state. Ties go to
+    /// the shift, so that where the last plan is good the baseline is kept.
+    Select(Box<Predictor<P>>),
+}
+
+/// One candidate warm start for a problem and its merit at the problem's `theta`
+/// (computed for [`Source::Select`] only; the default elsewhere).
+#[derive(Debug, Clone)]
+pub struct Candidate {
+    /// Where it comes from.
+    pub source: WarmSource,
+    /// Primal guess.
+    pub w: Vec<f64>,
+    /// Constraint multipliers.
+    pub lambda: Vec<f64>,
+    /// Bound multipliers.
+    pub nu: Vec<f64>,
+    /// How far it is from a KKT point of the problem.
+    pub merit: Merit,
 }
 
 /// The last converged trajectory, for the shift baseline (buffers allocated once).
@@ -45,6 +66,11 @@ pub struct WarmStarter<P: Ocp> {
     dims: Dims,
     name: String,
     last: LastPlan,
+    /// Candidate buffers, allocated once; the first `count` are this problem's.
+    candidates: Vec<Candidate>,
+    count: usize,
+    scratch: Scratch,
+    residual: Vec<f64>,
 }
 
 impl<P: Ocp + Clone> WarmStarter<P> {
@@ -54,7 +80,24 @@ impl<P: Ocp + Clone> WarmStarter<P> {
         let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
             .ok_or_else(|| format!("{} has no wire code", nlp.problem().name()))?;
         let last = LastPlan { seq: None, w: vec![0.0; dims.n_w], lambda: vec![0.0; dims.n_g], nu: vec![0.0; dims.n_w] };
-        Ok(Self { source, nlp, dims, name: name.to_string(), last })
+        let candidate = Candidate {
+            source: WarmSource::Cold,
+            w: vec![0.0; dims.n_w],
+            lambda: vec![0.0; dims.n_g],
+            nu: vec![0.0; dims.n_w],
+            merit: Merit::default(),
+        };
+        Ok(Self {
+            source,
+            dims,
+            name: name.to_string(),
+            last,
+            candidates: vec![candidate; 3],
+            count: 0,
+            scratch: nlp.scratch(),
+            residual: vec![0.0; dims.n_w],
+            nlp,
+        })
     }
 }
 
@@ -76,7 +119,7 @@ impl<P: Ocp> WarmStarter<P> {
 
     /// Whether this source reads the solver's trajectories.
     pub fn wants_trajectories(&self) -> bool {
-        matches!(self.source, Source::Shift)
+        matches!(self.source, Source::Shift | Source::Select(_))
     }
 
     /// Takes note of a trajectory the solver sent: a well-formed, converged one becomes
@@ -93,11 +136,67 @@ impl<P: Ocp> WarmStarter<P> {
         self.last.seq = Some(t.seq);
     }
 
+    /// The candidate warm starts of problem `seq` (step `mpc_step` of its scenario) with
+    /// parameters `theta`, their merits computed where the source selects; the first is
+    /// the one [`answer`](Self::answer) sends unless the source selects.
+    pub fn candidates(&mut self, seq: u64, mpc_step: u32, theta: &[f64]) -> Result<&[Candidate], ThetaError> {
+        self.nlp.set_theta(theta)?;
+        // The shift needs the plan of the cycle just before, in the same scenario.
+        let fresh = mpc_step > 0 && self.last.seq.is_some_and(|s| s + 1 == seq);
+        let mut count = 0;
+        let (nlp, last) = (&self.nlp, &self.last);
+        let mut push = |source: WarmSource, fill: &mut dyn FnMut(&mut Candidate)| {
+            let c = &mut self.candidates[count];
+            c.source = source;
+            fill(c);
+            count += 1;
+        };
+        let shifted =
+            |c: &mut Candidate| nlp.shift(&last.w, &last.lambda, &last.nu, &mut c.w, &mut c.lambda, &mut c.nu);
+        let mut cold = |c: &mut Candidate| {
+            nlp.cold_start(&mut c.w);
+            c.lambda.fill(0.0);
+            c.nu.fill(0.0);
+        };
+        match &mut self.source {
+            Source::Network(pred) => {
+                pred.predict(theta)?;
+                push(WarmSource::Network, &mut |c| copy_prediction(pred, c));
+            }
+            Source::Shift if fresh => push(WarmSource::Shift, &mut |c| shifted(c)),
+            Source::Shift | Source::Cold => push(WarmSource::Cold, &mut cold),
+            Source::Select(pred) => {
+                if fresh {
+                    push(WarmSource::Shift, &mut |c| shifted(c));
+                    push(WarmSource::ShiftRollout, &mut |c| {
+                        shifted(c);
+                        nlp.rollout_in_place(&mut c.w);
+                    });
+                }
+                pred.predict(theta)?;
+                push(WarmSource::Network, &mut |c| copy_prediction(pred, c));
+            }
+        }
+        self.count = count;
+        if matches!(self.source, Source::Select(_)) {
+            for c in &mut self.candidates[..count] {
+                c.merit = self.nlp.merit(&c.w, &c.lambda, &c.nu, &mut self.scratch, &mut self.residual);
+            }
+        }
+        Ok(&self.candidates[..count])
+    }
+
     /// Writes the warm start of problem `p` into `m`: everything but the process's clock
-    /// readings (`received_ns`, `sent_ns`, `compute_ns`). Returns its source.
+    /// readings (`received_ns`, `sent_ns`, `compute_ns`). Returns its source: for
+    /// [`Source::Select`], the candidate of the lowest merit (the first of equals).
     pub fn answer(&mut self, p: &ProblemMsg, m: &mut WarmStartMsg) -> Result<WarmSource, Refusal> {
         p.check(&self.dims)?;
         let n = self.dims;
+        self.candidates(p.seq, p.mpc_step, &p.theta[..n.n_theta])?;
+        let best = (1..self.count).fold(0, |best, k| {
+            if self.candidates[k].merit.value() < self.candidates[best].merit.value() { k } else { best }
+        });
+        let c = &self.candidates[best];
         m.seq = p.seq;
         m.problem_sent_ns = p.sent_ns;
         m.problem = n.problem;
@@ -105,33 +204,18 @@ impl<P: Ocp> WarmStarter<P> {
         (m.n_w, m.n_g) = (n.n_w as u32, n.n_g as u32);
         m.theta = p.theta;
         write_name(&mut m.predictor, &self.name);
-        let theta = &p.theta[..n.n_theta];
-        let (w, lambda, nu) = (&mut m.w[..n.n_w], &mut m.lambda[..n.n_g], &mut m.nu[..n.n_w]);
-        // The shift needs the plan of the cycle just before, in the same scenario.
-        let fresh = p.mpc_step > 0 && self.last.seq.is_some_and(|s| s + 1 == p.seq);
-        let source = match &mut self.source {
-            Source::Network(pred) => {
-                pred.predict(theta)?;
-                w.copy_from_slice(&pred.w);
-                lambda.copy_from_slice(&pred.lambda);
-                nu.copy_from_slice(&pred.nu);
-                WarmSource::Network
-            }
-            Source::Shift if fresh => {
-                self.nlp.shift(&self.last.w, &self.last.lambda, &self.last.nu, w, lambda, nu);
-                WarmSource::Shift
-            }
-            Source::Shift | Source::Cold => {
-                self.nlp.set_theta(theta)?;
-                self.nlp.cold_start(w);
-                lambda.fill(0.0);
-                nu.fill(0.0);
-                WarmSource::Cold
-            }
-        };
-        m.source = source as u32;
-        Ok(source)
+        m.w[..n.n_w].copy_from_slice(&c.w);
+        m.lambda[..n.n_g].copy_from_slice(&c.lambda);
+        m.nu[..n.n_w].copy_from_slice(&c.nu);
+        m.source = c.source as u32;
+        Ok(c.source)
     }
+}
+
+fn copy_prediction<P: Ocp>(pred: &Predictor<P>, c: &mut Candidate) {
+    c.w.copy_from_slice(&pred.w);
+    c.lambda.copy_from_slice(&pred.lambda);
+    c.nu.copy_from_slice(&pred.nu);
 }
 
 #[cfg(test)]
@@ -180,6 +264,44 @@ mod tests {
         // A new scenario starts cold even after a converged plan.
         s.observe(&trajectory(&d, 4, 1, 2.0));
         assert_eq!(s.answer(&problem(&d, 5, 0), &mut m).unwrap(), WarmSource::Cold);
+    }
+
+    fn shipped(problem: Rover) -> Box<Predictor<Rover>> {
+        let stem = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rover-ff-lagrangian-mse");
+        Box::new(Predictor::load(&stem, problem).unwrap())
+    }
+
+    #[test]
+    fn select_sends_the_candidate_of_least_merit_and_keeps_a_good_shift() {
+        let mut s = WarmStarter::new(Rover::default(), Source::Select(shipped(Rover::default())), "sel").unwrap();
+        let d = *s.dims();
+        assert!(s.wants_trajectories());
+        let mut m: Box<WarmStartMsg> = bytemuck::zeroed_box();
+        // No plan yet: the network alone.
+        let p1 = problem(&d, 1, 0);
+        assert_eq!(s.answer(&p1, &mut m).unwrap(), WarmSource::Network);
+        assert_eq!(s.candidates(1, 0, &p1.theta[..d.n_theta]).unwrap().len(), 1);
+        // The cycle before converged to a KKT point of this very problem (here: the
+        // network's prediction, repaired by nothing): its shift is then one of three.
+        let mut nlp = Nlp::new(Rover::default()).unwrap();
+        let theta = p1.theta[..d.n_theta].to_vec();
+        nlp.set_theta(&theta).unwrap();
+        let mut t = trajectory(&d, 1, 0, 0.0);
+        t.w[..d.n_w].copy_from_slice(&m.w[..d.n_w]);
+        s.observe(&t);
+        let p2 = problem(&d, 2, 1);
+        let cands = s.candidates(2, 1, &p2.theta[..d.n_theta]).unwrap().to_vec();
+        let sources: Vec<WarmSource> = cands.iter().map(|c| c.source).collect();
+        assert_eq!(sources, [WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Network]);
+        let best = cands.iter().map(|c| c.merit.value()).fold(f64::INFINITY, f64::min);
+        let sent = s.answer(&p2, &mut m).unwrap();
+        let chosen = cands.iter().find(|c| c.source == sent).unwrap();
+        assert_eq!(chosen.merit.value(), best);
+        assert_eq!(&m.w[..d.n_w], &chosen.w[..]);
+        // The rollout meets the new initial state, which the plain shift does not.
+        let rollout = &cands[1];
+        assert_eq!(&rollout.w[..6], &p2.theta[..6]);
+        assert!(cands.iter().all(|c| c.merit.value().is_finite()));
     }
 
     #[test]

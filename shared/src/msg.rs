@@ -42,12 +42,15 @@ pub enum WarmSource {
     Cold = 2,
     /// The previous trajectory shifted by one node (classic MPC).
     Shift = 3,
+    /// The previous trajectory's controls shifted by one node and rolled out from the
+    /// current state (its multipliers shifted).
+    ShiftRollout = 4,
 }
 
 impl WarmSource {
     /// The source of a wire code.
     pub fn from_code(code: u32) -> Option<Self> {
-        [Self::Network, Self::Cold, Self::Shift].into_iter().find(|s| *s as u32 == code)
+        [Self::Network, Self::Cold, Self::Shift, Self::ShiftRollout].into_iter().find(|s| *s as u32 == code)
     }
 
     /// Lower-case name for tables.
@@ -56,6 +59,7 @@ impl WarmSource {
             Self::Network => "network",
             Self::Cold => "cold",
             Self::Shift => "shift",
+            Self::ShiftRollout => "shift-rollout",
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::plant::Plant;
 use crate::record::CycleRecord;
-use toast_planner::{Nlp, Ocp, Sampler, SolveStatus};
+use toast_planner::{Event, EventSchedule, Nlp, Ocp, Sampler, SolveStatus};
 use toast_shared::msg::Dims;
 use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmUsed, read_name};
 
@@ -14,6 +14,10 @@ pub const NO_STATUS: i32 = i32::MIN;
 /// Seed offset of the process noise, so that noise and scenario draws never share a
 /// stream.
 const NOISE_SEED: u64 = 0x05ee_d0f1_015e;
+
+/// Seed offset of the scenario events, their own stream: the same draws in every phase
+/// of an A/B run, whatever the predictor.
+const EVENT_SEED: u64 = 0x0e7e_0175_eed5;
 
 /// Why a closed loop cannot be set up.
 #[derive(Debug, thiserror::Error)]
@@ -37,6 +41,9 @@ struct Plan {
 /// time, applies its first control (without one: the next control of the last good plan,
 /// else the problem's safe command), steps the dynamics, adds process noise and returns
 /// the cycle's record. Only converged trajectories become the plan.
+///
+/// Scenario events ([`with_events`](Self::with_events)) change the problem at the
+/// cycles of their schedule, before it is sent: the record of that cycle names them.
 pub struct ClosedLoop<P: Ocp> {
     nlp: Nlp<P>,
     dims: Dims,
@@ -50,6 +57,12 @@ pub struct ClosedLoop<P: Ocp> {
     u: Vec<f64>,
     plan: Plan,
     noise: Sampler,
+    events: EventSchedule,
+    starts: Vec<Vec<f64>>,
+    event_rng: Sampler,
+    /// The names of the events that changed this cycle's problem (empty: none).
+    event: String,
+    plan_states: Vec<f64>,
     phase: u32,
     scenario: u32,
     step: u32,
@@ -78,12 +91,43 @@ impl<P: Ocp> ClosedLoop<P> {
             u: vec![0.0; layout.nu],
             plan: Plan { w: vec![0.0; nlp.n_w()], used: None },
             noise: Sampler::for_sample(seed ^ NOISE_SEED, 0),
+            events: EventSchedule::none(),
+            starts: Vec::new(),
+            event_rng: Sampler::for_sample(seed ^ EVENT_SEED, 0),
+            event: String::new(),
+            plan_states: Vec::with_capacity(nlp.n_w()),
             phase: 0,
             scenario: 0,
             step: 0,
             reached: false,
             nlp,
         })
+    }
+
+    /// The same loop with scenario events on `schedule`; refuses events the problem
+    /// does not have.
+    pub fn with_events(mut self, schedule: EventSchedule) -> Result<Self, LoopError> {
+        let problem = self.nlp.problem();
+        if let Some(e) = schedule.events().find(|e| !problem.events().contains(e)) {
+            let names: Vec<&str> = problem.events().iter().map(|e| e.name()).collect();
+            return Err(LoopError::Problem(format!(
+                "{} has no `{e}` event (it has {})",
+                problem.name(),
+                names.join(", ")
+            )));
+        }
+        self.events = schedule;
+        Ok(self)
+    }
+
+    /// The same loop with scenario `i` starting from `starts[i]` (past the list: from
+    /// its sampled instance); refuses an instance the problem refuses.
+    pub fn with_starts(mut self, starts: Vec<Vec<f64>>) -> Result<Self, LoopError> {
+        for (i, theta) in starts.iter().enumerate() {
+            self.nlp.check_theta(theta).map_err(|e| LoopError::Problem(format!("start {i}: {e}")))?;
+        }
+        self.starts = starts;
+        Ok(self)
     }
 
     /// The message sizes of this problem.
@@ -93,8 +137,12 @@ impl<P: Ocp> ClosedLoop<P> {
 
     /// Starts scenario `scenario` of phase `phase` from its initial instance, with no plan.
     pub fn start(&mut self, phase: u32, scenario: u32) {
-        self.theta = self.nlp.problem().sample_theta(&mut Sampler::for_sample(self.seed, scenario as u64));
+        self.theta = match self.starts.get(scenario as usize) {
+            Some(theta) => theta.clone(),
+            None => self.nlp.problem().sample_theta(&mut Sampler::for_sample(self.seed, scenario as u64)),
+        };
         self.noise = Sampler::for_sample(self.seed ^ NOISE_SEED, scenario as u64);
+        self.event_rng = Sampler::for_sample(self.seed ^ EVENT_SEED, scenario as u64);
         let nx = self.z.len();
         self.z.copy_from_slice(&self.theta[..nx]);
         self.plan.used = None;
@@ -116,9 +164,36 @@ impl<P: Ocp> ClosedLoop<P> {
         &self.theta
     }
 
-    /// Writes this cycle's problem into `m` (all but its send time) with sequence `seq`.
+    /// The names of the events that changed this cycle's problem, `+`-joined (empty:
+    /// none).
+    pub fn event(&self) -> &str {
+        &self.event
+    }
+
+    /// Writes this cycle's problem into `m` (all but its send time) with sequence `seq`,
+    /// after the events due at this step.
     pub fn problem(&mut self, seq: u64, m: &mut ProblemMsg) {
         let nx = self.z.len();
+        self.event.clear();
+        if self.events.due(self.step).next().is_some() {
+            let layout = self.nlp.layout();
+            self.plan_states.clear();
+            if let Some(k) = self.plan.used.filter(|&k| k < layout.nodes) {
+                for t in k..layout.nodes {
+                    self.plan_states.extend_from_slice(&self.plan.w[layout.states(t)]);
+                }
+            }
+            let due: Vec<Event> = self.events.due(self.step).collect();
+            for e in due {
+                let problem = self.nlp.problem();
+                if problem.apply_event(e, &mut self.event_rng, &self.plan_states, &mut self.theta, &mut self.z) {
+                    if !self.event.is_empty() {
+                        self.event.push('+');
+                    }
+                    self.event.push_str(e.name());
+                }
+            }
+        }
         self.theta[..nx].copy_from_slice(&self.z);
         m.seq = seq;
         m.problem = self.dims.problem;
@@ -155,6 +230,7 @@ impl<P: Ocp> ClosedLoop<P> {
             budget_ms: 0.0,
             timed_out: false,
             late: 0,
+            event: (!self.event.is_empty()).then(|| self.event.clone()),
         };
         if let Some(t) = answer {
             rec.answered = true;
@@ -270,6 +346,67 @@ mod tests {
         lp.problem(1, &mut m);
         let rec = lp.apply(1, None).unwrap();
         assert!(rec.reached && lp.reached() && rec.distance < 1e-9);
+    }
+
+    #[test]
+    fn events_change_the_problem_on_schedule_the_same_in_every_phase() {
+        let schedule: EventSchedule = "goal=3,slip=4".parse().unwrap();
+        let mut lp = ClosedLoop::new(Rover::default(), 2, Plant { noise: 0.0 }).unwrap().with_events(schedule).unwrap();
+        let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
+        let mut run = |lp: &mut ClosedLoop<Rover>, phase: u32| {
+            lp.start(phase, 1);
+            let mut seen = Vec::new();
+            for seq in 0..9 {
+                lp.problem(seq, &mut m);
+                let before = lp.theta().to_vec();
+                let rec = lp.apply(seq, None).unwrap();
+                seen.push((rec.event.clone(), before));
+            }
+            seen
+        };
+        let a = run(&mut lp, 0);
+        let events: Vec<Option<&str>> = a.iter().map(|(e, _)| e.as_deref()).collect();
+        let (g, s) = (Some("goal"), Some("slip"));
+        assert_eq!(events, [None, None, None, g, s, None, g, None, s]);
+        // A goal event moves the goal; a slip moves the rover, not the goal.
+        assert_ne!(a[3].1[6..9], a[2].1[6..9]);
+        assert_eq!(a[4].1[6..9], a[3].1[6..9]);
+        assert!((a[4].1[0] - a[3].1[0]).hypot(a[4].1[1] - a[3].1[1]) > 0.04);
+        // Phase 1 sees the same events with the same draws.
+        assert_eq!(run(&mut lp, 1), a);
+        // A lander has no goal event; starts are checked.
+        let pdg = ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap();
+        assert!(pdg.with_events("goal=5".parse().unwrap()).is_err());
+        let pdg = ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap();
+        assert!(pdg.with_starts(vec![vec![f64::NAN; 7]]).is_err());
+        let start = vec![100.0, 0.0, 1000.0, 0.0, 0.0, -20.0, 3000.0];
+        let mut pdg =
+            ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap().with_starts(vec![start.clone()]).unwrap();
+        pdg.start(0, 0);
+        assert_eq!(pdg.theta(), &start[..]);
+    }
+
+    #[test]
+    fn an_obstacle_appears_on_the_plan_ahead() {
+        let rover = Rover::default();
+        let mut theta = rover.sample_theta(&mut Sampler::for_sample(0, 0));
+        let mut z = theta[..6].to_vec();
+        (z[0], z[1], z[2]) = (0.0, 0.0, 0.0);
+        (theta[6], theta[7]) = (4.0, 0.0);
+        // A straight plan along x, 0.1 m a node.
+        let plan: Vec<f64> = (0..30).flat_map(|t| [0.1 * t as f64, 0.0, 0.0, 0.0, 0.1, 0.0]).collect();
+        let before = theta.clone();
+        assert!(rover.apply_event(
+            toast_planner::Event::Obstacle,
+            &mut Sampler::for_sample(1, 0),
+            &plan,
+            &mut theta,
+            &mut z
+        ));
+        let moved: Vec<usize> = (0..5).filter(|&i| theta[9 + 2 * i] != before[9 + 2 * i]).collect();
+        assert_eq!(moved.len(), 1);
+        let (ox, oy) = (theta[9 + 2 * moved[0]], theta[10 + 2 * moved[0]]);
+        assert!((0.3..=1.2).contains(&ox) && oy.abs() <= 0.05, "{ox} {oy}");
     }
 
     #[test]

@@ -10,6 +10,7 @@
 //!   the plan it follows, the fallbacks, the plant's step.
 //! - [`plant`]: the process noise (what is problem-specific is asked of the OCP).
 //! - [`run`]: the process adapter (IPC, deadlines, pacing, phases for A/B runs).
+//! - [`starts`]: scenario starts read from instance files.
 //! - [`record`]: the per-cycle record and the reports built from records and summaries.
 //! - [`plot`]: the latency figure (PNG).
 #![forbid(unsafe_code)]
@@ -21,3 +22,4 @@ pub mod plant;
 pub mod plot;
 pub mod record;
 pub mod run;
+pub mod starts;

@@ -7,11 +7,12 @@ use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Duration;
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_planner::{EventSchedule, Ocp, ProblemKind, ProblemTask};
 use toast_shared::exit::{Failure, Outcome};
 use toast_simulator::plant::Plant;
-use toast_simulator::record::{phase_table, phases, read_records, read_summaries, stage_table};
+use toast_simulator::record::{class_table, phase_table, phases, read_records, read_summaries, stage_table};
 use toast_simulator::run::{Config, run};
+use toast_simulator::starts::read_starts;
 
 /// The plant and receding-horizon loop of toast-rt, talking to `toast-predictor serve`
 /// and `toast-solver serve` over iceoryx2 shared memory (see scripts/run.sh).
@@ -79,6 +80,18 @@ struct RunArgs {
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
     r_dist: Option<f64>,
+    /// Scenario events, each every K cycles of a scenario (0 or absent: never), drawn
+    /// from their own seeded stream so that every phase sees the same: rover
+    /// `goal` (a new goal 3-6 m ahead), `obstacle` (one appears on the plan), `slip`
+    /// (a jump of position and heading); pdg `divert` (the site moves 100-300 m),
+    /// `kick` (the velocity jumps 2-8 m/s). E.g. `goal=10,obstacle=15,slip=0`.
+    #[arg(long, default_value = "none")]
+    events: EventSchedule,
+    /// Scenario starts: a directory of instance files (`toast-solver sample`, e.g. with
+    /// --feasible), scenario i from the i-th by name; at least --scenarios of them.
+    /// Without it scenario i starts from sample i of --seed.
+    #[arg(long)]
+    starts: Option<PathBuf>,
 }
 
 /// Print the tables of a finished run: every process's per-stage latency percentiles
@@ -118,9 +131,16 @@ impl ProblemTask for Task<'_> {
             out: a.out.clone(),
             phases: a.phases.max(1),
             plant: Plant { noise: a.noise },
+            events: a.events.clone(),
+            starts: match &a.starts {
+                Some(dir) => read_starts(dir, problem.name(), a.scenarios).map_err(Failure::input)?,
+                None => Vec::new(),
+            },
         };
         let records = run(problem, &cfg).map_err(Failure::internal)?;
-        print!("{}", phase_table(&phases(&records), self.1.name()));
+        let reports = phases(&records);
+        print!("{}", phase_table(&reports, self.1.name()));
+        print!("{}", class_table(&reports));
         Ok(())
     }
 }
@@ -153,6 +173,8 @@ fn main() -> ExitCode {
             println!();
             let reports = phases(&records);
             print!("{}", phase_table(&reports, &a.problem));
+            println!();
+            print!("{}", class_table(&reports));
             if let Some(path) = &a.plot {
                 let title = format!("toast-rt pipeline latency by stage, {}", a.problem);
                 // The tables above are the result; a missing font only costs the figure.

@@ -57,6 +57,10 @@ pub struct CycleRecord {
     /// Trajectories of earlier cycles that arrived during this cycle's wait, dropped.
     #[serde(default)]
     pub late: u32,
+    /// The scenario events that changed this cycle's problem, `+`-joined (none: a
+    /// steady cycle, or the first of its scenario; absent in older records).
+    #[serde(default)]
+    pub event: Option<String>,
 }
 
 /// Reads `records.jsonl`.
@@ -143,6 +147,97 @@ pub struct PhaseReport {
     /// Share of the mean cycle that is neither IPOPT nor prediction (transport, waits,
     /// copies), in percent.
     pub overhead_percent: f64,
+    /// The same phase by kind of cycle ([`CycleClass`]).
+    #[serde(default)]
+    pub classes: Vec<ClassReport>,
+}
+
+/// The kind of a cycle, for the split of a phase.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CycleClass {
+    /// The first cycle of a scenario: no plan yet.
+    Start,
+    /// A scenario event changed the problem.
+    Event,
+    /// Neither: the last plan is as good as its own prediction.
+    Steady,
+}
+
+impl CycleClass {
+    /// The class of `r`.
+    pub fn of(r: &CycleRecord) -> Self {
+        if r.step == 0 {
+            Self::Start
+        } else if r.event.is_some() {
+            Self::Event
+        } else {
+            Self::Steady
+        }
+    }
+
+    /// The name in tables.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Start => "start",
+            Self::Event => "event",
+            Self::Steady => "steady",
+        }
+    }
+}
+
+/// The numbers of one kind of cycle of a phase: `class` is `steady`, `event` (every
+/// event cycle), `start`, or an event's name (`event:goal`) where several kinds happen.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct ClassReport {
+    /// Which cycles.
+    pub class: String,
+    /// Cycles.
+    pub cycles: usize,
+    /// Solved from the solver's own cold start.
+    pub fallbacks: usize,
+    /// Moved without a new plan.
+    pub missed: usize,
+    /// IPOPT iterations over answered cycles.
+    pub iterations: Stats,
+    /// IPOPT time over answered cycles, ms.
+    pub ipopt_ms: Stats,
+}
+
+impl ClassReport {
+    fn of(class: String, rs: &[&CycleRecord]) -> Self {
+        let answered: Vec<&&CycleRecord> = rs.iter().filter(|r| r.answered).collect();
+        Self {
+            class,
+            cycles: rs.len(),
+            fallbacks: rs.iter().filter(|r| r.warm.starts_with("fallback")).count(),
+            missed: rs.iter().filter(|r| r.applied != "solver").count(),
+            iterations: Stats::of(answered.iter().map(|r| r.iterations as f64).collect()),
+            ipopt_ms: Stats::of(answered.iter().map(|r| r.ipopt_us / 1e3).collect()),
+        }
+    }
+
+    /// A phase's classes: steady, event and start cycles (those that occur), then each
+    /// event kind apart where more than one occurs.
+    fn split(rs: &[&CycleRecord]) -> Vec<Self> {
+        let mut out = Vec::new();
+        for class in [CycleClass::Steady, CycleClass::Event, CycleClass::Start] {
+            let of: Vec<&CycleRecord> = rs.iter().copied().filter(|r| CycleClass::of(r) == class).collect();
+            if !of.is_empty() {
+                out.push(Self::of(class.name().into(), &of));
+            }
+        }
+        let mut kinds: Vec<&str> = rs.iter().filter(|r| r.step > 0).filter_map(|r| r.event.as_deref()).collect();
+        kinds.sort();
+        kinds.dedup();
+        if kinds.len() > 1 {
+            for k in kinds {
+                let of: Vec<&CycleRecord> =
+                    rs.iter().copied().filter(|r| r.step > 0 && r.event.as_deref() == Some(k)).collect();
+                out.push(Self::of(format!("event:{k}"), &of));
+            }
+        }
+        out
+    }
 }
 
 /// Groups records by phase.
@@ -176,6 +271,7 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 ipopt_ms: Stats::of(col(&|r| r.ipopt_us / 1e3)),
                 cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
                 overhead_percent: if cycle > 0.0 { 100.0 * (cycle - busy).max(0.0) / cycle } else { f64::NAN },
+                classes: ClassReport::split(&rs),
             }
         })
         .collect()
@@ -252,6 +348,56 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     out += "fall: solved from the solver's own cold start; miss: the plant moved without a new plan; \
             out: the solve ran out of its time budget; late: trajectories dropped after their deadline\n";
     out += &format!("percentiles: {}\n", toast_shared::stats::PERCENTILE_METHOD);
+    out
+}
+
+/// The phases split by kind of cycle ([`ClassReport`]), with each class's mean IPOPT
+/// time and iterations against the same class of the phase whose predictor is `shift`
+/// (the baseline a warm start must beat where the last plan is good), if any.
+pub fn class_table(reports: &[PhaseReport]) -> String {
+    let shift = reports.iter().find(|r| r.predictors.iter().any(|p| p == "shift"));
+    let mut out = format!(
+        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9}\n",
+        "phase",
+        "predictor",
+        "class",
+        "cycles",
+        "fall",
+        "miss",
+        "it mean",
+        "it p50",
+        "it p99",
+        "ms mean",
+        "ms p50",
+        "ms p99",
+        "ms/shift",
+        "it/shift"
+    );
+    for r in reports {
+        for c in &r.classes {
+            let base = shift.filter(|s| s.phase != r.phase).and_then(|s| s.classes.iter().find(|b| b.class == c.class));
+            let ratio = |a: f64, b: Option<f64>| b.map_or("-".to_string(), |b| format!("{:.2}x", a / b));
+            out += &format!(
+                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9}\n",
+                r.phase,
+                if r.predictors.is_empty() { "(none)".to_string() } else { r.predictors.join("+") },
+                c.class,
+                c.cycles,
+                c.fallbacks,
+                c.missed,
+                c.iterations.mean,
+                c.iterations.p50,
+                c.iterations.p99,
+                c.ipopt_ms.mean,
+                c.ipopt_ms.p50,
+                c.ipopt_ms.p99,
+                ratio(c.ipopt_ms.mean, base.map(|b| b.ipopt_ms.mean)),
+                ratio(c.iterations.mean, base.map(|b| b.iterations.mean)),
+            );
+        }
+    }
+    out += "start: a scenario's first cycle (no plan yet); event: a scenario event changed the problem; \
+            steady: neither. x/shift: mean against the same cycles of the shift phase\n";
     out
 }
 

@@ -13,7 +13,7 @@ use crate::record::CycleRecord;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use toast_planner::Ocp;
+use toast_planner::{EventSchedule, Ocp};
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
@@ -43,6 +43,10 @@ pub struct Config {
     pub phases: u32,
     /// The plant.
     pub plant: Plant,
+    /// Scenario events and when they happen.
+    pub events: EventSchedule,
+    /// Scenario starts (scenario `i` from `starts[i]`; past the list: sampled).
+    pub starts: Vec<Vec<f64>>,
 }
 
 /// Why a run stopped early.
@@ -68,7 +72,10 @@ const STAGES: [&str; 2] = ["solver->simulator transport", "cycle"];
 /// Runs the configured phases; returns the records (also written to `records.jsonl`).
 pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>, RunError> {
     let services = Services::new(&cfg.prefix).map_err(RunError::Problem)?;
-    let mut lp = ClosedLoop::new(problem, cfg.seed, cfg.plant).map_err(|e| RunError::Problem(e.to_string()))?;
+    let mut lp = ClosedLoop::new(problem, cfg.seed, cfg.plant)
+        .and_then(|lp| lp.with_events(cfg.events.clone()))
+        .and_then(|lp| lp.with_starts(cfg.starts.clone()))
+        .map_err(|e| RunError::Problem(e.to_string()))?;
     let dims = *lp.dims();
     std::fs::create_dir_all(&cfg.out).map_err(io(&cfg.out))?;
     let records_path = cfg.out.join("records.jsonl");
@@ -79,6 +86,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     let mut stages = Stages::new("simulator", &STAGES);
     stages.note("solver deadline (ms)", format!("{}", cfg.solver_deadline.as_secs_f64() * 1e3));
     stages.note("rate (Hz)", cfg.rate.map_or("as fast as it goes".into(), |r| r.to_string()));
+    stages.note("events", cfg.events.to_string());
     let mut records = Vec::new();
     let mut seq = 0u64;
     'phases: for phase in 0..cfg.phases {

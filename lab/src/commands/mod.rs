@@ -1,5 +1,6 @@
 //! The subcommands.
 
+pub mod candidates;
 pub mod compare;
 pub mod eval;
 pub mod relabel;

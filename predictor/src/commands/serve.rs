@@ -19,7 +19,10 @@ use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg};
 /// Baselines: `cold` sends the problem's cold start of SPEC.md (what the solver would
 /// use anyway, through the whole pipeline); `shift` sends the previous cycle's
 /// trajectory shifted by one node (classic MPC warm starting; the first cycle of a
-/// scenario is cold). Any number of predictors may be swapped in and out while the
+/// scenario is cold). With --select the model's prediction competes with the shifted
+/// last trajectory and its shifted controls rolled out from the new state: each is
+/// scored by its merit (IPOPT's optimality error at the new theta) and the best is sent,
+/// ties to the shift. Any number of predictors may be swapped in and out while the
 /// simulator and solver run: the solver falls back to its own cold start meanwhile.
 /// Stops on SIGINT/SIGTERM, then prints its latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
@@ -30,6 +33,10 @@ pub struct Args {
     /// A baseline instead of a model: cold or shift.
     #[arg(long, value_parser = ["cold", "shift"])]
     baseline: Option<String>,
+    /// Select by merit among the model's prediction, the shift and the shifted controls'
+    /// rollout (needs --model; default name: select:<model>).
+    #[arg(long, requires = "model")]
+    select: bool,
     /// Problem: rover or pdg (with --model, taken from the model file).
     #[arg(long)]
     problem: Option<String>,
@@ -90,7 +97,11 @@ impl ProblemTask for Serve<'_> {
                 let mut p = Predictor::load(m, problem.clone()).map_err(Failure::input)?;
                 p.condition(args.conditioning.get());
                 let name = m.file_name().map_or_else(|| m.display().to_string(), |n| n.to_string_lossy().into_owned());
-                (Source::Network(Box::new(p)), name)
+                if args.select {
+                    (Source::Select(Box::new(p)), format!("select:{name}"))
+                } else {
+                    (Source::Network(Box::new(p)), name)
+                }
             }
             (None, Some("shift")) => (Source::Shift, "shift".to_string()),
             _ => (Source::Cold, "cold".to_string()),

@@ -1,0 +1,370 @@
+//! The selecting predictor's merit put to the test: an in-process closed loop (the
+//! simulator's [`ClosedLoop`], no IPC, no clocks) in which, every cycle, each candidate
+//! warm start of [`Source::Select`] is solved by IPOPT, so that the merit that ranked
+//! them can be set against the iterations each actually took. The loop follows the
+//! selected candidate's solution, as the pipeline does.
+
+use serde::Serialize;
+use std::time::Instant;
+use toast_planner::{EventSchedule, Merit, Nlp, Ocp};
+use toast_predictor::infer::Predictor;
+use toast_predictor::serving::{Source, WarmStarter};
+use toast_shared::stats::{quantile, sorted};
+use toast_shared::{ProblemMsg, TrajectoryMsg, WarmUsed};
+use toast_simulator::ClosedLoop;
+use toast_simulator::plant::Plant;
+use toast_simulator::record::CycleClass;
+use toast_solver::{Solver, SolverOptions, WarmStart};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct StudyOptions {
+    /// Scenarios.
+    pub scenarios: u32,
+    /// Cycles per scenario at most.
+    pub cycles: u32,
+    /// Scenario seed.
+    pub seed: u64,
+    /// Scenario events.
+    pub events: EventSchedule,
+    /// Process noise ([`Plant::noise`]).
+    pub noise: f64,
+    /// Scenario starts ([`ClosedLoop::with_starts`]).
+    pub starts: Vec<Vec<f64>>,
+}
+
+/// One candidate of one cycle and what IPOPT made of it.
+#[derive(Debug, Clone, Serialize)]
+pub struct Tried {
+    /// `network`, `shift` or `shift-rollout`.
+    pub source: String,
+    /// Its merit's parts.
+    pub primal: f64,
+    /// See [`Merit::dual`].
+    pub dual: f64,
+    /// See [`Merit::complementarity`].
+    pub complementarity: f64,
+    /// [`Merit::value`].
+    pub merit: f64,
+    /// IPOPT iterations from it.
+    pub iterations: usize,
+    /// Whether that solve converged.
+    pub solved: bool,
+    /// IPOPT time, ms.
+    pub ipopt_ms: f64,
+}
+
+/// One cycle of the study.
+#[derive(Debug, Clone, Serialize)]
+pub struct Cycle {
+    /// Scenario index.
+    pub scenario: u32,
+    /// MPC step.
+    pub step: u32,
+    /// `start`, `event` or `steady`.
+    pub class: &'static str,
+    /// The events of this cycle, if any.
+    pub event: Option<String>,
+    /// Every candidate, in the predictor's order.
+    pub tried: Vec<Tried>,
+    /// Index of the one selected (lowest merit, first of equals).
+    pub selected: usize,
+    /// IPOPT iterations of the SPEC cold start, for reference.
+    pub cold_iterations: usize,
+}
+
+/// Iterations of each policy over some cycles.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct PolicyMeans {
+    /// Cycles.
+    pub cycles: usize,
+    /// Cycles with a shift candidate.
+    pub with_shift: usize,
+    /// Mean iterations of the selected candidate.
+    pub selected: f64,
+    /// Of the network's prediction.
+    pub network: f64,
+    /// Of the shift (the network's where there is none, as the shift baseline falls
+    /// back to a cold start; here: the cold start).
+    pub shift: f64,
+    /// Of the shifted controls' rollout (the cold start where there is none).
+    pub shift_rollout: f64,
+    /// Of the best candidate in hindsight.
+    pub oracle: f64,
+    /// Of the SPEC cold start.
+    pub cold: f64,
+}
+
+/// What the study found.
+#[derive(Debug, Clone, Serialize)]
+pub struct StudyReport {
+    /// Spearman's rank correlation of merit and iterations over every candidate of
+    /// every cycle.
+    pub spearman: f64,
+    /// Share of the candidate pairs of a cycle with different iterations that the merit
+    /// orders the same way.
+    pub pair_agreement: f64,
+    /// Candidate pairs compared.
+    pub pairs: usize,
+    /// Share of cycles (with two or more candidates) whose selected candidate took the
+    /// fewest iterations (ties count).
+    pub picked_best: f64,
+    /// Cycles where the selected candidate took more iterations than the shift.
+    pub worse_than_shift: usize,
+    /// Mean extra iterations over those cycles.
+    pub worse_than_shift_by: f64,
+    /// Merit evaluation time per candidate, microseconds: median and p99.
+    pub merit_us_p50: f64,
+    /// See `merit_us_p50`.
+    pub merit_us_p99: f64,
+    /// Policies over all cycles, then by class.
+    pub all: PolicyMeans,
+    /// Steady cycles.
+    pub steady: PolicyMeans,
+    /// Event cycles.
+    pub event: PolicyMeans,
+    /// Scenario starts.
+    pub start: PolicyMeans,
+}
+
+/// Runs the study of `model` on `problem`; `progress` is called after each cycle.
+pub fn study<P: Ocp + Clone>(
+    problem: P,
+    model: Predictor<P>,
+    solver_options: SolverOptions,
+    opts: &StudyOptions,
+    mut progress: impl FnMut(u32),
+) -> Result<(Vec<Cycle>, StudyReport), String> {
+    let mut lp = ClosedLoop::new(problem.clone(), opts.seed, Plant { noise: opts.noise })
+        .and_then(|lp| lp.with_events(opts.events.clone()))
+        .and_then(|lp| lp.with_starts(opts.starts.clone()))
+        .map_err(|e| e.to_string())?;
+    let mut starter = WarmStarter::new(problem.clone(), Source::Select(Box::new(model)), "study")?;
+    let mut solver = Solver::new(problem.clone(), solver_options).map_err(|e| e.to_string())?;
+    let mut timing = Nlp::new(problem).map_err(|e| e.to_string())?;
+    let (mut scratch, mut residual) = (timing.scratch(), vec![0.0; timing.n_w()]);
+    let dims = *lp.dims();
+    let mut msg: Box<ProblemMsg> = bytemuck::zeroed_box();
+    let mut traj: Box<TrajectoryMsg> = bytemuck::zeroed_box();
+    let (mut cycles, mut merit_us) = (Vec::new(), Vec::new());
+    let mut seq = 0u64;
+    for scenario in 0..opts.scenarios {
+        lp.start(0, scenario);
+        while lp.step() < opts.cycles && !lp.reached() {
+            seq += 1;
+            lp.problem(seq, &mut msg);
+            let theta = msg.theta[..dims.n_theta].to_vec();
+            let candidates = starter.candidates(seq, msg.mpc_step, &theta).map_err(|e| e.to_string())?.to_vec();
+            timing.set_theta(&theta).map_err(|e| e.to_string())?;
+            for c in &candidates {
+                let t0 = Instant::now();
+                std::hint::black_box(timing.merit(&c.w, &c.lambda, &c.nu, &mut scratch, &mut residual));
+                merit_us.push(t0.elapsed().as_secs_f64() * 1e6);
+            }
+            let selected = (1..candidates.len())
+                .fold(0, |best, k| if candidates[k].merit.value() < candidates[best].merit.value() { k } else { best });
+            let mut tried = Vec::new();
+            for (k, c) in candidates.iter().enumerate() {
+                let s = solver
+                    .solve_warm(&theta, WarmStart { w: &c.w, lambda: &c.lambda, nu: &c.nu })
+                    .map_err(|e| e.to_string())?;
+                tried.push(tried_of(c.source.name(), &c.merit, s));
+                if k == selected {
+                    traj.seq = seq;
+                    traj.problem = dims.problem;
+                    (traj.n_w, traj.n_g) = (dims.n_w as u32, dims.n_g as u32);
+                    traj.status = s.status.code();
+                    traj.iterations = s.iterations as u32;
+                    traj.cost = s.cost;
+                    traj.ipopt_ns = s.solve_time.as_nanos() as u64;
+                    traj.warm = WarmUsed::Predictor as u32;
+                    traj.warm_source = c.source as u32;
+                    traj.w[..dims.n_w].copy_from_slice(&s.w);
+                    traj.lambda[..dims.n_g].copy_from_slice(&s.lambda);
+                    traj.nu[..dims.n_w].copy_from_slice(&s.nu);
+                }
+            }
+            let cold_iterations = solver.solve_cold(&theta).map_err(|e| e.to_string())?.iterations;
+            starter.observe(&traj);
+            let rec = lp.apply(seq, Some(&traj)).map_err(|e| e.to_string())?;
+            cycles.push(Cycle {
+                scenario,
+                step: rec.step,
+                class: CycleClass::of(&rec).name(),
+                event: rec.event.clone(),
+                tried,
+                selected,
+                cold_iterations,
+            });
+            progress(1);
+        }
+    }
+    let report = summarize(&cycles, &merit_us);
+    Ok((cycles, report))
+}
+
+fn tried_of(source: &str, m: &Merit, s: &toast_solver::Solution) -> Tried {
+    Tried {
+        source: source.into(),
+        primal: m.primal,
+        dual: m.dual,
+        complementarity: m.complementarity,
+        merit: m.value(),
+        iterations: s.iterations,
+        solved: s.status.is_success(),
+        ipopt_ms: s.solve_time.as_secs_f64() * 1e3,
+    }
+}
+
+/// Average ranks of `v` (ties share their mean rank).
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&a, &b| v[a].total_cmp(&v[b]));
+    let mut r = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+            j += 1;
+        }
+        for &k in &order[i..=j] {
+            r[k] = (i + j) as f64 / 2.0;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// Spearman's rank correlation (Pearson's of the ranks); NaN for fewer than two points.
+pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    let (ra, rb) = (ranks(a), ranks(b));
+    let n = ra.len() as f64;
+    if ra.len() < 2 {
+        return f64::NAN;
+    }
+    let (ma, mb) = (ra.iter().sum::<f64>() / n, rb.iter().sum::<f64>() / n);
+    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let va: f64 = ra.iter().map(|x| (x - ma) * (x - ma)).sum();
+    let vb: f64 = rb.iter().map(|y| (y - mb) * (y - mb)).sum();
+    cov / (va * vb).sqrt()
+}
+
+fn means(cycles: &[&Cycle]) -> PolicyMeans {
+    let n = cycles.len();
+    if n == 0 {
+        return PolicyMeans::default();
+    }
+    let mean = |f: &dyn Fn(&Cycle) -> usize| cycles.iter().map(|c| f(c) as f64).sum::<f64>() / n as f64;
+    let of = |c: &Cycle, name: &str| c.tried.iter().find(|t| t.source == name).map(|t| t.iterations);
+    PolicyMeans {
+        cycles: n,
+        with_shift: cycles.iter().filter(|c| of(c, "shift").is_some()).count(),
+        selected: mean(&|c| c.tried[c.selected].iterations),
+        network: mean(&|c| of(c, "network").unwrap_or(c.cold_iterations)),
+        shift: mean(&|c| of(c, "shift").unwrap_or(c.cold_iterations)),
+        shift_rollout: mean(&|c| of(c, "shift-rollout").unwrap_or(c.cold_iterations)),
+        oracle: mean(&|c| c.tried.iter().map(|t| t.iterations).min().unwrap_or(0)),
+        cold: mean(&|c| c.cold_iterations),
+    }
+}
+
+fn summarize(cycles: &[Cycle], merit_us: &[f64]) -> StudyReport {
+    let (mut merits, mut iters) = (Vec::new(), Vec::new());
+    let (mut agree, mut pairs, mut multi, mut best) = (0usize, 0usize, 0usize, 0usize);
+    let (mut worse, mut worse_by) = (0usize, 0.0);
+    for c in cycles {
+        for t in &c.tried {
+            // An infinite merit ranks last; Spearman needs finite numbers.
+            merits.push(if t.merit.is_finite() { t.merit } else { f64::MAX });
+            iters.push(t.iterations as f64);
+        }
+        for a in 0..c.tried.len() {
+            for b in a + 1..c.tried.len() {
+                let (ta, tb) = (&c.tried[a], &c.tried[b]);
+                if ta.iterations != tb.iterations {
+                    pairs += 1;
+                    agree += usize::from((ta.merit < tb.merit) == (ta.iterations < tb.iterations));
+                }
+            }
+        }
+        if c.tried.len() > 1 {
+            multi += 1;
+            let min = c.tried.iter().map(|t| t.iterations).min().unwrap_or(0);
+            best += usize::from(c.tried[c.selected].iterations == min);
+        }
+        if let Some(s) = c.tried.iter().find(|t| t.source == "shift") {
+            let chosen = c.tried[c.selected].iterations;
+            if chosen > s.iterations {
+                worse += 1;
+                worse_by += (chosen - s.iterations) as f64;
+            }
+        }
+    }
+    let class = |name: &str| means(&cycles.iter().filter(|c| c.class == name).collect::<Vec<_>>());
+    let us = sorted(merit_us.to_vec());
+    StudyReport {
+        spearman: spearman(&merits, &iters),
+        pair_agreement: if pairs > 0 { agree as f64 / pairs as f64 } else { f64::NAN },
+        pairs,
+        picked_best: if multi > 0 { best as f64 / multi as f64 } else { f64::NAN },
+        worse_than_shift: worse,
+        worse_than_shift_by: if worse > 0 { worse_by / worse as f64 } else { 0.0 },
+        merit_us_p50: quantile(&us, 0.5),
+        merit_us_p99: quantile(&us, 0.99),
+        all: means(&cycles.iter().collect::<Vec<_>>()),
+        steady: class("steady"),
+        event: class("event"),
+        start: class("start"),
+    }
+}
+
+/// The report as Markdown.
+pub fn markdown(r: &StudyReport, what: &str) -> String {
+    let mut out = format!("# Candidate warm starts by merit: {what}\n\n");
+    out += &format!(
+        "- Spearman rank correlation of merit and IPOPT iterations, every candidate of every cycle: {:.3}\n",
+        r.spearman
+    );
+    out += &format!(
+        "- candidate pairs of one cycle ordered the same by merit and by iterations: {:.1}% of {}\n",
+        100.0 * r.pair_agreement,
+        r.pairs
+    );
+    out += &format!(
+        "- the selected candidate took the fewest iterations in {:.1}% of the cycles with a choice\n",
+        100.0 * r.picked_best
+    );
+    out += &format!(
+        "- selected worse than the shift in {} cycles, by {:.1} iterations on average there\n",
+        r.worse_than_shift, r.worse_than_shift_by
+    );
+    out += &format!("- merit per candidate: {:.1} us median, {:.1} us p99\n\n", r.merit_us_p50, r.merit_us_p99);
+    out += "| cycles | count | with shift | selected | network | shift | shift-rollout | best in hindsight | cold |\n";
+    out += "|---|---|---|---|---|---|---|---|---|\n";
+    for (name, m) in [("all", &r.all), ("steady", &r.steady), ("event", &r.event), ("start", &r.start)] {
+        if m.cycles == 0 {
+            continue;
+        }
+        out += &format!(
+            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
+            m.cycles, m.with_shift, m.selected, m.network, m.shift, m.shift_rollout, m.oracle, m.cold
+        );
+    }
+    out += "\nMean IPOPT iterations per cycle. Where a cycle has no shift candidate (a scenario's start, or after a \
+            failed solve) the shift and shift-rollout columns count the cold start, as the shift baseline sends it.\n";
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::spearman;
+
+    #[test]
+    fn spearman_is_one_for_monotone_minus_one_for_reversed_and_handles_ties() {
+        assert!((spearman(&[1.0, 2.0, 3.0, 4.0], &[10.0, 20.0, 25.0, 100.0]) - 1.0).abs() < 1e-12);
+        assert!((spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]) + 1.0).abs() < 1e-12);
+        let tied = spearman(&[1.0, 1.0, 2.0, 3.0], &[5.0, 6.0, 7.0, 8.0]);
+        assert!(tied > 0.9 && tied < 1.0, "{tied}");
+        assert!(spearman(&[1.0], &[2.0]).is_nan());
+    }
+}

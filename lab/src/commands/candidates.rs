@@ -1,0 +1,124 @@
+//! `toast-lab candidates`.
+
+use super::eval::progress_bar;
+use super::{Failure, Outcome};
+use std::path::PathBuf;
+use toast_lab::candidates::{StudyOptions, markdown, study};
+use toast_planner::{EventSchedule, Ocp, ProblemKind, ProblemTask};
+use toast_predictor::infer::Predictor;
+use toast_predictor::model_file::{ModelFile, model_paths};
+use toast_simulator::starts::read_starts;
+use toast_solver::SolverOptions;
+
+/// Validate the selecting predictor's merit in closed loop, without processes.
+///
+/// Runs the simulator's closed loop in this process with scenario events; every cycle,
+/// each candidate warm start of `toast-predictor serve --select` (the model's
+/// prediction, the shifted last trajectory, its shifted controls rolled out from the new
+/// state) is solved by IPOPT, and so is the SPEC cold start. Reports the rank
+/// correlation of the merit with the iterations, how often the selected candidate was
+/// the best, when it was worse than the shift, the merit's cost, and the mean
+/// iterations of each policy on steady, event and start cycles. The loop follows the
+/// selected candidate's solution. Writes OUT/candidates.jsonl (every cycle),
+/// OUT/candidates.json and OUT/candidates.md. Choose settings on a seed of your own,
+/// not on the seed of the runs you report.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Model stem (MODEL.json + MODEL.safetensors).
+    #[arg(long)]
+    model: PathBuf,
+    /// Scenarios.
+    #[arg(long, default_value_t = 6)]
+    scenarios: u32,
+    /// Cycles per scenario at most.
+    #[arg(long, default_value_t = 40)]
+    cycles: u32,
+    /// Scenario seed (the default, 1, is not the seed of the A/B runs, 0).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Scenario events, as `toast-simulator run --events`.
+    #[arg(long, default_value = "none")]
+    events: EventSchedule,
+    /// Process noise, as `toast-simulator run --noise`.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// Scenario starts, as `toast-simulator run --starts` (default: sample i of --seed).
+    #[arg(long)]
+    starts: Option<PathBuf>,
+    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
+    #[arg(long)]
+    r_dist: Option<f64>,
+    /// IPOPT's iteration limit per solve (a hopeless candidate costs this much).
+    #[arg(long, default_value_t = 500)]
+    max_iter: u32,
+    /// Output directory (default: MODEL.candidates next to the model).
+    #[arg(long)]
+    out: Option<PathBuf>,
+}
+
+struct Run<'a>(&'a Args, PathBuf);
+
+impl ProblemTask for Run<'_> {
+    type Output = Outcome;
+
+    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+        let (a, out) = (self.0, &self.1);
+        let model = Predictor::load(&a.model, problem.clone()).map_err(Failure::input)?;
+        let opts = StudyOptions {
+            scenarios: a.scenarios,
+            cycles: a.cycles,
+            seed: a.seed,
+            events: a.events.clone(),
+            noise: a.noise,
+            starts: match &a.starts {
+                Some(dir) => read_starts(dir, problem.name(), a.scenarios).map_err(Failure::input)?,
+                None => Vec::new(),
+            },
+        };
+        let solver = SolverOptions { max_iter: a.max_iter, ..SolverOptions::default() };
+        solver.validate().map_err(Failure::input)?;
+        let bar = progress_bar("cycles");
+        bar.set_length(u64::from(a.scenarios) * u64::from(a.cycles));
+        let (cycles, report) =
+            study(problem, model, solver, &opts, |n| bar.inc(u64::from(n))).map_err(Failure::input)?;
+        bar.finish_and_clear();
+        std::fs::create_dir_all(out).map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
+        let mut lines = String::new();
+        for c in &cycles {
+            lines += &serde_json::to_string(c).map_err(Failure::internal)?;
+            lines.push('\n');
+        }
+        let write = |name: &str, text: String| {
+            let path = out.join(name);
+            std::fs::write(&path, text).map_err(|e| Failure::internal(format!("{}: {e}", path.display())))
+        };
+        write("candidates.jsonl", lines)?;
+        write("candidates.json", serde_json::to_string_pretty(&report).map_err(Failure::internal)? + "\n")?;
+        let what = format!(
+            "{}, {} scenarios x <= {} cycles, seed {}, events {}, noise {}",
+            a.model.display(),
+            a.scenarios,
+            a.cycles,
+            a.seed,
+            a.events,
+            a.noise
+        );
+        let md = markdown(&report, &what);
+        write("candidates.md", md.clone())?;
+        print!("{md}");
+        eprintln!("candidates: wrote {}", out.display());
+        Ok(())
+    }
+}
+
+/// Runs the command.
+pub fn run(args: Args) -> Outcome {
+    if !(args.noise.is_finite() && args.noise >= 0.0) {
+        return Err(Failure::input("--noise must be non-negative"));
+    }
+    let json = model_paths(&args.model).0;
+    let file = ModelFile::read(&json).map_err(Failure::input)?;
+    let kind: ProblemKind = file.problem.parse().map_err(Failure::input)?;
+    let out = args.out.clone().unwrap_or_else(|| args.model.with_extension("candidates"));
+    kind.run(args.r_dist, Run(&args, out)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
+}
