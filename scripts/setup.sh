@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian (bookworm) machine for toast-rt: the Debian packages, IPOPT 3.14
 # with MUMPS 5.7 (scripts/build-ipopt.sh, into .deps/), and the release build of the
-# pipeline's binaries.
+# pipeline's binaries (toast-predictor without its training: see below).
 # Idempotent: run it again after a pull. Needs Rust (rustup) already installed.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -21,8 +21,16 @@ if [ ${#missing[@]} -gt 0 ]; then
 fi
 command -v cargo >/dev/null || { echo "setup: error: cargo not found; install Rust from https://rustup.rs" >&2; exit 1; }
 
+# The three processes of the pipeline, all the main job runs; the lab (toast-lab), the
+# trainer (toast-predictor with its default `train` feature) and the benchmarks build on
+# demand (scripts/reproduce-models.sh, cargo bench). The predictor (without candle) and
+# the simulator do not link IPOPT: they build while IPOPT does, filling the cores that
+# IPOPT's serial configure steps leave idle.
+cargo build --release --locked -p toast-predictor -p toast-simulator --no-default-features --bins &
+RUST_BUILD=$!
+trap 'kill "$RUST_BUILD" 2>/dev/null || true' EXIT
 scripts/build-ipopt.sh
-# The three processes of the pipeline, all the main job runs; the lab (toast-lab) and the
-# benchmarks build on demand (scripts/reproduce-models.sh, cargo bench).
-cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator --bins
-echo "setup: done; binaries in target/release (toast-solver, toast-predictor, toast-simulator)" >&2
+wait "$RUST_BUILD" || { echo "setup: error: the release build of toast-predictor/toast-simulator failed" >&2; exit 1; }
+trap - EXIT
+cargo build --release --locked -p toast-solver --bins
+echo "setup: done; binaries in target/release (toast-solver, toast-predictor without training, toast-simulator)" >&2

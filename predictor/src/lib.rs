@@ -8,8 +8,9 @@
 //! * [`outputs`]: the fixed map between network outputs and the SPEC layout.
 //! * [`normalize`]: min-max scaling fit on the training split.
 //! * [`losses`]: the five losses with exact gradients, from the planner.
-//! * [`net`] and [`train`]: the networks in candle and their training (the LSTM through
-//!   one fused forward/BPTT operation per layer).
+//! * [`net`] and `train`: the networks in candle and their training (the LSTM through
+//!   one fused forward/BPTT operation per layer), with the `train` feature (default):
+//!   the pipeline's build leaves candle out.
 //! * [`infer`]: real-time inference, rollout and warm-start conditioning.
 //! * [`serving`]: the predictor process's policy ([`serving::WarmStarter`]): which warm
 //!   start answers each problem.
@@ -27,4 +28,5 @@ pub mod net;
 pub mod normalize;
 pub mod outputs;
 pub mod serving;
+#[cfg(feature = "train")]
 pub mod train;

@@ -21,6 +21,7 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    #[cfg(feature = "train")]
     Train(commands::train::Args),
     Predict(commands::predict::Args),
     Serve(commands::serve::Args),
@@ -31,6 +32,7 @@ enum Command {
 
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
+        #[cfg(feature = "train")]
         Command::Train(args) => commands::train::run(args),
         Command::Predict(args) => commands::predict::run(args),
         Command::Serve(args) => commands::serve::run(args),
@@ -44,7 +46,12 @@ fn main() -> ExitCode {
 const LAB: [&str; 4] = ["eval", "relabel", "compare", "sensitivity"];
 
 fn moved(command: &str) -> commands::Failure {
-    if LAB.contains(&command) {
+    if command == "train" && !cfg!(feature = "train") {
+        commands::Failure::input(
+            "this toast-predictor was built without training (the pipeline's build, scripts/setup.sh): \
+             `cargo build --release -p toast-predictor` builds it with",
+        )
+    } else if LAB.contains(&command) {
         commands::Failure::input(format!("`{command}` is a command of the offline lab now: run `toast-lab {command}`"))
     } else {
         commands::Failure::input(format!(

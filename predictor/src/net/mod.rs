@@ -13,18 +13,27 @@
 //! reference it is tested against and as the GPU path.
 //!
 //! Parameter names and shapes are the contract with the real-time inference in
-//! [`crate::infer`], which loads the same safetensors file.
+//! [`crate::infer`], which loads the same safetensors file. The shapes are always
+//! built; the candle networks only with the `train` feature (the default), so that
+//! the pipeline's predictor builds without candle.
 
+#[cfg(feature = "train")]
 mod ff;
+#[cfg(feature = "train")]
 mod gemm;
+#[cfg(feature = "train")]
 mod lstm;
+#[cfg(feature = "train")]
 mod lstm_fused;
+#[cfg(feature = "train")]
 mod params;
+#[cfg(feature = "train")]
 mod transformer;
 
+#[cfg(feature = "train")]
 pub use params::Params;
-pub use transformer::positional_encoding;
 
+#[cfg(feature = "train")]
 use candle_core::{Result, Tensor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -99,7 +108,21 @@ impl NetShape {
     }
 }
 
+/// The sinusoidal positional encoding `[steps, d]` (Vaswani et al.).
+pub fn positional_encoding(steps: usize, d: usize) -> Vec<f32> {
+    let mut pe = vec![0.0f32; steps * d];
+    for t in 0..steps {
+        for i in 0..d / 2 {
+            let angle = t as f64 / 10000f64.powf(2.0 * i as f64 / d as f64);
+            pe[t * d + 2 * i] = angle.sin() as f32;
+            pe[t * d + 2 * i + 1] = angle.cos() as f32;
+        }
+    }
+    pe
+}
+
 /// A network: normalized theta `[batch, inputs]` to outputs `[batch, steps * width]`.
+#[cfg(feature = "train")]
 pub enum Network {
     /// Feedforward.
     Ff(ff::Ff),
@@ -109,6 +132,7 @@ pub enum Network {
     Transformer(transformer::Transformer),
 }
 
+#[cfg(feature = "train")]
 impl Network {
     /// A new network with weights drawn from `params`' seeded generator.
     pub fn new(shape: NetShape, params: &mut Params) -> Result<Self> {
@@ -129,7 +153,7 @@ impl Network {
     }
 }
 
-#[cfg(test)]
+#[cfg(all(test, feature = "train"))]
 mod tests {
     use super::*;
     use candle_core::Device;

@@ -2,8 +2,8 @@
 //! sinusoidal positional encoding), post-norm layers as PyTorch's default, a linear
 //! head per token.
 
-use super::NetShape;
 use super::params::{Linear, Params};
+use super::{NetShape, positional_encoding};
 use candle_core::{D, Result, Tensor};
 use candle_nn::ops::{layer_norm_slow, softmax};
 
@@ -47,19 +47,6 @@ pub struct Transformer {
     d: usize,
     heads: usize,
     width: usize,
-}
-
-/// The sinusoidal positional encoding `[steps, d]` (Vaswani et al.).
-pub fn positional_encoding(steps: usize, d: usize) -> Vec<f32> {
-    let mut pe = vec![0.0f32; steps * d];
-    for t in 0..steps {
-        for i in 0..d / 2 {
-            let angle = t as f64 / 10000f64.powf(2.0 * i as f64 / d as f64);
-            pe[t * d + 2 * i] = angle.sin() as f32;
-            pe[t * d + 2 * i + 1] = angle.cos() as f32;
-        }
-    }
-    pe
 }
 
 impl Transformer {
