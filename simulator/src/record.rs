@@ -418,3 +418,73 @@ pub fn stage_table(summaries: &[Summary]) -> String {
     out += "percentiles: HdrHistogram's (3 significant digits), of every recorded value\n";
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn record(phase: u32, step: u32, event: Option<&str>, iterations: u32, predictor: &str) -> CycleRecord {
+        CycleRecord {
+            phase,
+            scenario: 0,
+            step,
+            seq: 0,
+            answered: true,
+            status: 0,
+            solved: true,
+            iterations,
+            ipopt_us: 1e3 * f64::from(iterations),
+            warm: "predictor".into(),
+            warm_source: "shift".into(),
+            predictor: predictor.into(),
+            predictor_compute_us: 0.0,
+            applied: "solver".into(),
+            cost: Some(1.0),
+            cycle_us: 0.0,
+            solver_to_simulator_us: 0.0,
+            distance: 1.0,
+            reached: false,
+            budget_ms: 0.0,
+            timed_out: false,
+            late: 0,
+            event: event.map(String::from),
+        }
+    }
+
+    #[test]
+    fn a_phase_splits_into_steady_event_and_start_cycles_against_the_shift_phase() {
+        let rs = vec![
+            record(0, 0, None, 40, "shift"),
+            record(0, 1, None, 4, "shift"),
+            record(0, 2, Some("goal"), 30, "shift"),
+            record(0, 3, Some("slip"), 10, "shift"),
+            record(1, 0, None, 10, "select:m"),
+            record(1, 1, None, 4, "select:m"),
+            record(1, 2, Some("goal"), 15, "select:m"),
+            record(1, 3, Some("slip"), 5, "select:m"),
+        ];
+        let reports = phases(&rs);
+        let classes: Vec<(&str, usize, f64)> =
+            reports[1].classes.iter().map(|c| (c.class.as_str(), c.cycles, c.iterations.mean)).collect();
+        assert_eq!(
+            classes,
+            [
+                ("steady", 1, 4.0),
+                ("event", 2, 10.0),
+                ("start", 1, 10.0),
+                ("event:goal", 1, 15.0),
+                ("event:slip", 1, 5.0)
+            ]
+        );
+        let table = class_table(&reports);
+        // The select phase's event cycles take half the shift's iterations.
+        let row = table.lines().find(|l| l.starts_with('1') && l.contains(" event ")).unwrap();
+        assert!(row.ends_with("0.50x"), "{row}");
+        // Older records without the field read as steady.
+        let old: CycleRecord = serde_json::from_str(
+            &serde_json::to_string(&record(0, 5, None, 1, "x")).unwrap().replace(",\"event\":null", ""),
+        )
+        .unwrap();
+        assert_eq!(CycleClass::of(&old), CycleClass::Steady);
+    }
+}

@@ -317,3 +317,44 @@ fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     let table = String::from_utf8_lossy(&report.stdout);
     assert!(table.contains(" out ") && table.contains("out: the solve ran out of its time budget"), "{table}");
 }
+
+/// The selecting predictor over the shipped rover model with a new goal every 4 cycles:
+/// the records name the events, every cycle is solved from a candidate the predictor
+/// chose (the network where there is no plan to shift), and the choice is one of the
+/// three candidates.
+#[test]
+fn the_selecting_predictor_answers_events_and_steady_cycles_with_its_candidates() {
+    let p = Pipeline::new("select");
+    let pf = p.prefix.as_str();
+    let solver = p.solver("solver.ready", 5000);
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rover-ff-lagrangian-mse");
+    let log = p.path("predictor.log");
+    let mut predictor = Proc::start(
+        Command::new(bin("toast-predictor"))
+            .args(["serve", "--model", model.to_str().unwrap(), "--select", "--prefix", pf])
+            .args(["--ready-file", p.path("predictor.ready").to_str().unwrap()]),
+        &log,
+    );
+    predictor.wait_ready(&p.path("predictor.ready"), &log);
+    let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
+        .args(["run", "--problem", "rover", "--prefix", pf, "--scenarios", "1", "--cycles", "10"])
+        .args(["--events", "goal=4", "--solver-deadline-ms", "30000", "--out", p.dir.path().to_str().unwrap()])
+        .stderr(std::fs::File::create(p.path("simulator.log")).unwrap())
+        .stdout(Stdio::null())
+        .status()
+        .unwrap();
+    assert!(status.success(), "{}", std::fs::read_to_string(p.path("simulator.log")).unwrap_or_default());
+    assert!(predictor.terminate().success() && solver.terminate().success());
+    let recs = records(p.dir.path());
+    assert_eq!(recs.len(), 10);
+    let events: Vec<u32> = recs.iter().filter(|r| r.event.as_deref() == Some("goal")).map(|r| r.step).collect();
+    assert_eq!(events, [4, 8]);
+    assert_eq!(recs[0].warm_source, "network", "no plan to shift at the start: {:?}", recs[0]);
+    for r in &recs {
+        assert!(r.answered && r.solved, "{r:?}");
+        assert_eq!((r.warm.as_str(), r.predictor.as_str()), ("predictor", "select:rover-ff-lagrangian-mse"));
+        assert!(["network", "shift", "shift-rollout"].contains(&r.warm_source.as_str()), "{r:?}");
+    }
+    // Steady cycles after a converged plan keep a shift candidate: it wins some of them.
+    assert!(recs.iter().any(|r| r.warm_source.starts_with("shift")), "{recs:?}");
+}
