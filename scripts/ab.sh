@@ -15,7 +15,8 @@
 # A `cold` phase runs first unless listed: the speedups are against it. Phase k runs the
 # whole scenario set with predictor k; between phases the predictor is stopped and the
 # next one started, and the simulator waits for it. Prints the per-stage latency table,
-# the A/B table and its split into steady, event and start cycles; outputs in DIR.
+# the A/B table and its split into steady, event and start cycles; outputs in DIR
+# (default out/ab-<problem>).
 set -euo pipefail
 USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
@@ -25,7 +26,7 @@ while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    -h | --help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;
   esac
