@@ -23,14 +23,9 @@ command -v cargo >/dev/null || { echo "setup: error: cargo not found; install Ru
 
 # The three processes of the pipeline, all the main job runs; the lab (toast-lab), the
 # trainer (toast-predictor with its default `train` feature) and the benchmarks build on
-# demand (scripts/reproduce-models.sh, cargo bench). The predictor (without candle) and
-# the simulator do not link IPOPT: they build while IPOPT does, filling the cores that
-# IPOPT's serial configure steps leave idle.
-cargo build --release --locked -p toast-predictor -p toast-simulator --no-default-features --bins &
-RUST_BUILD=$!
-trap 'kill "$RUST_BUILD" 2>/dev/null || true' EXIT
+# demand (scripts/reproduce-models.sh, cargo bench). One cargo invocation: two (say, the
+# predictor and simulator while IPOPT builds) resolve features apart and compile
+# iceoryx2, serde and the planner twice, which costs more than the overlap gains.
 scripts/build-ipopt.sh
-wait "$RUST_BUILD" || { echo "setup: error: the release build of toast-predictor/toast-simulator failed" >&2; exit 1; }
-trap - EXIT
-cargo build --release --locked -p toast-solver --bins
+cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator --no-default-features --bins
 echo "setup: done; binaries in target/release (toast-solver, toast-predictor without training, toast-simulator)" >&2
