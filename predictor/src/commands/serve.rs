@@ -35,7 +35,7 @@ pub struct Args {
     baseline: Option<String>,
     /// Select by merit among the model's prediction, the shift and the shifted controls'
     /// rollout (needs --model; default name: select:<model>).
-    #[arg(long, requires = "model")]
+    #[arg(long, requires = "model", conflicts_with = "baseline")]
     select: bool,
     /// Problem: rover or pdg (with --model, taken from the model file).
     #[arg(long)]
