@@ -84,8 +84,8 @@ pub struct PolicyMeans {
     pub selected: f64,
     /// Of the network's prediction.
     pub network: f64,
-    /// Of the shift (the network's where there is none, as the shift baseline falls
-    /// back to a cold start; here: the cold start).
+    /// Of the shift (where there is none: the SPEC cold start, solved with the cold
+    /// settings).
     pub shift: f64,
     /// Of the shifted controls' rollout (the cold start where there is none).
     pub shift_rollout: f64,
@@ -351,7 +351,8 @@ pub fn markdown(r: &StudyReport, what: &str) -> String {
         );
     }
     out += "\nMean IPOPT iterations per cycle. Where a cycle has no shift candidate (a scenario's start, or after a \
-            failed solve) the shift and shift-rollout columns count the cold start, as the shift baseline sends it.\n";
+            failed solve) the shift and shift-rollout columns count the SPEC cold start solved with the cold settings \
+            (the shift baseline sends the cold start too, but as a warm start).\n";
     out
 }
 

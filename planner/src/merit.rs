@@ -27,12 +27,8 @@ impl Merit {
     /// `E_0 = max(primal, dual, complementarity)`: lower is closer to a KKT point; NaN
     /// anywhere makes it infinite, so a broken candidate is never chosen.
     pub fn value(&self) -> f64 {
-        let v = self.primal.max(self.dual).max(self.complementarity);
-        if v.is_nan() || [self.primal, self.dual, self.complementarity].iter().any(|x| x.is_nan()) {
-            f64::INFINITY
-        } else {
-            v
-        }
+        let parts = [self.primal, self.dual, self.complementarity];
+        if parts.iter().any(|x| x.is_nan()) { f64::INFINITY } else { parts.into_iter().fold(0.0, f64::max) }
     }
 }
 

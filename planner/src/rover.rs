@@ -326,11 +326,10 @@ impl Ocp for Rover {
                 let nx = self.layout().nx;
                 let goal = [theta[GOAL_X], theta[GOAL_X + 1]];
                 // The path: the plan's positions, or the straight line to the goal.
-                let straight = [z[X], z[Y], goal[0], goal[1]];
                 let points: Vec<[f64; 2]> = if plan.len() >= 2 * nx {
                     plan.chunks_exact(nx).map(|s| [s[X], s[Y]]).collect()
                 } else {
-                    vec![[straight[0], straight[1]], [straight[2], straight[3]]]
+                    vec![[z[X], z[Y]], goal]
                 };
                 let Some((point, dir)) = along(&points, ahead) else { return false };
                 let at = [point[0] - cross * dir[1], point[1] + cross * dir[0]];

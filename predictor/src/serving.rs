@@ -281,11 +281,8 @@ mod tests {
         let p1 = problem(&d, 1, 0);
         assert_eq!(s.answer(&p1, &mut m).unwrap(), WarmSource::Network);
         assert_eq!(s.candidates(1, 0, &p1.theta[..d.n_theta]).unwrap().len(), 1);
-        // The cycle before converged to a KKT point of this very problem (here: the
-        // network's prediction, repaired by nothing): its shift is then one of three.
-        let mut nlp = Nlp::new(Rover::default()).unwrap();
-        let theta = p1.theta[..d.n_theta].to_vec();
-        nlp.set_theta(&theta).unwrap();
+        // The cycle before "converged" (here: to the network's prediction): the next
+        // cycle has three candidates.
         let mut t = trajectory(&d, 1, 0, 0.0);
         t.w[..d.n_w].copy_from_slice(&m.w[..d.n_w]);
         s.observe(&t);

@@ -4,7 +4,7 @@
 
 use crate::plant::Plant;
 use crate::record::CycleRecord;
-use toast_planner::{Event, EventSchedule, Nlp, Ocp, Sampler, SolveStatus};
+use toast_planner::{EventSchedule, Nlp, Ocp, Sampler, SolveStatus};
 use toast_shared::msg::Dims;
 use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmUsed, read_name};
 
@@ -183,8 +183,7 @@ impl<P: Ocp> ClosedLoop<P> {
                     self.plan_states.extend_from_slice(&self.plan.w[layout.states(t)]);
                 }
             }
-            let due: Vec<Event> = self.events.due(self.step).collect();
-            for e in due {
+            for e in self.events.due(self.step) {
                 let problem = self.nlp.problem();
                 if problem.apply_event(e, &mut self.event_rng, &self.plan_states, &mut self.theta, &mut self.z) {
                     if !self.event.is_empty() {

@@ -240,6 +240,18 @@ impl ClassReport {
     }
 }
 
+impl PhaseReport {
+    /// The phase's predictor names for tables, `+`-joined.
+    fn label(&self) -> String {
+        if self.predictors.is_empty() { "(none)".to_string() } else { self.predictors.join("+") }
+    }
+
+    /// The first of `reports` whose predictors include `name`.
+    fn find<'a>(reports: &'a [PhaseReport], name: &str) -> Option<&'a PhaseReport> {
+        reports.iter().find(|r| r.predictors.iter().any(|p| p == name))
+    }
+}
+
 /// Groups records by phase.
 pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
     let mut by: BTreeMap<u32, Vec<&CycleRecord>> = BTreeMap::new();
@@ -289,7 +301,7 @@ pub fn paper_claim(problem: &str) -> Option<f64> {
 /// The phase table: one row per phase, the speedup of mean IPOPT time and iterations
 /// against `baseline` (the phase whose predictor is `cold`, if any).
 pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
-    let cold = reports.iter().find(|r| r.predictors.iter().any(|p| p == "cold"));
+    let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
         "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
         "phase",
@@ -319,7 +331,7 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
         out += &format!(
             "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
             r.phase,
-            if r.predictors.is_empty() { "(none)".to_string() } else { r.predictors.join("+") },
+            r.label(),
             r.cycles,
             r.fallbacks,
             r.missed,
@@ -355,7 +367,7 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
 /// time and iterations against the same class of the phase whose predictor is `shift`
 /// (the baseline a warm start must beat where the last plan is good), if any.
 pub fn class_table(reports: &[PhaseReport]) -> String {
-    let shift = reports.iter().find(|r| r.predictors.iter().any(|p| p == "shift"));
+    let shift = PhaseReport::find(reports, "shift");
     let mut out = format!(
         "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9}\n",
         "phase",
@@ -380,7 +392,7 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
             out += &format!(
                 "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9}\n",
                 r.phase,
-                if r.predictors.is_empty() { "(none)".to_string() } else { r.predictors.join("+") },
+                r.label(),
                 c.class,
                 c.cycles,
                 c.fallbacks,
