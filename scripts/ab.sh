@@ -16,7 +16,8 @@
 # whole scenario set with predictor k; between phases the predictor is stopped and the
 # next one started, and the simulator waits for it. Prints the per-stage latency table,
 # the A/B table and its split into steady, event and start cycles; outputs in DIR
-# (default out/ab-<problem>).
+# (default out/ab-<problem>). LINEAR_SOLVER=mumps in the environment runs the solver
+# with IPOPT's MUMPS instead of the default faer.
 set -euo pipefail
 USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"

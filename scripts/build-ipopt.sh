@@ -7,6 +7,11 @@
 # but measured here about 3x slower per iteration: nearly all of it inside MUMPS 5.5's
 # factorization and solve. See README.md, "IPOPT".
 #
+# One small patch of the pinned IPOPT source (scripts/ipopt/toast-linear-solver.patch): the
+# option value `linear_solver faer`, which builds scripts/ipopt/IpToastSolverInterface.cpp,
+# a SparseSymLinearSolverInterface whose work is done by Rust code that the toast-rt
+# binaries register at start-up (the toast-kkt crate). MUMPS stays the other choice.
+#
 # Sources, both checksummed: MUMPS from Debian's archive (the trixie source package's
 # upstream tarball), IPOPT from the ipopt-src crate on crates.io. Needs gcc, g++,
 # gfortran, make, curl, and Debian's liblapack-dev and libblas-dev.
@@ -27,7 +32,7 @@ IPOPT_SHA256=ff4a33d4a8b113005a04cefac6fa133a0c74a45bc29a19517d8b2bb2592eae1d
 MUMPS_VERSION=5.7.3
 MUMPS_URL=http://deb.debian.org/debian/pool/main/m/mumps/mumps_5.7.3.orig.tar.gz
 MUMPS_SHA256=84a47f7c4231b9efdf4d4f631a2cae2bdd9adeaabc088261d15af040143ed112
-STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r1
+STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r3
 
 say() { echo "build-ipopt: $*" >&2; }
 die() { say "error: $*"; exit 1; }
@@ -36,7 +41,7 @@ if [ -f "$STAMP" ]; then
   say "IPOPT $IPOPT_VERSION with MUMPS $MUMPS_VERSION already in $PREFIX"
   exit 0
 fi
-for tool in gcc g++ gfortran make ar curl sha256sum tar; do
+for tool in gcc g++ gfortran make ar curl sha256sum tar patch; do
   command -v "$tool" >/dev/null || die "$tool is missing (apt-get install gcc g++ gfortran make curl)"
 done
 # The reference implementations by their real paths, not through the libblas.a /
@@ -87,12 +92,15 @@ IPOPT=$WORK/ipopt-src-0.2.3+$IPOPT_VERSION
 rm -rf "$IPOPT" "$WORK/ipopt-obj"
 tar -xzf "$WORK/ipopt-$IPOPT_VERSION.crate" -C "$WORK"
 SRC=$IPOPT/Ipopt/src
+patch -s -d "$IPOPT" -p1 < "$ROOT/scripts/ipopt/toast-linear-solver.patch" || die "the IPOPT patch does not apply"
+cp "$ROOT"/scripts/ipopt/IpToastSolverInterface.[ch]pp "$SRC/Algorithm/LinearSolvers/"
 mkdir -p "$WORK/ipopt-obj"
 cp "$ROOT/scripts/ipopt/config.h" "$WORK/ipopt-obj/config.h"
 export SRC OBJ="$WORK/ipopt-obj" MUMPS
 export CFLAGS_IPOPT="-O3 -fPIC -DNDEBUG -DHAVE_CONFIG_H -DIPOPTLIB_BUILD -I$WORK/ipopt-obj -I$SRC/Common -I$SRC/Interfaces -I$SRC/Algorithm -I$SRC/Algorithm/LinearSolvers -I$SRC/LinAlg -I$SRC/LinAlg/TMatrices -I$SRC/contrib/CGPenalty -I$MUMPS/include -I$MUMPS/libseq"
 say "building IPOPT $IPOPT_VERSION ($JOBS jobs)"
-{ grep -v '^\s*$' "$IPOPT/ipopt_lib_sources.txt"; echo Algorithm/LinearSolvers/IpMumpsSolverInterface.cpp; } |
+{ grep -v '^\s*$' "$IPOPT/ipopt_lib_sources.txt"; echo Algorithm/LinearSolvers/IpMumpsSolverInterface.cpp
+  echo Algorithm/LinearSolvers/IpToastSolverInterface.cpp; } |
   xargs -P "$JOBS" -I{} sh -c '
     f={}; o="$OBJ/$(echo "$f" | tr / _).o"
     case "$f" in
@@ -128,9 +136,16 @@ includedir=\${prefix}/include
 Name: IPOPT
 Description: IPOPT $IPOPT_VERSION with sequential MUMPS $MUMPS_VERSION (static, built by toast-rt)
 Version: $IPOPT_VERSION
+# Read by toast-solver's build script: this IPOPT has the faer linear solver hook.
+toast_linear_solver=1
 Libs: -L\${libdir} -lipopt
 Cflags: -I\${includedir}
 PC
 touch "$STAMP"
 rm -rf "$IPOPT" "$MUMPS" "$WORK/ipopt-obj"
+# ipopt-sys bundles libipopt.a into its rlib when it is built and does not notice a new
+# archive: make cargo rebuild it (a build from before would lack the faer hook).
+if command -v cargo >/dev/null && [ -d "$ROOT/target" ]; then
+  (cd "$ROOT" && cargo clean -p ipopt-sys --quiet) || true
+fi
 say "done: $PREFIX ($(du -sh "$PREFIX/lib/libipopt.a" | cut -f1) archive)"

@@ -95,10 +95,12 @@ make_starts() {
 }
 
 # Starts the solver for $PROBLEM under $PREFIX, logging to OUT/solver.log, and waits
-# until its ports are open; sets SOLVER to its pid.
+# until its ports are open; sets SOLVER to its pid. LINEAR_SOLVER=mumps in the
+# environment picks IPOPT's MUMPS instead of the default faer.
 start_solver() {
   start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" \
-    --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN
+    --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN \
+    ${LINEAR_SOLVER:+--linear-solver "$LINEAR_SOLVER"}
   SOLVER=$LAST_PID
   wait_for_file "$OUT/solver.ready" "$SOLVER"
 }

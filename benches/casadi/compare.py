@@ -29,8 +29,9 @@ ROOT = os.path.dirname(os.path.dirname(HERE))
 BIN = os.path.join(ROOT, "target", "release", "toast-solver")
 
 
-def ours(path):
-    out = subprocess.run([BIN, "solve", "--instance", path], capture_output=True, text=True, check=True)
+def ours(path, linear_solver):
+    cmd = [BIN, "solve", "--instance", path] + (["--linear-solver", linear_solver] if linear_solver else [])
+    out = subprocess.run(cmd, capture_output=True, text=True, check=True)
     s = json.loads(out.stdout)
     return {"status": s["status"], "cost": s["cost"], "iterations": s["iterations"], "solve_time_s": s["solve_time_s"]}
 
@@ -43,6 +44,7 @@ def main():
     ap.add_argument("--seed", type=int, default=100)
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--json", help="write the per-instance records and the summary here")
+    ap.add_argument("--linear-solver", help="toast-solver's --linear-solver (default: its own default)")
     args = ap.parse_args()
     if not os.path.exists(BIN):
         sys.exit(f"{BIN} is missing: run scripts/setup.sh first")
@@ -67,7 +69,7 @@ def main():
         prob, solver = problems[key], solvers[key]
         runs_o, runs_c = [], []
         for _ in range(args.repeats):
-            runs_o.append(ours(path))
+            runs_o.append(ours(path, args.linear_solver))
             sol = solver(p=inst["theta"], x0=prob["cold"](inst["theta"]), lbx=prob["lbx"], ubx=prob["ubx"],
                          lbg=prob["lbg"], ubg=prob["ubg"])
             st = solver.stats()
@@ -88,7 +90,7 @@ def main():
     med_o = statistics.median(r["toast"]["median_time_s"] for r in records)
     med_c = statistics.median(r["casadi"]["median_time_s"] for r in records)
     summary = {
-        "instances": n, "repeats": args.repeats, "cores_available": len(os.sched_getaffinity(0)),
+        "instances": n, "repeats": args.repeats, "linear_solver": args.linear_solver or "default", "cores_available": len(os.sched_getaffinity(0)),
         "same_status": same_status, "both_converged": len(both), "same_cost": same_cost, "same_iterations": same_iters,
         "median_time_s": {"toast": med_o, "casadi": med_c}, "time_ratio_toast_over_casadi": med_o / med_c,
     }

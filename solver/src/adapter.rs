@@ -1,7 +1,7 @@
 //! Feeds IPOPT from any planner OCP: the NLP callbacks over [`toast_planner::Nlp`].
 
 use crate::ipopt::{Callbacks, Sizes};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 use toast_planner::{Nlp, Ocp};
 
 /// An [`Nlp`] plus the starting point of the next solve.
@@ -17,6 +17,8 @@ pub(crate) struct Adapter<P: Ocp> {
     pub deadline: Option<Instant>,
     /// Whether the running solve was stopped at its deadline.
     pub ran_out: bool,
+    /// Time in the NLP's function and derivative evaluations in the running solve.
+    pub evaluation_time: Duration,
 }
 
 impl<P: Ocp> Adapter<P> {
@@ -31,7 +33,16 @@ impl<P: Ocp> Adapter<P> {
             iterations: 0,
             deadline: None,
             ran_out: false,
+            evaluation_time: Duration::ZERO,
         }
+    }
+
+    /// Runs an evaluation, adding its time to `evaluation_time`.
+    fn timed<T>(&mut self, f: impl FnOnce(&mut Nlp<P>) -> T) -> T {
+        let started = Instant::now();
+        let out = f(&mut self.nlp);
+        self.evaluation_time += started.elapsed();
+        out
     }
 }
 
@@ -83,16 +94,16 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn objective(&mut self, x: &[f64]) -> Option<f64> {
-        Some(self.nlp.objective(x)).filter(|f| f.is_finite())
+        Some(self.timed(|nlp| nlp.objective(x))).filter(|f| f.is_finite())
     }
 
     fn objective_gradient(&mut self, x: &[f64], grad: &mut [f64]) -> bool {
-        self.nlp.objective_gradient(x, grad);
+        self.timed(|nlp| nlp.objective_gradient(x, grad));
         all_finite(grad)
     }
 
     fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> bool {
-        self.nlp.constraints(x, g);
+        self.timed(|nlp| nlp.constraints(x, g));
         all_finite(g)
     }
 
@@ -103,7 +114,7 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> bool {
-        self.nlp.jacobian_values(x, values);
+        self.timed(|nlp| nlp.jacobian_values(x, values));
         all_finite(values)
     }
 
@@ -114,7 +125,7 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn hessian_values(&mut self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) -> bool {
-        self.nlp.hessian_values(x, sigma, lambda, values);
+        self.timed(|nlp| nlp.hessian_values(x, sigma, lambda, values));
         all_finite(values)
     }
 

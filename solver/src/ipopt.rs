@@ -69,6 +69,8 @@ pub(crate) struct RawOutcome {
     pub panicked: bool,
     /// The final point was copied into the output slices.
     pub copied: bool,
+    /// The KKT solver's work in this solve (zero with MUMPS).
+    pub kkt: toast_kkt::Counters,
 }
 
 /// Output buffers of a solve, with the lengths of [`Sizes`].
@@ -433,6 +435,7 @@ pub(crate) struct CreateError(u32);
 impl<C: Callbacks> IpoptApp<C> {
     /// A new IPOPT application whose callbacks are those of `C`.
     pub fn new() -> Result<Self, CreateError> {
+        crate::kkt_ffi::register();
         let mut ptr: sys::CNLP_ProblemPtr = std::ptr::null_mut();
         // SAFETY: `ptr` is a valid out-pointer; every callback is a trampoline of this
         // file with IPOPT's exact signature; no scaling callback.
@@ -495,10 +498,14 @@ impl<C: Callbacks> IpoptApp<C> {
         let mut session = Session { callbacks, sizes, panicked: false, queried: false };
         let user_data = &mut session as *mut Session<'_, C> as *mut c_void;
         let mumps = mumps_lock();
+        // Read under the lock: no other solve of the process runs meanwhile, so the
+        // difference is this solve's own KKT work.
+        let kkt_before = toast_kkt::Counters::now();
         // SAFETY: valid application (invariant 1); `user_data` points to `session`, which
         // lives until after the call and is not otherwise touched during it (invariant 2);
         // the MUMPS lock is held (invariant 5).
         let result = unsafe { sys::cnlp_solve(self.ptr, user_data) };
+        let kkt = toast_kkt::Counters::now().since(&kkt_before);
         drop(mumps);
         // IPOPT resizes its solution buffers to our sizes whenever it queries them (in
         // this solve or an earlier one); before that they may be empty.
@@ -522,6 +529,6 @@ impl<C: Callbacks> IpoptApp<C> {
                 }
             }
         }
-        RawOutcome { status: result.status, panicked: session.panicked, copied }
+        RawOutcome { status: result.status, panicked: session.panicked, copied, kkt }
     }
 }

@@ -4,9 +4,11 @@
 //!   re-solved for each new parameter vector, cold or warm-started from a full
 //!   primal-dual guess ([`WarmStart`]), with the settings of `SPEC.md` section 8
 //!   ([`SolverOptions`]).
-//! * The FFI to `ipopt-sys` is one private module, the only place in toast-rt with
-//!   `unsafe` code; its invariants are written at its top. (The `ipopt` crate is not
-//!   used: version 0.6 prints `dbg!` lines on every solve.)
+//! * The FFI is two private modules, the only places in toast-rt with `unsafe` code,
+//!   each with its invariants written at its top: `ipopt` (the NLP callbacks of
+//!   `ipopt-sys`; the `ipopt` crate is not used: version 0.6 prints `dbg!` lines on
+//!   every solve) and `kkt_ffi` (the function table through which IPOPT's
+//!   `linear_solver faer` calls [`toast_kkt`]).
 //! * [`dataset`]: generation of datasets of solved instances in worker processes.
 //! * [`serving`]: the solver process's policy ([`serving::SolveServer`]): which warm
 //!   start to solve from, the cold-start fallback, the trajectory sent back.
@@ -18,11 +20,13 @@ mod adapter;
 pub mod dataset;
 #[allow(unsafe_code)]
 mod ipopt;
+#[allow(unsafe_code)]
+mod kkt_ffi;
 mod options;
 pub mod serving;
 mod solver;
 pub mod stats;
 
-pub use options::{OptionsError, SolverOptions, WarmOptions};
-pub use solver::{Solution, SolveError, Solver, SolverError, WarmStart};
+pub use options::{DEFAULT_LINEAR_SOLVER, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions};
+pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart};
 pub use toast_planner::{SolveStatus, UnknownStatus};

@@ -2,7 +2,17 @@
 
 use serde::{Deserialize, Serialize};
 
-/// Settings of a [`crate::Solver`]. `Default` is the SPEC's.
+/// The linear solvers of the KKT systems: `faer`, toast-rt's sparse LDL^T in Rust
+/// (`toast-kkt`, through a hook of the IPOPT that scripts/build-ipopt.sh builds), and
+/// IPOPT's MUMPS.
+pub const LINEAR_SOLVERS: [&str; 2] = ["faer", "mumps"];
+
+/// `faer` where this build's IPOPT has the hook (measured about twice as fast as MUMPS
+/// on both problems, docs/linear-solver.md), `mumps` otherwise (Debian's IPOPT).
+pub const DEFAULT_LINEAR_SOLVER: &str = if crate::kkt_ffi::AVAILABLE { "faer" } else { "mumps" };
+
+/// Settings of a [`crate::Solver`]. `Default` is the SPEC's, with the linear solver
+/// [`DEFAULT_LINEAR_SOLVER`] (the SPEC names MUMPS; both give IPOPT's iterates).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct SolverOptions {
@@ -10,7 +20,7 @@ pub struct SolverOptions {
     pub tol: f64,
     /// IPOPT `max_iter` (3000).
     pub max_iter: u32,
-    /// IPOPT `linear_solver` (`mumps`).
+    /// IPOPT `linear_solver`: [`DEFAULT_LINEAR_SOLVER`], or one of [`LINEAR_SOLVERS`].
     pub linear_solver: String,
     /// IPOPT `print_level` (0: silent; 5 is IPOPT's usual iteration log, on stdout).
     pub print_level: u8,
@@ -35,7 +45,7 @@ impl Default for SolverOptions {
         Self {
             tol: 1e-8,
             max_iter: 3000,
-            linear_solver: "mumps".into(),
+            linear_solver: DEFAULT_LINEAR_SOLVER.into(),
             print_level: 0,
             cold_mu_init: None,
             warm: WarmOptions::default(),
@@ -89,6 +99,14 @@ pub enum OptionsError {
         /// The allowed range.
         range: &'static str,
     },
+    /// A linear solver this build does not have.
+    #[error("linear solver `{name}` is not available in this build ({available})")]
+    LinearSolver {
+        /// The name asked for.
+        name: String,
+        /// What there is.
+        available: String,
+    },
     /// IPOPT refused an option.
     #[error("IPOPT rejected option `{name}` = {value}")]
     Rejected {
@@ -116,6 +134,14 @@ impl SolverOptions {
                 Err(OptionsError::OutOfRange { name, value, range: "0 < x <= 0.5" })
             }
         };
+        let available: Vec<&str> =
+            LINEAR_SOLVERS.into_iter().filter(|&s| s != "faer" || crate::kkt_ffi::AVAILABLE).collect();
+        if !available.contains(&self.linear_solver.as_str()) {
+            return Err(OptionsError::LinearSolver {
+                name: self.linear_solver.clone(),
+                available: available.join(", "),
+            });
+        }
         positive("tol", self.tol)?;
         if let Some(t) = self.max_wall_time_s {
             positive("max_wall_time_s", t)?;

@@ -266,17 +266,18 @@ mod tests {
     fn a_solve_that_cannot_converge_stops_at_its_budget_and_the_next_one_converges() {
         let mut server = SolveServer::new(Pdg::default(), SolverOptions::default(), MARGIN).unwrap();
         let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
-        // The first sampled instance that does not converge within a 20 ms budget.
+        // The first sampled instance that does not converge within a 5 ms budget (a
+        // short one: the budget must cut the solve well before its end).
         let (p, a) = (0..40)
             .map(|index| {
                 let p = problem(&server, 3, index);
-                let a = server.answer(&p, None, WarmUsed::FallbackLate, Some(Duration::from_millis(20)), &mut t);
+                let a = server.answer(&p, None, WarmUsed::FallbackLate, Some(Duration::from_millis(5)), &mut t);
                 (p, a)
             })
             .find(|(_, a)| a.status.is_out_of_time())
-            .expect("an instance that runs out of 20 ms");
+            .expect("an instance that runs out of 5 ms");
         assert_eq!(SolveStatus::from_code(t.status), SolveStatus::MaximumWallTimeExceeded);
-        assert_eq!(t.budget_us, 20_000);
+        assert_eq!(t.budget_us, 5_000);
         assert!(!SolveStatus::code_is_success(t.status) && a.ipopt_ns > 0);
         let cut_at = t.iterations;
         // Without a budget the same solve runs on, past where the budget stopped it.

@@ -21,6 +21,8 @@ pub struct Solution {
     pub iterations: usize,
     /// Wall time of the IPOPT call, derivative evaluations included.
     pub solve_time: Duration,
+    /// Where `solve_time` went.
+    pub work: SolveWork,
     /// Final primal point (SPEC section 1 stacking).
     pub w: Vec<f64>,
     /// Constraint multipliers (`mult_g`, SPEC section 4 row order).
@@ -42,6 +44,18 @@ impl Solution {
             nu: self.nu.clone(),
         }
     }
+}
+
+/// Where the time of a solve went: the NLP's evaluations and, with `linear_solver faer`,
+/// the KKT factorizations and solves (zero with MUMPS, whose work is not visible from
+/// here: IPOPT's `print_timing_statistics yes` shows it). The rest is IPOPT's own.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveWork {
+    /// Function and derivative evaluations.
+    pub evaluations: Duration,
+    /// The KKT solver's work during the solve (read while the solve holds the lock that
+    /// serializes IPOPT calls, so other threads' solves are not counted).
+    pub kkt: toast_kkt::Counters,
 }
 
 /// A full primal-dual guess for a warm-started solve.
@@ -158,6 +172,7 @@ impl<P: Ocp> Solver<P> {
                 cost: f64::NAN,
                 iterations: 0,
                 solve_time: Duration::ZERO,
+                work: SolveWork::default(),
                 w: vec![0.0; n],
                 lambda: vec![0.0; m],
                 nu: vec![0.0; n],
@@ -312,11 +327,13 @@ impl<P: Ocp> Solver<P> {
         let budget = self.budget.or(self.options.max_wall_time_s.map(Duration::from_secs_f64));
         self.adapter.deadline = budget.map(|b| started + b);
         self.adapter.ran_out = false;
+        self.adapter.evaluation_time = Duration::ZERO;
         let outcome = self.app.solve(
             &mut self.adapter,
             Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u },
         );
         s.solve_time = started.elapsed();
+        s.work = SolveWork { evaluations: self.adapter.evaluation_time, kkt: outcome.kkt };
         if outcome.panicked {
             return Err(SolveError::CallbackPanicked);
         }

@@ -51,6 +51,11 @@ pub struct Args {
     /// IPOPT's iteration limit per solve (a hopeless candidate costs this much).
     #[arg(long, default_value_t = 500)]
     max_iter: u32,
+    /// Linear solver of IPOPT's KKT systems: faer (toast-rt's, the default where this
+    /// build has it) or mumps.
+    #[arg(long, value_name = "NAME", default_value = toast_solver::DEFAULT_LINEAR_SOLVER,
+          value_parser = clap::builder::PossibleValuesParser::new(toast_solver::LINEAR_SOLVERS))]
+    linear_solver: String,
     /// Output directory (default: MODEL.candidates next to the model).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -75,7 +80,8 @@ impl ProblemTask for Run<'_> {
                 None => Vec::new(),
             },
         };
-        let solver = SolverOptions { max_iter: a.max_iter, ..SolverOptions::default() };
+        let solver =
+            SolverOptions { max_iter: a.max_iter, linear_solver: a.linear_solver.clone(), ..SolverOptions::default() };
         solver.validate().map_err(Failure::input)?;
         let bar = progress_bar("cycles");
         bar.set_length(u64::from(a.scenarios) * u64::from(a.cycles));

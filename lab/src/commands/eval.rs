@@ -48,6 +48,11 @@ pub struct Args {
     /// Initial barrier parameter of the warm solves (the SPEC's 1e-6 when absent).
     #[arg(long)]
     mu_init: Option<f64>,
+    /// Linear solver of IPOPT's KKT systems: faer (toast-rt's, the default where this
+    /// build has it) or mumps.
+    #[arg(long, value_name = "NAME", default_value = toast_solver::DEFAULT_LINEAR_SOLVER,
+          value_parser = clap::builder::PossibleValuesParser::new(toast_solver::LINEAR_SOLVERS))]
+    linear_solver: String,
     /// Overrides of the model's warm-start conditioning.
     #[command(flatten)]
     conditioning: toast_predictor::cli::ConditioningArgs,
@@ -65,7 +70,7 @@ impl ProblemTask for Run<'_> {
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let a = self.args;
         let layout = problem.layout();
-        let mut solver = SolverOptions::default();
+        let mut solver = SolverOptions { linear_solver: a.linear_solver.clone(), ..SolverOptions::default() };
         if let Some(mu) = a.mu_init {
             solver.warm.mu_init = mu;
         }

@@ -13,7 +13,10 @@ use toast_solver::{Solution, Solver, WarmStart};
 ///
 /// One solver thread: the numbers are single-core IPOPT times. With
 /// --warm-from-optimum each solved instance is solved again, warm-started from its own
-/// optimum, which bounds what any warm start can gain.
+/// optimum, which bounds what any warm start can gain. With --breakdown, where the time
+/// of a mean solve went: function evaluations, and with `--linear-solver faer` the KKT
+/// analysis, factorizations and solves (MUMPS's work is not visible from here: it is in
+/// IPOPT's part; `--ipopt print_timing_statistics=yes` on `solve` splits it).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Problem: rover or pdg.
@@ -31,6 +34,10 @@ pub struct Args {
     /// Print the report as JSON instead of a table.
     #[arg(long)]
     json: bool,
+    /// Also report where the time of a mean solve went (evaluations, KKT analysis,
+    /// factorizations, solves, the rest of IPOPT).
+    #[arg(long)]
+    breakdown: bool,
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
     r_dist: Option<f64>,
@@ -51,6 +58,55 @@ struct StartReport {
     /// Over the solves that converged.
     solved_iterations: Option<Summary>,
     solved_time_s: Option<Summary>,
+    /// Means per solve, over every solve.
+    breakdown: Option<Breakdown>,
+}
+
+/// Where the time of a mean solve went, ms (counts per solve).
+#[derive(Debug, Serialize)]
+struct Breakdown {
+    total_ms: f64,
+    evaluations_ms: f64,
+    analyses: f64,
+    analysis_ms: f64,
+    factorizations: f64,
+    factorization_ms: f64,
+    regularized_pivots: f64,
+    solves: f64,
+    /// Iterative refinement steps inside the solves.
+    refinements: f64,
+    solve_ms: f64,
+    /// IPOPT's own work (and MUMPS's, with MUMPS).
+    rest_ms: f64,
+}
+
+impl Breakdown {
+    fn of(solves: &[(f64, toast_solver::SolveWork)]) -> Option<Self> {
+        if solves.is_empty() {
+            return None;
+        }
+        let n = solves.len() as f64;
+        let mean = |f: &dyn Fn(&(f64, toast_solver::SolveWork)) -> f64| solves.iter().map(f).sum::<f64>() / n;
+        let ms = |ns: u64| ns as f64 * 1e-6;
+        let total_ms = mean(&|s| s.0 * 1e3);
+        let evaluations_ms = mean(&|s| s.1.evaluations.as_secs_f64() * 1e3);
+        let analysis_ms = mean(&|s| ms(s.1.kkt.analysis_ns));
+        let factorization_ms = mean(&|s| ms(s.1.kkt.factor_ns));
+        let solve_ms = mean(&|s| ms(s.1.kkt.solve_ns));
+        Some(Self {
+            total_ms,
+            evaluations_ms,
+            analyses: mean(&|s| s.1.kkt.analyses as f64),
+            analysis_ms,
+            factorizations: mean(&|s| s.1.kkt.factorizations as f64),
+            factorization_ms,
+            regularized_pivots: mean(&|s| s.1.kkt.regularized_pivots as f64),
+            solves: mean(&|s| s.1.kkt.solves as f64),
+            refinements: mean(&|s| s.1.kkt.refinements as f64),
+            solve_ms,
+            rest_ms: total_ms - evaluations_ms - analysis_ms - factorization_ms - solve_ms,
+        })
+    }
 }
 
 #[derive(Debug, Default)]
@@ -58,6 +114,7 @@ struct Records {
     statuses: BTreeMap<&'static str, usize>,
     all: Vec<(f64, f64)>,
     solved: Vec<(f64, f64)>,
+    work: Vec<(f64, toast_solver::SolveWork)>,
 }
 
 impl Records {
@@ -65,6 +122,7 @@ impl Records {
         *self.statuses.entry(s.status.name()).or_default() += 1;
         let r = (s.iterations as f64, s.solve_time.as_secs_f64());
         self.all.push(r);
+        self.work.push((r.1, s.work));
         if s.status.is_success() {
             self.solved.push(r);
         }
@@ -82,6 +140,7 @@ impl Records {
             time_s: Summary::of(&col(&self.all, 1)),
             solved_iterations: Summary::of(&col(&self.solved, 0)),
             solved_time_s: Summary::of(&col(&self.solved, 1)),
+            breakdown: Breakdown::of(&self.work),
         }
     }
 }
@@ -143,6 +202,9 @@ impl ProblemTask for Bench<'_> {
             println!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?);
         } else {
             print_table(&report);
+            if args.breakdown {
+                print_breakdown(&report);
+            }
         }
         Ok(())
     }
@@ -150,8 +212,8 @@ impl ProblemTask for Bench<'_> {
 
 fn print_table(r: &Report) {
     println!(
-        "toast-solver bench: {}, {} sampled instances (seed {}), IPOPT + MUMPS on {} solver thread ({} cores available)",
-        r.problem, r.count, r.seed, r.solver_threads, r.cores_available
+        "toast-solver bench: {}, {} sampled instances (seed {}), IPOPT + {} on {} solver thread ({} cores available)",
+        r.problem, r.count, r.seed, r.options.linear_solver, r.solver_threads, r.cores_available
     );
     println!("{:<22} {:>9} | {:>28} | {:>36}", "", "", "IPOPT iterations", "IPOPT wall time, ms");
     println!(
@@ -185,6 +247,39 @@ fn print_table(r: &Report) {
     let statuses: Vec<String> = r.cold.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
     println!("cold statuses: {}", statuses.join(", "));
     println!("percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
+}
+
+fn print_breakdown(r: &Report) {
+    println!("\nwhere a mean solve's time went, ms; n: count per solve");
+    println!(
+        "{:<18} {:>7} {:>6} | {:>4} {:>6} | {:>5} {:>7} | {:>5} {:>6} {:>7} | {:>7}",
+        "start", "total", "evals", "n", "anal.", "n", "factor", "n", "refine", "solve", "rest"
+    );
+    let row = |name: &str, b: &Option<Breakdown>| {
+        if let Some(b) = b {
+            println!(
+                "{:<18} {:>7.3} {:>6.3} | {:>4.2} {:>6.3} | {:>5.1} {:>7.3} | {:>5.1} {:>6.1} {:>7.3} | {:>7.3}",
+                name,
+                b.total_ms,
+                b.evaluations_ms,
+                b.analyses,
+                b.analysis_ms,
+                b.factorizations,
+                b.factorization_ms,
+                b.solves,
+                b.refinements,
+                b.solve_ms,
+                b.rest_ms
+            );
+        }
+    };
+    row("cold", &r.cold.breakdown);
+    if let Some(w) = &r.warm_from_optimum {
+        row("warm from optimum", &w.breakdown);
+    }
+    if r.options.linear_solver != "faer" {
+        println!("(the KKT columns count the faer solver only: MUMPS's work is in `rest`)");
+    }
 }
 
 /// Runs the command.

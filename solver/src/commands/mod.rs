@@ -32,6 +32,11 @@ pub struct IpoptArgs {
     /// Initial barrier parameter of cold solves (IPOPT's default 0.1 when absent).
     #[arg(long)]
     pub cold_mu_init: Option<f64>,
+    /// Linear solver of IPOPT's KKT systems: faer (toast-rt's sparse LDL^T in Rust, the
+    /// default where this build has it) or mumps (IPOPT's MUMPS 5.7).
+    #[arg(long, value_name = "NAME", default_value = toast_solver::DEFAULT_LINEAR_SOLVER,
+          value_parser = clap::builder::PossibleValuesParser::new(toast_solver::LINEAR_SOLVERS))]
+    pub linear_solver: String,
     /// IPOPT print level: 0 is silent, 5 prints IPOPT's iteration log (to stdout).
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=12))]
     pub print_level: u8,
@@ -60,12 +65,12 @@ impl IpoptArgs {
         SolverOptions {
             tol: self.tol,
             max_iter: self.max_iter,
+            linear_solver: self.linear_solver.clone(),
             print_level: self.print_level,
             cold_mu_init: self.cold_mu_init,
             warm: WarmOptions { mu_init: self.mu_init.unwrap_or(defaults.mu_init), ..defaults },
             max_wall_time_s: self.max_solve_ms.map(|ms| ms / 1e3),
             extra: self.extra.clone(),
-            ..SolverOptions::default()
         }
     }
 }

@@ -1,0 +1,110 @@
+//! The symbolic analysis of a structure (fill-reducing ordering, elimination tree,
+//! supernodes), computed once per structure and shared by every later solve in the
+//! process: IPOPT hands over the same structure at the start of every solve of a
+//! problem, and this is what MUMPS recomputes each time.
+
+use crate::pattern::{Pattern, PatternError};
+use faer::Side;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::SymbolicSparseColMatRef;
+use faer::sparse::linalg::amd;
+use faer::sparse::linalg::cholesky::{
+    CholeskySymbolicParams, SymbolicCholesky, SymmetricOrdering, factorize_symbolic_cholesky,
+};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+
+/// Structures kept; a process solves one or two problems.
+const CACHE_CAPACITY: usize = 8;
+
+/// A structure and its symbolic factorization. The matrix is stored already permuted
+/// by the fill-reducing ordering, as the upper triangle in compressed columns: the
+/// layout faer's simplicial LDL^T reads, so that a factorization moves no index.
+#[derive(Debug)]
+pub struct Analysis {
+    /// The permuted matrix: upper triangle, compressed columns, sorted, diagonal present.
+    pub(crate) pattern: Pattern,
+    /// Where IPOPT's `k`-th value goes in `pattern` (duplicates share one).
+    pub(crate) from_ipopt: Vec<usize>,
+    /// `perm[new] = old` and `inv[old] = new` of the fill-reducing ordering.
+    pub(crate) perm: Vec<usize>,
+    pub(crate) inv: Vec<usize>,
+    pub(crate) symbolic: SymbolicCholesky<usize>,
+    /// IPOPT's structure as given, the cache key.
+    key: (Vec<i32>, Vec<i32>),
+}
+
+impl Analysis {
+    /// Matrix dimension.
+    pub fn dim(&self) -> usize {
+        self.pattern.dim
+    }
+
+    /// Entries of the lower triangle (with the diagonal).
+    pub fn matrix_len(&self) -> usize {
+        self.pattern.len()
+    }
+
+    /// Entries of the factor L (with the diagonal).
+    pub fn factor_len(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    pub(crate) fn matrix_structure(&self) -> SymbolicSparseColMatRef<'_, usize> {
+        let p = &self.pattern;
+        SymbolicSparseColMatRef::new_checked(p.dim, p.dim, &p.col_ptr, None, &p.row_idx)
+    }
+}
+
+/// Why a structure could not be analyzed.
+#[derive(Debug, thiserror::Error)]
+pub enum AnalysisError {
+    /// Not a valid structure.
+    #[error(transparent)]
+    Pattern(#[from] PatternError),
+    /// faer's symbolic factorization failed (out of memory or index overflow).
+    #[error("symbolic factorization failed: {0:?}")]
+    Symbolic(faer::sparse::FaerError),
+}
+
+static CACHE: Mutex<Vec<Arc<Analysis>>> = Mutex::new(Vec::new());
+
+/// The analysis of IPOPT's upper-CSR structure, from the cache when this structure was
+/// seen before in the process.
+pub fn analyze(dim: usize, ia: &[i32], ja: &[i32]) -> Result<Arc<Analysis>, AnalysisError> {
+    let started = Instant::now();
+    let hit = |cache: &Vec<Arc<Analysis>>| cache.iter().find(|a| a.key.0 == ia && a.key.1 == ja).cloned();
+    {
+        let cache = CACHE.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(found) = hit(&cache) {
+            crate::stats::record_analysis(true, started.elapsed());
+            return Ok(found);
+        }
+    }
+    let lower = Pattern::from_upper_csr(dim, ia, ja)?;
+    let structure = SymbolicSparseColMatRef::new_checked(dim, dim, &lower.col_ptr, None, &lower.row_idx);
+    let (mut perm, mut inv) = (vec![0usize; dim], vec![0usize; dim]);
+    let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(dim, lower.len()))
+        .map_err(|_| AnalysisError::Symbolic(faer::sparse::FaerError::OutOfMemory))?;
+    amd::order(&mut perm, &mut inv, structure, amd::Control::default(), MemStack::new(&mut mem))
+        .map_err(AnalysisError::Symbolic)?;
+    let (pattern, to_permuted) = lower.permuted_upper(&inv);
+    let from_ipopt = lower.from_ipopt.iter().map(|&k| to_permuted[k]).collect();
+    let structure = SymbolicSparseColMatRef::new_checked(dim, dim, &pattern.col_ptr, None, &pattern.row_idx);
+    let symbolic = factorize_symbolic_cholesky(
+        structure,
+        Side::Upper,
+        SymmetricOrdering::Identity,
+        CholeskySymbolicParams::default(),
+    )
+    .map_err(AnalysisError::Symbolic)?;
+    let key = (ia.to_vec(), ja.to_vec());
+    let analysis = Arc::new(Analysis { pattern, from_ipopt, perm, inv, symbolic, key });
+    let mut cache = CACHE.lock().unwrap_or_else(|p| p.into_inner());
+    if cache.len() >= CACHE_CAPACITY {
+        cache.remove(0);
+    }
+    cache.push(Arc::clone(&analysis));
+    crate::stats::record_analysis(false, started.elapsed());
+    Ok(analysis)
+}
