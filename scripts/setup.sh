@@ -7,7 +7,7 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 
-PACKAGES=(gcc g++ gfortran make cmake pkg-config libclang-dev curl ca-certificates liblapack-dev libblas-dev util-linux fonts-dejavu-core)
+PACKAGES=(gcc g++ gfortran make patch cmake pkg-config libclang-dev curl ca-certificates liblapack-dev libblas-dev util-linux fonts-dejavu-core)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
