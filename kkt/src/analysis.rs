@@ -22,10 +22,9 @@ const CACHE_CAPACITY: usize = 8;
 /// layout faer's simplicial LDL^T reads, so that a factorization moves no index.
 #[derive(Debug)]
 pub struct Analysis {
-    /// The permuted matrix: upper triangle, compressed columns, sorted, diagonal present.
+    /// The permuted matrix: upper triangle, compressed columns, sorted, diagonal present;
+    /// its `from_ipopt` says where IPOPT's values go.
     pub(crate) pattern: Pattern,
-    /// Where IPOPT's `k`-th value goes in `pattern` (duplicates share one).
-    pub(crate) from_ipopt: Vec<usize>,
     /// `perm[new] = old` and `inv[old] = new` of the fill-reducing ordering.
     pub(crate) perm: Vec<usize>,
     pub(crate) inv: Vec<usize>,
@@ -88,8 +87,7 @@ pub fn analyze(dim: usize, ia: &[i32], ja: &[i32]) -> Result<Arc<Analysis>, Anal
         .map_err(|_| AnalysisError::Symbolic(faer::sparse::FaerError::OutOfMemory))?;
     amd::order(&mut perm, &mut inv, structure, amd::Control::default(), MemStack::new(&mut mem))
         .map_err(AnalysisError::Symbolic)?;
-    let (pattern, to_permuted) = lower.permuted_upper(&inv);
-    let from_ipopt = lower.from_ipopt.iter().map(|&k| to_permuted[k]).collect();
+    let (pattern, _) = lower.permuted_upper(&inv);
     let structure = SymbolicSparseColMatRef::new_checked(dim, dim, &pattern.col_ptr, None, &pattern.row_idx);
     let symbolic = factorize_symbolic_cholesky(
         structure,
@@ -99,7 +97,7 @@ pub fn analyze(dim: usize, ia: &[i32], ja: &[i32]) -> Result<Arc<Analysis>, Anal
     )
     .map_err(AnalysisError::Symbolic)?;
     let key = (ia.to_vec(), ja.to_vec());
-    let analysis = Arc::new(Analysis { pattern, from_ipopt, perm, inv, symbolic, key });
+    let analysis = Arc::new(Analysis { pattern, perm, inv, symbolic, key });
     let mut cache = CACHE.lock().unwrap_or_else(|p| p.into_inner());
     if cache.len() >= CACHE_CAPACITY {
         cache.remove(0);

@@ -111,7 +111,7 @@ pub struct KktSolver {
     pivot_replacement: f64,
     analysis: Option<Arc<Analysis>>,
     ipopt_nonzeros: usize,
-    /// The matrix in the analysis' lower-CSC layout, as IPOPT gave it.
+    /// The matrix in the analysis' layout (permuted, upper triangle), as IPOPT gave it.
     values: Vec<f64>,
     /// The same with the static regularization: what is factored.
     regularized: Vec<f64>,
@@ -121,8 +121,8 @@ pub struct KktSolver {
     permuted: Vec<f64>,
     l_values: Vec<f64>,
     factor_mem: MemBuffer,
+    /// Scratch of one triangular solve (every right-hand side is solved on its own).
     solve_mem: MemBuffer,
-    solve_mem_rhs: usize,
     factored: bool,
     /// The next solve is the first with a new factorization: only that one may report
     /// [`FactorError::Inaccurate`] (IPOPT takes "singular" as an answer about a new
@@ -153,7 +153,6 @@ impl KktSolver {
             l_values: Vec::new(),
             factor_mem: MemBuffer::new(StackReq::EMPTY),
             solve_mem: MemBuffer::new(StackReq::EMPTY),
-            solve_mem_rhs: 0,
             factored: false,
             first_solve: false,
         }
@@ -171,8 +170,7 @@ impl KktSolver {
         self.correction = vec![0.0; analysis.dim()];
         self.permuted = vec![0.0; analysis.dim()];
         self.l_values = vec![0.0; analysis.factor_len()];
-        self.solve_mem = MemBuffer::new(StackReq::EMPTY);
-        self.solve_mem_rhs = 0;
+        self.solve_mem = MemBuffer::new(analysis.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         self.ipopt_nonzeros = ja.len();
         self.analysis = Some(analysis);
         self.static_reg = self.settings.static_regularization;
@@ -192,7 +190,7 @@ impl KktSolver {
         }
         let pattern = &analysis.pattern;
         self.values.fill(0.0);
-        for (&dst, &v) in analysis.from_ipopt.iter().zip(ipopt_values) {
+        for (&dst, &v) in pattern.from_ipopt.iter().zip(ipopt_values) {
             self.values[dst] += v;
         }
         self.regularized.copy_from_slice(&self.values);
@@ -243,10 +241,6 @@ impl KktSolver {
             return Err(FactorError::Solve { dim, got: rhs.len() });
         }
         let nrhs = rhs.len() / dim;
-        if nrhs > self.solve_mem_rhs {
-            self.solve_mem = MemBuffer::new(analysis.symbolic.solve_in_place_scratch::<f64>(nrhs, Par::Seq));
-            self.solve_mem_rhs = nrhs;
-        }
         let ldlt = LdltRef::new(&analysis.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
         let (a, values, st) = (&analysis.pattern, &self.values, &self.settings);
@@ -274,11 +268,8 @@ impl KktSolver {
                 let relative = r_norm / (ax_norm + b_norm).max(f64::MIN_POSITIVE);
                 let improved = r_norm < last;
                 if !improved || relative <= st.refinement_tolerance || step == st.refinement_steps {
-                    worst = worst.max(if r_norm < last {
-                        relative
-                    } else {
-                        last / (ax_norm + b_norm).max(f64::MIN_POSITIVE)
-                    });
+                    worst =
+                        worst.max(if improved { relative } else { last / (ax_norm + b_norm).max(f64::MIN_POSITIVE) });
                     break;
                 }
                 last = r_norm;

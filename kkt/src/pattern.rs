@@ -83,8 +83,8 @@ impl Pattern {
     }
 
     /// The matrix `P A P^T` with `inv[old] = new`, as its upper triangle in compressed
-    /// columns (sorted, `diag` indexed by new row, `from_ipopt` left empty), and where
-    /// each entry of `self` went.
+    /// columns (sorted, `diag` indexed by new row, `from_ipopt` through the permutation),
+    /// and where each entry of `self` went.
     pub fn permuted_upper(&self, inv: &[usize]) -> (Self, Vec<usize>) {
         let n = self.dim;
         // Entry (i, j) of the lower triangle moves to column max(i', j'), row min(i', j').
@@ -111,7 +111,8 @@ impl Pattern {
         for j in 0..n {
             col_ptr[j + 1] = col_ptr[j + 1].max(col_ptr[j]);
         }
-        (Self { dim: n, col_ptr, row_idx, diag, from_ipopt: Vec::new() }, moved)
+        let from_ipopt = self.from_ipopt.iter().map(|&k| moved[k]).collect();
+        (Self { dim: n, col_ptr, row_idx, diag, from_ipopt }, moved)
     }
 
     /// Number of stored entries of the lower triangle.
@@ -145,6 +146,7 @@ mod tests {
         assert_eq!(q.row_idx, vec![0, 0, 1, 0, 2]);
         assert_eq!(q.diag, vec![0, 2, 4]);
         assert_eq!(moved, vec![4, 3, 2, 1, 0]);
+        assert_eq!(q.from_ipopt, vec![3, 4, 3, 1, 0]);
     }
 
     #[test]
