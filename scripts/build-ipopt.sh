@@ -32,7 +32,7 @@ IPOPT_SHA256=ff4a33d4a8b113005a04cefac6fa133a0c74a45bc29a19517d8b2bb2592eae1d
 MUMPS_VERSION=5.7.3
 MUMPS_URL=http://deb.debian.org/debian/pool/main/m/mumps/mumps_5.7.3.orig.tar.gz
 MUMPS_SHA256=84a47f7c4231b9efdf4d4f631a2cae2bdd9adeaabc088261d15af040143ed112
-STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r3
+STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r4
 
 say() { echo "build-ipopt: $*" >&2; }
 die() { say "error: $*"; exit 1; }
@@ -144,8 +144,9 @@ PC
 touch "$STAMP"
 rm -rf "$IPOPT" "$MUMPS" "$WORK/ipopt-obj"
 # ipopt-sys bundles libipopt.a into its rlib when it is built and does not notice a new
-# archive: make cargo rebuild it (a build from before would lack the faer hook).
+# archive: make cargo rebuild it (a build from before would lack the faer hook). Every
+# profile directory: `cargo clean -p` alone cleans target/debug only.
 if command -v cargo >/dev/null && [ -d "$ROOT/target" ]; then
-  (cd "$ROOT" && cargo clean -p ipopt-sys --quiet) || true
+  (cd "$ROOT" && cargo clean -p ipopt-sys --quiet && cargo clean -p ipopt-sys --release --quiet) || true
 fi
 say "done: $PREFIX ($(du -sh "$PREFIX/lib/libipopt.a" | cut -f1) archive)"

@@ -87,11 +87,14 @@ def main():
     both = [r for r in records if r["toast"]["status"] == "Solve_Succeeded" and r["casadi"]["status"] == "Solve_Succeeded"]
     same_cost = sum(abs(r["toast"]["cost"] - r["casadi"]["cost"]) <= 1e-4 * max(abs(r["casadi"]["cost"]), 1e-12) for r in both)
     same_iters = sum(r["toast"]["iterations"] == r["casadi"]["iterations"] for r in records)
+    # The criterion: iterations within 10%, on the draws both solved.
+    near_iters = sum(abs(r["toast"]["iterations"] - r["casadi"]["iterations"]) <= 0.1 * r["casadi"]["iterations"] for r in both)
     med_o = statistics.median(r["toast"]["median_time_s"] for r in records)
     med_c = statistics.median(r["casadi"]["median_time_s"] for r in records)
     summary = {
         "instances": n, "repeats": args.repeats, "linear_solver": args.linear_solver or "default", "cores_available": len(os.sched_getaffinity(0)),
         "same_status": same_status, "both_converged": len(both), "same_cost": same_cost, "same_iterations": same_iters,
+        "iterations_within_10pct_converged": near_iters,
         "median_time_s": {"toast": med_o, "casadi": med_c}, "time_ratio_toast_over_casadi": med_o / med_c,
     }
     if both:
@@ -102,7 +105,7 @@ def main():
     print(f"instances {n} ({args.repeats} repeats, {summary['cores_available']} cores available)")
     print(f"same status      {same_status}/{n}")
     print(f"same cost (1e-4) {same_cost}/{len(both)} converged by both")
-    print(f"same iterations  {same_iters}/{n}")
+    print(f"same iterations  {same_iters}/{n} (within 10%: {near_iters}/{len(both)} converged by both)")
     print(f"median IPOPT time: toast-solver {med_o*1e3:.2f} ms, CasADi {med_c*1e3:.2f} ms "
           f"(ratio {med_o/med_c:.2f})")
     if args.json:

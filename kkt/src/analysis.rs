@@ -3,7 +3,7 @@
 //! process: IPOPT hands over the same structure at the start of every solve of a
 //! problem, and this is what MUMPS recomputes each time.
 
-use crate::pattern::{Pattern, PatternError};
+use crate::pattern::{Pattern, PatternError, Triplets};
 use faer::Side;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::SymbolicSparseColMatRef;
@@ -30,7 +30,7 @@ pub struct Analysis {
     pub(crate) inv: Vec<usize>,
     pub(crate) symbolic: SymbolicCholesky<usize>,
     /// IPOPT's structure as given, the cache key.
-    key: (Vec<i32>, Vec<i32>),
+    key: (usize, i32, Vec<i32>, Vec<i32>),
 }
 
 impl Analysis {
@@ -68,11 +68,12 @@ pub enum AnalysisError {
 
 static CACHE: Mutex<Vec<Arc<Analysis>>> = Mutex::new(Vec::new());
 
-/// The analysis of IPOPT's upper-CSR structure, from the cache when this structure was
-/// seen before in the process.
-pub fn analyze(dim: usize, ia: &[i32], ja: &[i32]) -> Result<Arc<Analysis>, AnalysisError> {
+/// The analysis of a structure, from the cache when this structure was seen before in
+/// the process (the same triplets in the same order).
+pub fn analyze(t: Triplets<'_>) -> Result<Arc<Analysis>, AnalysisError> {
     let started = Instant::now();
-    let hit = |cache: &Vec<Arc<Analysis>>| cache.iter().find(|a| a.key.0 == ia && a.key.1 == ja).cloned();
+    let same = |a: &Analysis| a.key.0 == t.dim && a.key.1 == t.base && a.key.2 == t.rows && a.key.3 == t.cols;
+    let hit = |cache: &Vec<Arc<Analysis>>| cache.iter().find(|a| same(a)).cloned();
     {
         let cache = CACHE.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(found) = hit(&cache) {
@@ -80,7 +81,8 @@ pub fn analyze(dim: usize, ia: &[i32], ja: &[i32]) -> Result<Arc<Analysis>, Anal
             return Ok(found);
         }
     }
-    let lower = Pattern::from_upper_csr(dim, ia, ja)?;
+    let lower = Pattern::from_triplets(t)?;
+    let dim = t.dim;
     let structure = SymbolicSparseColMatRef::new_checked(dim, dim, &lower.col_ptr, None, &lower.row_idx);
     let (mut perm, mut inv) = (vec![0usize; dim], vec![0usize; dim]);
     let mut mem = MemBuffer::try_new(amd::order_scratch::<usize>(dim, lower.len()))
@@ -96,7 +98,7 @@ pub fn analyze(dim: usize, ia: &[i32], ja: &[i32]) -> Result<Arc<Analysis>, Anal
         CholeskySymbolicParams::default(),
     )
     .map_err(AnalysisError::Symbolic)?;
-    let key = (ia.to_vec(), ja.to_vec());
+    let key = (t.dim, t.base, t.rows.to_vec(), t.cols.to_vec());
     let analysis = Arc::new(Analysis { pattern, perm, inv, symbolic, key });
     let mut cache = CACHE.lock().unwrap_or_else(|p| p.into_inner());
     if cache.len() >= CACHE_CAPACITY {

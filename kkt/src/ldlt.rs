@@ -2,6 +2,7 @@
 //! inertia, and solves with it.
 
 use crate::analysis::{self, Analysis, AnalysisError};
+use crate::pattern::Triplets;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::{LdltError, LdltRegularization};
 use faer::sparse::SparseColMatRef;
@@ -16,7 +17,9 @@ use std::time::Instant;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KktSettings {
     /// Subtracted from the diagonal of the constraint rows, so that the matrix is
-    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-10).
+    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-8, IPOPT's own
+    /// `jacobian_regularization_value`: from 1e-10 to 3e-9 IPOPT stalls at
+    /// `max_iter` on infeasible PDG draws that MUMPS declares infeasible).
     pub static_regularization: f64,
     /// Pivots of at most this magnitude are replaced (1e-13).
     pub pivot_tolerance: f64,
@@ -42,7 +45,7 @@ pub struct KktSettings {
 impl Default for KktSettings {
     fn default() -> Self {
         Self {
-            static_regularization: 1e-10,
+            static_regularization: 1e-8,
             pivot_tolerance: 1e-13,
             pivot_replacement: 1e-8,
             quality_step: 100.0,
@@ -158,10 +161,10 @@ impl KktSolver {
         }
     }
 
-    /// Takes IPOPT's structure (upper triangle, CSR, 0-based); analyzes it unless this
-    /// process has seen it before. Resets the regularization to the settings'.
-    pub fn analyze(&mut self, dim: usize, ia: &[i32], ja: &[i32]) -> Result<(), FactorError> {
-        let analysis = analysis::analyze(dim, ia, ja)?;
+    /// Takes a structure (IPOPT's triplets); analyzes it unless this process has seen it
+    /// before. Resets the regularization to the settings'.
+    pub fn analyze(&mut self, structure: Triplets<'_>) -> Result<(), FactorError> {
+        let analysis = analysis::analyze(structure)?;
         let req = analysis.symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
         self.factor_mem = MemBuffer::new(req);
         self.values = vec![0.0; analysis.matrix_len()];
@@ -171,7 +174,7 @@ impl KktSolver {
         self.permuted = vec![0.0; analysis.dim()];
         self.l_values = vec![0.0; analysis.factor_len()];
         self.solve_mem = MemBuffer::new(analysis.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
-        self.ipopt_nonzeros = ja.len();
+        self.ipopt_nonzeros = structure.rows.len();
         self.analysis = Some(analysis);
         self.static_reg = self.settings.static_regularization;
         self.pivot_replacement = self.settings.pivot_replacement;
@@ -179,7 +182,7 @@ impl KktSolver {
         Ok(())
     }
 
-    /// Factorizes IPOPT's values (in the order of the analyzed `ja`). The last
+    /// Factorizes IPOPT's values (one per analyzed triplet, in their order). The last
     /// `constraint_rows` rows get the static regularization.
     pub fn factor(&mut self, ipopt_values: &[f64], constraint_rows: usize) -> Result<Inertia, FactorError> {
         let started = Instant::now();
@@ -190,7 +193,7 @@ impl KktSolver {
         }
         let pattern = &analysis.pattern;
         self.values.fill(0.0);
-        for (&dst, &v) in pattern.from_ipopt.iter().zip(ipopt_values) {
+        for (&dst, &v) in pattern.from_ipopt.iter().zip(ipopt_values).rev() {
             self.values[dst] += v;
         }
         self.regularized.copy_from_slice(&self.values);

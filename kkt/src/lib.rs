@@ -26,5 +26,5 @@ mod pattern;
 pub mod stats;
 
 pub use ldlt::{FactorError, Inertia, KktSettings, KktSolver};
-pub use pattern::PatternError;
+pub use pattern::{PatternError, Triplets};
 pub use stats::Counters;

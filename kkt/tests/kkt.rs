@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
-use toast_kkt::{Counters, KktSolver};
+use toast_kkt::{Counters, KktSolver, Triplets};
 
 fn uniform(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
@@ -39,21 +39,33 @@ fn kkt(rng: &mut ChaCha8Rng, n: usize, m: usize, h_shift: f64) -> DMatrix<f64> {
     a
 }
 
-/// IPOPT's upper CSR of a dense symmetric matrix: its structural nonzeros only, so
-/// that the constraint block has no diagonal entries (the solver adds them).
-fn upper_csr(a: &DMatrix<f64>) -> (Vec<i32>, Vec<i32>, Vec<f64>) {
-    let (mut ia, mut ja, mut v) = (vec![0], Vec::new(), Vec::new());
-    for i in 0..a.nrows() {
-        // Columns in descending order: the solver must sort them.
-        for j in (i..a.ncols()).rev() {
-            if a[(i, j)] != 0.0 {
-                ja.push(j as i32);
-                v.push(a[(i, j)]);
+/// IPOPT's triplets (1-based) of a dense symmetric matrix: its structural nonzeros only,
+/// so that the constraint block has no diagonal entries (the solver adds them). In
+/// reverse order, every third entry from the upper triangle and every fifth one split
+/// into two halves: the solver must sort, fold and sum.
+fn triplets(a: &DMatrix<f64>) -> (Vec<i32>, Vec<i32>, Vec<f64>) {
+    let (mut rows, mut cols, mut v) = (Vec::new(), Vec::new(), Vec::new());
+    let mut count = 0;
+    for j in (0..a.ncols()).rev() {
+        for i in (j..a.nrows()).rev() {
+            if a[(i, j)] == 0.0 {
+                continue;
+            }
+            count += 1;
+            let (r, c) = if count % 3 == 0 { (j, i) } else { (i, j) };
+            let parts: &[f64] = if count % 5 == 0 { &[0.5, 0.5] } else { &[1.0] };
+            for part in parts {
+                rows.push(r as i32 + 1);
+                cols.push(c as i32 + 1);
+                v.push(a[(i, j)] * part);
             }
         }
-        ia.push(ja.len() as i32);
     }
-    (ia, ja, v)
+    (rows, cols, v)
+}
+
+fn structure<'a>(dim: usize, rows: &'a [i32], cols: &'a [i32]) -> Triplets<'a> {
+    Triplets { dim, rows, cols, base: 1 }
 }
 
 fn negative_eigenvalues(a: &DMatrix<f64>) -> usize {
@@ -77,9 +89,9 @@ fn the_inertia_and_solutions_match_dense_linear_algebra() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     for (case, &(n, m, shift)) in [(40, 15, 0.0), (60, 30, -2.5), (120, 50, -1.0), (30, 29, 0.5)].iter().enumerate() {
         let a = kkt(&mut rng, n, m, shift);
-        let (ia, ja, values) = upper_csr(&a);
+        let (rows, cols, values) = triplets(&a);
         let mut solver = KktSolver::default();
-        solver.analyze(n + m, &ia, &ja).unwrap();
+        solver.analyze(structure(n + m, &rows, &cols)).unwrap();
         let inertia = solver.factor(&values, m).unwrap();
         assert_eq!(inertia.negative, negative_eigenvalues(&a), "case {case}: inertia");
         let b = DVector::from_fn(n + m, |_, _| uniform(&mut rng));
@@ -96,9 +108,9 @@ fn a_wrong_inertia_is_seen_and_multiple_right_hand_sides_are_solved() {
     let a = kkt(&mut rng, n, m, -4.0);
     let expected = negative_eigenvalues(&a);
     assert!(expected > m);
-    let (ia, ja, values) = upper_csr(&a);
+    let (rows, cols, values) = triplets(&a);
     let mut solver = KktSolver::default();
-    solver.analyze(n + m, &ia, &ja).unwrap();
+    solver.analyze(structure(n + m, &rows, &cols)).unwrap();
     assert_eq!(solver.factor(&values, m).unwrap().negative, expected);
     // Two right-hand sides at once equal two solves.
     let b1: Vec<f64> = (0..n + m).map(|_| uniform(&mut rng)).collect();
@@ -116,11 +128,11 @@ fn the_analysis_is_reused_for_a_structure_seen_before() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     // A size no other test uses, so the counters see this test's structure only.
     let a = kkt(&mut rng, 77, 33, 0.0);
-    let (ia, ja, values) = upper_csr(&a);
+    let (rows, cols, values) = triplets(&a);
     let before = Counters::now();
     for _ in 0..3 {
         let mut solver = KktSolver::default();
-        solver.analyze(110, &ia, &ja).unwrap();
+        solver.analyze(structure(110, &rows, &cols)).unwrap();
         solver.factor(&values, 33).unwrap();
     }
     let work = Counters::now().since(&before);
@@ -134,8 +146,9 @@ fn bad_input_is_an_error_not_a_panic() {
     let mut solver = KktSolver::default();
     assert!(solver.factor(&[1.0], 0).is_err());
     assert!(solver.solve(&mut [1.0]).is_err());
-    assert!(solver.analyze(2, &[0, 1], &[0]).is_err());
-    solver.analyze(2, &[0, 1, 2], &[0, 1]).unwrap();
+    assert!(solver.analyze(structure(2, &[1, 2], &[1])).is_err(), "lengths differ");
+    assert!(solver.analyze(structure(2, &[1, 3], &[1, 1])).is_err(), "outside the matrix");
+    solver.analyze(structure(2, &[1, 2], &[1, 2])).unwrap();
     assert!(solver.factor(&[1.0], 0).is_err(), "too few values");
     assert!(solver.solve(&mut [1.0, 2.0]).is_err(), "solve before a factorization");
     // Zero pivots are replaced (a saddle point's may be structural), a NaN is refused.

@@ -54,13 +54,13 @@ bool ToastSolverInterface::InitializeImpl(const OptionsList& /*options*/, const 
    return handle_ != NULL;
 }
 
-ESymSolverStatus ToastSolverInterface::InitializeStructure(Index dim, Index nonzeros, const Index* ia, const Index* ja)
+ESymSolverStatus ToastSolverInterface::InitializeStructure(Index dim, Index nonzeros, const Index* rows, const Index* cols)
 {
    if( HaveIpData() )
    {
       IpData().TimingStats().LinearSystemSymbolicFactorization().Start();
    }
-   int status = handle_ == NULL ? 2 : toast_table.analyze(handle_, dim, nonzeros, ia, ja);
+   int status = handle_ == NULL ? 2 : toast_table.analyze(handle_, dim, nonzeros, rows, cols);
    if( HaveIpData() )
    {
       IpData().TimingStats().LinearSystemSymbolicFactorization().End();

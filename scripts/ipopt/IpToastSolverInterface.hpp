@@ -20,10 +20,10 @@ typedef struct ToastLinearSolverVTable
    void* (*create)(void);
    /// Frees a handle from `create` (called once per handle).
    void (*destroy)(void* handle);
-   /// The structure: upper triangle in CSR, 0-based (`ia`: dim + 1 row starts, `ja`:
-   /// nonzeros column indices). 0 on success.
-   int (*analyze)(void* handle, int dim, int nonzeros, const int* ia, const int* ja);
-   /// Factorizes the values (in `ja` order). `expected_neg` is the number of negative
+   /// The structure: IPOPT's triplets, 1-based, `nonzeros` entries of one triangle,
+   /// duplicates allowed (summed). 0 on success.
+   int (*analyze)(void* handle, int dim, int nonzeros, const int* rows, const int* cols);
+   /// Factorizes the values (one per triplet, in their order). `expected_neg` is the number of negative
    /// eigenvalues IPOPT expects (its constraint count, the last rows). Writes the number
    /// of negative pivots. 0 success, 1 singular, 2 fatal.
    int (*factor)(void* handle, const double* values, int expected_neg, int* neg);
@@ -63,9 +63,11 @@ public:
    {
       return true;
    }
+   /// Triplets: IPOPT's compressed formats rebuild a converter (a sort of every entry)
+   /// at the start of every solve; the Rust side converts once per structure.
    EMatrixFormat MatrixFormat() const
    {
-      return CSR_Format_0_Offset;
+      return Triplet_Format;
    }
 
    static bool Available();

@@ -8,7 +8,7 @@
 //!    interface object owns it and calls every other function with it on the thread that
 //!    runs its solve, one call at a time, so the `&mut KktSolver` built from it is the
 //!    only live reference.
-//! 2. Array arguments have the lengths the header documents: `ia` dim + 1 and `ja`
+//! 2. Array arguments have the lengths the header documents: `rows` and `cols`
 //!    nonzeros (`analyze`), `values` the nonzeros of the analyzed structure (`factor`),
 //!    `rhs` nrhs x dim (`solve`). Each function checks pointers and lengths against the
 //!    solver's own sizes before building a slice, and fails on a mismatch.
@@ -17,7 +17,7 @@
 
 use std::ffi::{c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use toast_kkt::{FactorError, KktSolver};
+use toast_kkt::{FactorError, KktSolver, Triplets};
 
 /// `ToastLinearSolverVTable` of IpToastSolverInterface.hpp, field for field.
 #[repr(C)]
@@ -94,18 +94,20 @@ unsafe extern "C" fn analyze(
     handle: *mut c_void,
     dim: c_int,
     nonzeros: c_int,
-    ia: *const c_int,
-    ja: *const c_int,
+    rows: *const c_int,
+    cols: *const c_int,
 ) -> c_int {
     let (Ok(dim), Ok(nonzeros)) = (usize::try_from(dim), usize::try_from(nonzeros)) else {
         return 2;
     };
     // SAFETY: invariant 2 gives the lengths; the handle per invariant 1.
     unsafe {
-        let (Some(ia), Some(ja)) = (slice(ia, dim + 1), slice(ja, nonzeros)) else {
+        let (Some(rows), Some(cols)) = (slice(rows, nonzeros), slice(cols, nonzeros)) else {
             return 2;
         };
-        with_solver(handle, 2, |s| c_int::from(s.analyze(dim, ia, ja).is_err()) * 2)
+        // IPOPT's triplets are 1-based (TripletHelper's Fortran convention).
+        let structure = Triplets { dim, rows, cols, base: 1 };
+        with_solver(handle, 2, |s| c_int::from(s.analyze(structure).is_err()) * 2)
     }
 }
 
