@@ -17,9 +17,8 @@ use std::time::Instant;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KktSettings {
     /// Subtracted from the diagonal of the constraint rows, so that the matrix is
-    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-8, IPOPT's own
-    /// `jacobian_regularization_value`: from 1e-10 to 3e-9 IPOPT stalls at
-    /// `max_iter` on infeasible PDG draws that MUMPS declares infeasible).
+    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-10). What suits a problem
+    /// differs: toast-solver chooses it per problem (1e-8 for PDG, docs/linear-solver.md).
     pub static_regularization: f64,
     /// Pivots of at most this magnitude are replaced (1e-13).
     pub pivot_tolerance: f64,
@@ -45,7 +44,7 @@ pub struct KktSettings {
 impl Default for KktSettings {
     fn default() -> Self {
         Self {
-            static_regularization: 1e-8,
+            static_regularization: 1e-10,
             pivot_tolerance: 1e-13,
             pivot_replacement: 1e-8,
             quality_step: 100.0,

@@ -15,9 +15,10 @@
 //! 3. No panic unwinds into C++: each function runs inside `catch_unwind` and reports
 //!    a panic as failure.
 
+use std::cell::Cell;
 use std::ffi::{c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use toast_kkt::{FactorError, KktSolver, Triplets};
+use toast_kkt::{FactorError, KktSettings, KktSolver, Triplets};
 
 /// `ToastLinearSolverVTable` of IpToastSolverInterface.hpp, field for field.
 #[repr(C)]
@@ -36,6 +37,22 @@ unsafe extern "C" {
 }
 
 static TABLE: VTable = VTable { create, destroy, analyze, factor, solve, increase_quality };
+
+thread_local! {
+    /// The settings of the solvers IPOPT creates on this thread: `create` takes no
+    /// arguments, and IPOPT creates its linear solvers inside a solve, on the solving
+    /// thread ([`with_settings`]).
+    static SETTINGS: Cell<KktSettings> = Cell::new(KktSettings::default());
+}
+
+/// Runs `f` (an IPOPT solve) with `settings` for the KKT solvers it creates. Solvers
+/// made by an earlier solve keep theirs: a [`crate::Solver`] passes the same each time.
+pub(crate) fn with_settings<R>(settings: KktSettings, f: impl FnOnce() -> R) -> R {
+    let before = SETTINGS.replace(settings);
+    let result = f();
+    SETTINGS.set(before);
+    result
+}
 
 /// Whether this build's IPOPT has the hook (`linear_solver faer` exists).
 pub(crate) const AVAILABLE: bool = cfg!(ipopt_toast_shim);
@@ -80,7 +97,8 @@ unsafe fn slice<'a, T>(ptr: *const T, len: usize) -> Option<&'a [T]> {
 }
 
 unsafe extern "C" fn create() -> *mut c_void {
-    catch_unwind(|| Box::into_raw(Box::new(KktSolver::default())) as *mut c_void).unwrap_or(std::ptr::null_mut())
+    catch_unwind(|| Box::into_raw(Box::new(KktSolver::new(SETTINGS.get()))) as *mut c_void)
+        .unwrap_or(std::ptr::null_mut())
 }
 
 unsafe extern "C" fn destroy(handle: *mut c_void) {

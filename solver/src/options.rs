@@ -11,6 +11,19 @@ pub const LINEAR_SOLVERS: [&str; 2] = ["faer", "mumps"];
 /// on both problems, docs/linear-solver.md), `mumps` otherwise (Debian's IPOPT).
 pub const DEFAULT_LINEAR_SOLVER: &str = if crate::kkt_ffi::AVAILABLE { "faer" } else { "mumps" };
 
+/// The static regularization of `faer`'s KKT factorizations by problem, chosen on
+/// validation draws against MUMPS (docs/linear-solver.md): the rover needs it small
+/// (with 1e-8, 13 of 120 closed-loop cold starts ran into the 5 s budget, none with
+/// 1e-10), PDG needs it large (with 1e-10, 10 of 24 infeasible draws cycled to
+/// `max_iter` where MUMPS declares them infeasible, none with 1e-8). Other problems
+/// get the first value.
+pub const KKT_STATIC_REGULARIZATION: [(&str, f64); 2] = [("rover", 1e-10), ("pdg", 1e-8)];
+
+/// [`KKT_STATIC_REGULARIZATION`] of the problem named `problem`.
+pub fn default_kkt_static_regularization(problem: &str) -> f64 {
+    KKT_STATIC_REGULARIZATION.iter().find(|(p, _)| *p == problem).unwrap_or(&KKT_STATIC_REGULARIZATION[0]).1
+}
+
 /// Settings of a [`crate::Solver`]. `Default` is the SPEC's, with the linear solver
 /// [`DEFAULT_LINEAR_SOLVER`] (the SPEC names MUMPS; both give IPOPT's iterates).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -22,6 +35,10 @@ pub struct SolverOptions {
     pub max_iter: u32,
     /// IPOPT `linear_solver`: [`DEFAULT_LINEAR_SOLVER`], or one of [`LINEAR_SOLVERS`].
     pub linear_solver: String,
+    /// Static regularization of the constraint rows in `faer`'s factorizations (`None`:
+    /// the problem's [`default_kkt_static_regularization`]). Ignored by MUMPS.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub kkt_static_regularization: Option<f64>,
     /// IPOPT `print_level` (0: silent; 5 is IPOPT's usual iteration log, on stdout).
     pub print_level: u8,
     /// `mu_init` of cold solves (`None`: IPOPT's default, 0.1).
@@ -46,6 +63,7 @@ impl Default for SolverOptions {
             tol: 1e-8,
             max_iter: 3000,
             linear_solver: DEFAULT_LINEAR_SOLVER.into(),
+            kkt_static_regularization: None,
             print_level: 0,
             cold_mu_init: None,
             warm: WarmOptions::default(),
@@ -143,6 +161,15 @@ impl SolverOptions {
             });
         }
         positive("tol", self.tol)?;
+        if let Some(r) = self.kkt_static_regularization
+            && !(r.is_finite() && (1e-16..=1e-4).contains(&r))
+        {
+            return Err(OptionsError::OutOfRange {
+                name: "kkt_static_regularization",
+                value: r,
+                range: "1e-16 ..= 1e-4",
+            });
+        }
         if let Some(t) = self.max_wall_time_s {
             positive("max_wall_time_s", t)?;
         }

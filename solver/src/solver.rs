@@ -4,6 +4,7 @@ use crate::adapter::Adapter;
 use crate::ipopt::{CreateError, IpoptApp, Outputs};
 use crate::{OptionsError, SolveStatus, SolverOptions};
 use std::time::{Duration, Instant};
+use toast_kkt::KktSettings;
 use toast_planner::files::SolutionFile;
 use toast_planner::{BuildError, Nlp, Ocp, ThetaError};
 
@@ -154,6 +155,8 @@ pub struct Solver<P: Ocp> {
     mult_x_l: Vec<f64>,
     mult_x_u: Vec<f64>,
     budget: Option<Duration>,
+    /// Settings of the `faer` KKT solvers of this solver's IPOPT.
+    kkt: KktSettings,
 }
 
 impl<P: Ocp> Solver<P> {
@@ -161,6 +164,12 @@ impl<P: Ocp> Solver<P> {
     pub fn new(problem: P, options: SolverOptions) -> Result<Self, SolverError> {
         options.validate()?;
         let nlp = Nlp::new(problem)?;
+        let kkt = KktSettings {
+            static_regularization: options
+                .kkt_static_regularization
+                .unwrap_or_else(|| crate::options::default_kkt_static_regularization(nlp.problem().name())),
+            ..KktSettings::default()
+        };
         let (n, m) = (nlp.n_w(), nlp.n_g());
         let mut solver = Self {
             app: IpoptApp::new()?,
@@ -180,6 +189,7 @@ impl<P: Ocp> Solver<P> {
             mult_x_l: vec![0.0; n],
             mult_x_u: vec![0.0; n],
             budget: None,
+            kkt,
         };
         solver.apply_common_options()?;
         Ok(solver)
@@ -328,10 +338,10 @@ impl<P: Ocp> Solver<P> {
         self.adapter.deadline = budget.map(|b| started + b);
         self.adapter.ran_out = false;
         self.adapter.evaluation_time = Duration::ZERO;
-        let outcome = self.app.solve(
-            &mut self.adapter,
-            Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u },
-        );
+        let outputs =
+            Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u };
+        let (app, adapter) = (&mut self.app, &mut self.adapter);
+        let outcome = crate::kkt_ffi::with_settings(self.kkt, || app.solve(adapter, outputs));
         s.solve_time = started.elapsed();
         s.work = SolveWork { evaluations: self.adapter.evaluation_time, kkt: outcome.kkt };
         if outcome.panicked {

@@ -60,3 +60,30 @@ fn an_unknown_linear_solver_is_refused_before_ipopt_sees_it() {
         Ok(_) => panic!("ma27 accepted"),
     }
 }
+
+#[test]
+fn pdg_infeasible_draws_end_as_with_mumps_under_pdgs_regularization() {
+    // Validation draws of seed 6 that MUMPS declares infeasible and that cycled to
+    // max_iter with the rover's regularization (1e-10) on one machine.
+    let problem = Pdg::default();
+    let mut faer = solver(problem.clone(), "faer");
+    let mut mumps = solver(problem.clone(), "mumps");
+    for i in [43, 7] {
+        let theta = problem.sample_theta(&mut Sampler::for_sample(6, i));
+        let m = mumps.solve_cold(&theta).unwrap().status;
+        let f = faer.solve_cold(&theta).unwrap().clone();
+        assert_eq!(m, toast_solver::SolveStatus::InfeasibleProblemDetected, "draw {i}");
+        assert_eq!(f.status, m, "draw {i}: faer took {} iterations", f.iterations);
+    }
+}
+
+#[test]
+fn a_kkt_regularization_out_of_range_is_refused() {
+    for bad in [0.0, -1e-8, 1e-3, f64::NAN] {
+        let options = SolverOptions { kkt_static_regularization: Some(bad), ..SolverOptions::default() };
+        assert!(
+            matches!(Solver::new(Pdg::default(), options), Err(SolverError::Options(OptionsError::OutOfRange { .. }))),
+            "{bad} accepted"
+        );
+    }
+}

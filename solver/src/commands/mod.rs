@@ -66,6 +66,7 @@ impl IpoptArgs {
             tol: self.tol,
             max_iter: self.max_iter,
             linear_solver: self.linear_solver.clone(),
+            kkt_static_regularization: None,
             print_level: self.print_level,
             cold_mu_init: self.cold_mu_init,
             warm: WarmOptions { mu_init: self.mu_init.unwrap_or(defaults.mu_init), ..defaults },
