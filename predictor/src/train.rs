@@ -6,6 +6,7 @@ use crate::model_file::{DatasetRef, EpochRecord, MODEL_FORMAT, ModelFile, Traini
 use crate::net::{Arch, NetShape, Network, Params};
 use crate::normalize::Normalization;
 use crate::outputs::OutputMap;
+use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
 use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
 use std::collections::HashMap;
@@ -42,7 +43,7 @@ pub struct TrainOptions {
     pub heads: usize,
     /// Share of the training split held out for validation.
     pub val_fraction: f64,
-    /// Threads for the loss computation.
+    /// Threads, each taking a share of every batch (network, loss, backward pass).
     pub threads: usize,
     /// Train in each instance's canonical frame ([`toast_planner::frame`]).
     pub frame: bool,
@@ -311,14 +312,46 @@ pub fn train<P: Ocp + Clone>(
         let mut total = 0.0;
         for (b, chunk) in order.chunks(o.batch.max(1)).enumerate() {
             let refs: Vec<&Sample> = chunk.iter().map(|&k| &train_set[k]).collect();
-            let pred = predict(&refs)?;
-            let p = to_f64(&pred)?;
-            let mut g = vec![0.0; p.len()];
-            total += chunk.len() as f64 * batch_loss(&mut workspaces, &loss, &norm, &map, &refs, &p, Some(&mut g));
-            let g = Tensor::from_vec(g.iter().map(|&x| x as f32).collect::<Vec<_>>(), pred.dims(), &dev)?;
-            // The surrogate sum(grad * prediction) has the loss's gradient.
-            let surrogate = (pred * g)?.sum_all()?;
-            opt.backward_step(&surrogate)?;
+            // Data parallel: each thread takes a share of the batch through the network,
+            // the loss and the backward pass (one GEMM thread each: rayon's parallel GEMMs
+            // measured no faster at these sizes); the gradients are summed.
+            let per = refs.len().div_ceil(workspaces.len());
+            let (loss, share_of) = (&loss, |part: &[&Sample]| part.len() as f64 / refs.len() as f64);
+            let results: Vec<candle_core::Result<(f64, GradStore)>> = std::thread::scope(|scope| {
+                let handles: Vec<_> = refs
+                    .chunks(per)
+                    .zip(workspaces.chunks_mut(1))
+                    .map(|(part, ws)| {
+                        let (predict, norm, map, dev) = (&predict, &norm, &map, &dev);
+                        scope.spawn(move || {
+                            let pred = predict(part)?;
+                            let p = to_f64(&pred)?;
+                            let mut g = vec![0.0; p.len()];
+                            let part_loss = batch_loss(ws, loss, norm, map, part, &p, Some(&mut g));
+                            // The part's mean, weighed by its share of the batch.
+                            let share = share_of(part);
+                            let g: Vec<f32> = g.iter().map(|&x| (x * share) as f32).collect();
+                            let g = Tensor::from_vec(g, pred.dims(), dev)?;
+                            // The surrogate sum(grad * prediction) has the loss's gradient.
+                            let grads = (pred * g)?.sum_all()?.backward()?;
+                            Ok((part_loss * part.len() as f64, grads))
+                        })
+                    })
+                    .collect();
+                handles.into_iter().map(|h| h.join().expect("training thread")).collect()
+            });
+            let mut merged: Option<GradStore> = None;
+            for result in results {
+                let (part_total, grads) = result?;
+                total += part_total;
+                match merged.as_mut() {
+                    Some(m) => m.extend(grads)?,
+                    None => merged = Some(grads),
+                }
+            }
+            if let Some(grads) = merged {
+                opt.step(&grads)?;
+            }
             seen += chunk.len();
             on_epoch(
                 &EpochRecord { epoch, train_loss: f64::NAN, val_loss: f64::NAN, seconds: 0.0 },

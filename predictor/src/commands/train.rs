@@ -71,7 +71,8 @@ pub struct Args {
     /// Attention heads (transformer).
     #[arg(long, default_value_t = 4)]
     heads: usize,
-    /// Threads for the loss computation (default: the cores this process may use).
+    /// Threads, each taking a share of every batch through the network, the loss and the
+    /// backward pass (default: the cores this process may use).
     #[arg(long)]
     threads: Option<usize>,
     /// Show the network each instance in the world frame, as the paper does, instead of
@@ -178,7 +179,7 @@ impl ProblemTask for Run<'_> {
         trained.save(&json, &weights).map_err(Failure::internal)?;
         let t = &trained.model.training;
         eprintln!(
-            "train {name}: kept epoch {} (validation loss {:.4e}); {} training / {} validation samples, {:.1} samples/s on {} loss threads; wrote {} and {}",
+            "train {name}: kept epoch {} (validation loss {:.4e}); {} training / {} validation samples, {:.1} samples/s on {} threads; wrote {} and {}",
             t.best_epoch,
             t.history[t.best_epoch - 1].val_loss,
             t.train_samples,

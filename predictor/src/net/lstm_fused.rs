@@ -75,8 +75,9 @@ pub struct Weights<'a> {
 /// `x [P, batch, in]` (`P` is 1 when the input is the same at every step, else `steps`)
 /// to the hidden states `[steps, batch, H]`, with backward. CPU, f32.
 pub fn layer(x: &Tensor, w: Weights<'_>, steps: usize, workspaces: &Workspaces, arch: Arch) -> Result<Tensor> {
-    let threads = candle_core::utils::get_num_threads();
-    let parallelism = if threads > 1 { Parallelism::Rayon(threads) } else { Parallelism::None };
+    // One thread: training parallelizes over the batch instead (train.rs); rayon's
+    // parallel GEMMs were measured no faster at these sizes (176 against 163 samples/s).
+    let parallelism = Parallelism::None;
     let op = FusedLayer { steps, arch, parallelism, cache: Mutex::new(None), workspaces: workspaces.clone() };
     // One weight matrix [W_ih | W_hh]: the operation takes three arguments.
     let weights = Tensor::cat(&[w.w_ih, w.w_hh], 1)?;
