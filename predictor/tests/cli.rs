@@ -11,8 +11,14 @@ use toast_planner::dataset::DatasetMeta;
 use toast_planner::{Ocp, Pdg, Rover, Sampler};
 
 fn train(data: &Path, out: &Path, arch: &str, loss: &str, seed: &str) -> Output {
+    train_on(data, out, arch, loss, seed, "2")
+}
+
+fn train_on(data: &Path, out: &Path, arch: &str, loss: &str, seed: &str, threads: &str) -> Output {
     run(&[
         "train",
+        "--threads",
+        threads,
         "--data",
         data.to_str().unwrap(),
         "--arch",
@@ -41,6 +47,29 @@ fn bad(out: &Output, needle: &str) {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
     assert!(err.contains(needle), "{err:?} lacks {needle:?}");
+}
+
+#[test]
+fn the_batch_split_over_threads_gives_the_one_thread_gradient() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("rover");
+    synthetic_dataset(Rover::default(), &data, 40);
+    for arch in ["ff", "lstm"] {
+        // Batches of 8 split 8, 3+3+2: the same steps up to float rounding.
+        let (one, three) = (tmp.path().join(format!("{arch}-1")), tmp.path().join(format!("{arch}-3")));
+        ok(&train_on(&data, &one, arch, "lagrangian-mse", "3", "1"));
+        ok(&train_on(&data, &three, arch, "lagrangian-mse", "3", "3"));
+        let history = |p: &Path| -> Vec<f64> {
+            let m: Value = serde_json::from_str(&std::fs::read_to_string(p.with_extension("json")).unwrap()).unwrap();
+            let h = m["training"]["history"].as_array().unwrap().clone();
+            h.iter().flat_map(|e| [e["train_loss"].as_f64().unwrap(), e["val_loss"].as_f64().unwrap()]).collect()
+        };
+        let (a, b) = (history(&one), history(&three));
+        assert_eq!(a.len(), 4);
+        for (x, y) in a.iter().zip(&b) {
+            assert!((x - y).abs() <= 1e-4 * x.abs().max(1e-12), "{arch}: losses {a:?} against {b:?}");
+        }
+    }
 }
 
 #[test]
