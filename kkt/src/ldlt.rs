@@ -192,7 +192,7 @@ impl KktSolver {
         }
         let pattern = &analysis.pattern;
         self.values.fill(0.0);
-        for (&dst, &v) in pattern.from_ipopt.iter().zip(ipopt_values).rev() {
+        for (&dst, &v) in pattern.from_ipopt.iter().zip(ipopt_values) {
             self.values[dst] += v;
         }
         self.regularized.copy_from_slice(&self.values);

@@ -76,7 +76,7 @@ pub struct Weights<'a> {
 /// to the hidden states `[steps, batch, H]`, with backward. CPU, f32.
 pub fn layer(x: &Tensor, w: Weights<'_>, steps: usize, workspaces: &Workspaces, arch: Arch) -> Result<Tensor> {
     // One thread: training parallelizes over the batch instead (train.rs); rayon's
-    // parallel GEMMs were measured no faster at these sizes (176 against 163 samples/s).
+    // parallel GEMMs were no faster at these sizes (docs/results.md).
     let parallelism = Parallelism::None;
     let op = FusedLayer { steps, arch, parallelism, cache: Mutex::new(None), workspaces: workspaces.clone() };
     // One weight matrix [W_ih | W_hh]: the operation takes three arguments.
