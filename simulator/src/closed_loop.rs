@@ -149,6 +149,11 @@ impl<P: Ocp> ClosedLoop<P> {
         (self.phase, self.scenario, self.step, self.reached) = (phase, scenario, 0, false);
     }
 
+    /// The problem's name (`"rover"`, `"pdg"`).
+    pub fn problem_name(&self) -> &'static str {
+        self.nlp.problem().name()
+    }
+
     /// MPC steps taken in this scenario.
     pub fn step(&self) -> u32 {
         self.step
@@ -225,6 +230,7 @@ impl<P: Ocp> ClosedLoop<P> {
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
             distance: 0.0,
+            goal_distance: Some(self.nlp.problem().goal_distance(&self.theta, &self.z)),
             reached: false,
             budget_ms: 0.0,
             timed_out: false,

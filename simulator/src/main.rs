@@ -36,8 +36,9 @@ enum Command {
 /// ProblemMsg, applies the first control of the TrajectoryMsg that answers it, steps the
 /// dynamics. Without a trajectory by --solver-deadline-ms the plant follows the rest of
 /// the last good trajectory, else a safe command (rover: brake; lander: hold weight),
-/// and the record says so. Writes OUT/records.jsonl (one line per cycle) and the
-/// simulator's latency histograms.
+/// and the record says so. Writes OUT/records.jsonl (one line per cycle),
+/// OUT/instances.jsonl (the problem each cycle posed: an instance list for
+/// `toast-solver dataset --instances`) and the simulator's latency histograms.
 #[derive(Debug, clap::Args)]
 struct RunArgs {
     /// Problem: rover (drive to the goal among obstacles) or pdg (land at the origin).
@@ -136,6 +137,8 @@ impl ProblemTask for Task<'_> {
                 Some(dir) => read_starts(dir, problem.name(), a.scenarios).map_err(Failure::input)?,
                 None => Vec::new(),
             },
+            r_dist: (problem.name() == "rover")
+                .then(|| a.r_dist.unwrap_or(toast_planner::RoverParams::default().r_dist)),
         };
         let records = run(problem, &cfg).map_err(Failure::internal)?;
         let reports = phases(&records);

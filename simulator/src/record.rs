@@ -46,6 +46,10 @@ pub struct CycleRecord {
     pub solver_to_simulator_us: f64,
     /// Distance to the goal after the step.
     pub distance: f64,
+    /// Distance to the goal of this cycle's problem, before the step (absent in older
+    /// records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub goal_distance: Option<f64>,
     /// Whether the goal was reached at this step.
     pub reached: bool,
     /// The solve's wall-time budget, ms (0: none; absent in older records).
@@ -152,6 +156,14 @@ pub struct PhaseReport {
     pub classes: Vec<ClassReport>,
 }
 
+/// Cycles that start nearer the goal than this, m, form the `near-goal` class: nearer
+/// than the rover sampler's 3 m least goal distance, a network trained on sampled
+/// instances alone is outside its data.
+pub const NEAR_GOAL_M: f64 = 3.0;
+
+/// The class name of the cycles within [`NEAR_GOAL_M`] of the goal.
+pub const NEAR_GOAL_CLASS: &str = "near-goal";
+
 /// The kind of a cycle, for the split of a phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CycleClass {
@@ -217,7 +229,8 @@ impl ClassReport {
     }
 
     /// A phase's classes: steady, event and start cycles (those that occur), then each
-    /// event kind apart where more than one occurs.
+    /// event kind apart where more than one occurs, then the cycles after the start that
+    /// begin within [`NEAR_GOAL_M`] of the goal (`near-goal`, of any class).
     fn split(rs: &[&CycleRecord]) -> Vec<Self> {
         let mut out = Vec::new();
         for class in [CycleClass::Steady, CycleClass::Event, CycleClass::Start] {
@@ -235,6 +248,11 @@ impl ClassReport {
                     rs.iter().copied().filter(|r| r.step > 0 && r.event.as_deref() == Some(k)).collect();
                 out.push(Self::of(format!("event:{k}"), &of));
             }
+        }
+        let near: Vec<&CycleRecord> =
+            rs.iter().copied().filter(|r| r.step > 0 && r.goal_distance.is_some_and(|d| d < NEAR_GOAL_M)).collect();
+        if !near.is_empty() {
+            out.push(Self::of(NEAR_GOAL_CLASS.into(), &near));
         }
         out
     }
@@ -368,8 +386,9 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
 /// (the baseline a warm start must beat where the last plan is good), if any.
 pub fn class_table(reports: &[PhaseReport]) -> String {
     let shift = PhaseReport::find(reports, "shift");
+    let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
-        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9}\n",
+        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>8}\n",
         "phase",
         "predictor",
         "class",
@@ -383,14 +402,20 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
         "ms p50",
         "ms p99",
         "ms/shift",
-        "it/shift"
+        "it/shift",
+        "it/cold"
     );
     for r in reports {
         for c in &r.classes {
-            let base = shift.filter(|s| s.phase != r.phase).and_then(|s| s.classes.iter().find(|b| b.class == c.class));
+            let same = |p: Option<&PhaseReport>| {
+                p.filter(|s| s.phase != r.phase)
+                    .and_then(|s| s.classes.iter().find(|b| b.class == c.class))
+                    .map(|b| (b.ipopt_ms.mean, b.iterations.mean))
+            };
+            let (base, base_cold) = (same(shift), same(cold));
             let ratio = |a: f64, b: Option<f64>| b.map_or("-".to_string(), |b| format!("{:.2}x", a / b));
             out += &format!(
-                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9}\n",
+                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9} {:>8}\n",
                 r.phase,
                 r.label(),
                 c.class,
@@ -403,13 +428,17 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
                 c.ipopt_ms.mean,
                 c.ipopt_ms.p50,
                 c.ipopt_ms.p99,
-                ratio(c.ipopt_ms.mean, base.map(|b| b.ipopt_ms.mean)),
-                ratio(c.iterations.mean, base.map(|b| b.iterations.mean)),
+                ratio(c.ipopt_ms.mean, base.map(|b| b.0)),
+                ratio(c.iterations.mean, base.map(|b| b.1)),
+                ratio(c.iterations.mean, base_cold.map(|b| b.1)),
             );
         }
     }
-    out += "start: a scenario's first cycle (no plan yet); event: a scenario event changed the problem; \
-            steady: neither. x/shift: mean against the same cycles of the shift phase\n";
+    out += &format!(
+        "start: a scenario's first cycle (no plan yet); event: a scenario event changed the problem; \
+         steady: neither; {NEAR_GOAL_CLASS}: after the start, within {NEAR_GOAL_M} m of the goal (any class). \
+         x/shift, x/cold: mean against the same cycles of the shift or cold phase\n"
+    );
     out
 }
 
@@ -455,6 +484,7 @@ mod tests {
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
             distance: 1.0,
+            goal_distance: Some(4.0),
             reached: false,
             budget_ms: 0.0,
             timed_out: false,
@@ -465,7 +495,7 @@ mod tests {
 
     #[test]
     fn a_phase_splits_into_steady_event_and_start_cycles_against_the_shift_phase() {
-        let rs = vec![
+        let mut rs = vec![
             record(0, 0, None, 40, "shift"),
             record(0, 1, None, 4, "shift"),
             record(0, 2, Some("goal"), 30, "shift"),
@@ -475,6 +505,10 @@ mod tests {
             record(1, 2, Some("goal"), 15, "select:m"),
             record(1, 3, Some("slip"), 5, "select:m"),
         ];
+        // The slip cycles start near the goal, and so does the first (not counted).
+        for k in [0, 3, 4, 7] {
+            rs[k].goal_distance = Some(2.0);
+        }
         let reports = phases(&rs);
         let classes: Vec<(&str, usize, f64)> =
             reports[1].classes.iter().map(|c| (c.class.as_str(), c.cycles, c.iterations.mean)).collect();
@@ -485,13 +519,14 @@ mod tests {
                 ("event", 2, 10.0),
                 ("start", 1, 10.0),
                 ("event:goal", 1, 15.0),
-                ("event:slip", 1, 5.0)
+                ("event:slip", 1, 5.0),
+                ("near-goal", 1, 5.0)
             ]
         );
         let table = class_table(&reports);
         // The select phase's event cycles take half the shift's iterations.
         let row = table.lines().find(|l| l.starts_with('1') && l.contains(" event ")).unwrap();
-        assert!(row.ends_with("0.50x"), "{row}");
+        assert!(row.ends_with("0.50x        -"), "{row}");
         // Older records without the field read as steady.
         let old: CycleRecord = serde_json::from_str(
             &serde_json::to_string(&record(0, 5, None, 1, "x")).unwrap().replace(",\"event\":null", ""),

@@ -13,6 +13,7 @@ use crate::record::CycleRecord;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use toast_planner::dataset::ListedInstance;
 use toast_planner::{EventSchedule, Ocp};
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
@@ -47,6 +48,18 @@ pub struct Config {
     pub events: EventSchedule,
     /// Scenario starts (scenario `i` from `starts[i]`; past the list: sampled).
     pub starts: Vec<Vec<f64>>,
+    /// The rover clearance radius the problem was built with, for `instances.jsonl`.
+    pub r_dist: Option<f64>,
+}
+
+/// A line of `instances.jsonl`: the instance a cycle posed, grouped by scenario and phase
+/// (an instance list for `toast-solver dataset --instances`).
+#[derive(serde::Serialize)]
+struct Visited<'a> {
+    #[serde(flatten)]
+    instance: ListedInstance,
+    step: u32,
+    event: Option<&'a str>,
 }
 
 /// Why a run stopped early.
@@ -69,7 +82,8 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
 
 const STAGES: [&str; 2] = ["solver->simulator transport", "cycle"];
 
-/// Runs the configured phases; returns the records (also written to `records.jsonl`).
+/// Runs the configured phases; returns the records (also written to `records.jsonl`;
+/// the problem each cycle posed goes to `instances.jsonl`).
 pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>, RunError> {
     let services = Services::new(&cfg.prefix).map_err(RunError::Problem)?;
     let mut lp = ClosedLoop::new(problem, cfg.seed, cfg.plant)
@@ -80,6 +94,10 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     std::fs::create_dir_all(&cfg.out).map_err(io(&cfg.out))?;
     let records_path = cfg.out.join("records.jsonl");
     let mut records_file = std::io::BufWriter::new(std::fs::File::create(&records_path).map_err(io(&records_path))?);
+    let instances_path = cfg.out.join("instances.jsonl");
+    let mut instances_file =
+        std::io::BufWriter::new(std::fs::File::create(&instances_path).map_err(io(&instances_path))?);
+    let problem_name = lp.problem_name();
     let node = ipc::node("toast-simulator")?;
     let problems = Sender::<ProblemMsg>::open(&node, &services.problem)?;
     let trajectories = Receiver::<TrajectoryMsg>::open(&node, &services.trajectory, cfg.spin)?;
@@ -118,6 +136,18 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                     m.deadline_ns = m.sent_ns + cfg.solver_deadline.as_nanos() as u64;
                     m.sent_ns
                 })?;
+                let visited = Visited {
+                    instance: ListedInstance {
+                        problem: problem_name.into(),
+                        theta: lp.theta().to_vec(),
+                        r_dist: cfg.r_dist,
+                        group: Some(format!("seed{}-phase{phase}-scenario{scenario}", cfg.seed)),
+                    },
+                    step: lp.step(),
+                    event: Some(lp.event()).filter(|e| !e.is_empty()),
+                };
+                serde_json::to_writer(&mut instances_file, &visited).map_err(|e| RunError::Io(e.to_string()))?;
+                instances_file.write_all(b"\n").map_err(io(&instances_path))?;
                 // This cycle's trajectory, until the deadline; older ones are dropped.
                 let mut answer = None;
                 let mut latency = (0.0, 0.0);
@@ -160,6 +190,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
         }
     }
     records_file.flush().map_err(io(&records_path))?;
+    instances_file.flush().map_err(io(&instances_path))?;
     let last = cfg.out.join(format!("phase-{}.done", cfg.phases.saturating_sub(1)));
     std::fs::write(&last, "done\n").map_err(io(&last))?;
     stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;

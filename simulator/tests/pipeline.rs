@@ -153,6 +153,16 @@ fn every_cycle_gets_a_trajectory_from_the_predictors_warm_start() {
     assert!(recs.windows(2).all(|w| w[1].seq == w[0].seq + 1 && w[1].step == w[0].step + 1));
     assert!(predictor.terminate().success() && solver.terminate().success());
     assert!(pl.path("simulator-summary.json").exists() && pl.path("simulator-cycle.hgrm").exists());
+    // The instances the cycles posed: an instance list of the scenario, one per record,
+    // each starting where the plant was (the last record's distance is after its step).
+    let list = toast_planner::dataset::InstanceList::read(&pl.path("instances.jsonl")).unwrap();
+    assert_eq!((list.len(), list.problem.as_str(), list.r_dist), (20, "rover", Some(0.075)));
+    assert!(list.instances.iter().all(|i| i.group.as_deref() == Some("seed0-phase0-scenario0")));
+    for (r, w) in recs.windows(2).zip(&list.instances[1..]) {
+        let (dx, dy) = (w.theta[6] - w.theta[0], w.theta[7] - w.theta[1]);
+        assert!((dx.hypot(dy) - r[0].distance).abs() < 1e-9, "cycle {}", r[1].seq);
+        assert_eq!(r[1].goal_distance, Some(r[0].distance));
+    }
 }
 
 #[test]

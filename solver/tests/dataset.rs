@@ -162,3 +162,64 @@ fn other_settings_are_refused_and_corrupt_chunks_regenerated() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("corrupt chunk"));
     assert_same_records(&before.records, &Dataset::open(&dir).unwrap().records);
 }
+
+#[test]
+fn an_instance_list_is_solved_as_the_sampled_instances_are() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sampled = tmp.path().join("sampled");
+    ok(&generate(&sampled, "rover", "6", "5", &[]));
+    let s = Dataset::open(&sampled).unwrap();
+    // The list a closed loop writes: its extra fields (step, event) are ignored.
+    let lines: Vec<String> = (0..6)
+        .map(|k| {
+            let theta = &s.records.theta[k * 19..(k + 1) * 19];
+            let group = ["a", "b", "c"][k / 2];
+            serde_json::json!({"problem": "rover", "theta": theta, "r_dist": 0.075, "group": group, "step": k, "event": null})
+                .to_string()
+        })
+        .collect();
+    let list = tmp.path().join("visited.jsonl");
+    std::fs::write(&list, lines.join("\n") + "\n").unwrap();
+    let dir = tmp.path().join("listed");
+    let d = dir.to_str().unwrap();
+    let args = ["dataset", "--instances", list.to_str().unwrap(), "--chunk-size", "4", "--out", d, "--max-iter", "300"];
+    ok(&run(&args));
+    let l = Dataset::open(&dir).unwrap();
+    assert_eq!(l.records.theta, s.records.theta);
+    assert_eq!(
+        (&l.records.status, &l.records.iterations, &l.records.cost),
+        (&s.records.status, &s.records.iterations, &s.records.cost)
+    );
+    let source = l.meta.settings.instances.as_ref().unwrap();
+    assert_eq!((source.count, source.groups), (6, 3));
+    // 20% of 3 groups is one whole group: two neighbouring instances.
+    let test = &l.meta.split.test_indices;
+    assert!(test.len() == 2 && test[0] % 2 == 0 && test[1] == test[0] + 1, "{test:?}");
+    assert!(dir.join("instances.jsonl").exists(), "the dataset keeps its list");
+    let again = run(&args);
+    ok(&again);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("complete"));
+
+    // Another list into the same directory, a list of the wrong problem, a bad line.
+    std::fs::write(&list, lines[..5].join("\n") + "\n" + &lines[0]).unwrap();
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("instances: list"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    std::fs::write(&list, &lines[0]).unwrap();
+    let other = tmp.path().join("other");
+    let out =
+        run(&["dataset", "--instances", list.to_str().unwrap(), "--problem", "pdg", "--out", other.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("lists rover instances"));
+    std::fs::write(&list, format!("{}\n{{\"problem\": \"rover\", \"theta\": [1, 2], \"r_dist\": 0.075}}\n", lines[0]))
+        .unwrap();
+    let out = run(&["dataset", "--instances", list.to_str().unwrap(), "--out", other.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("line 2: 2 theta values"), "{err}");
+    assert!(!other.join("dataset.json").exists());
+}

@@ -64,6 +64,7 @@ impl ProblemTask for Run<'_> {
             code_version: format!("toast-predictor {}", env!("CARGO_PKG_VERSION")),
         });
         dataset.save(&a.out).map_err(Failure::internal)?;
+        toast_planner::dataset::copy_instance_list(&a.data, &a.out).map_err(Failure::internal)?;
         println!(
             "relabel: {} of {} solved records got a lower-cost optimum ({} warm solves failed and kept their label); \
              mean cost {:.6} -> {:.6}; wrote {}",

@@ -1,6 +1,6 @@
 //! `dataset.json`: what a dataset holds and how it was made.
 
-use super::{DatasetError, Shard};
+use super::{DatasetError, InstanceSource, Shard};
 use crate::{BlockInfo, Nlp, Ocp};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
@@ -25,6 +25,10 @@ pub struct Settings {
     pub chunk_size: u64,
     /// The solver's settings (IPOPT options), as the solver serializes them.
     pub solver: serde_json::Value,
+    /// The instance list the samples are (absent: sampled from `seed`, SPEC section 2/3;
+    /// `seed` then only seeds the split).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instances: Option<InstanceSource>,
 }
 
 /// Dimensions and row layout of the stored vectors (SPEC sections 1 and 4).
@@ -200,6 +204,12 @@ impl DatasetMeta {
             .or_else(|| field("seed", a.seed.to_string(), b.seed.to_string()))
             .or_else(|| field("chunk size", a.chunk_size.to_string(), b.chunk_size.to_string()))
             .or_else(|| field("solver options", a.solver.to_string(), b.solver.to_string()))
+            .or_else(|| {
+                let fp = |i: &Option<InstanceSource>| {
+                    i.as_ref().map_or("sampled".into(), |i| format!("list {}", i.fingerprint))
+                };
+                field("instances", fp(&a.instances), fp(&b.instances))
+            })
             .or_else(|| (self.layout != other.layout).then(|| "the row layout differs (another code version?)".into()))
             .or_else(|| field("shard count", self.shard_count.to_string(), other.shard_count.to_string()))
             .or_else(|| (self.split != other.split).then(|| "the train/test split differs".into()))

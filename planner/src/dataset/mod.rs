@@ -19,12 +19,14 @@
 //! Readable as they are from Python (`safetensors.numpy.load_file`) and from Rust
 //! ([`Dataset::open`]).
 
+mod instances;
 mod loader;
 mod meta;
 mod plan;
 mod records;
 mod synthetic;
 
+pub use instances::{InstanceList, InstanceSource, LIST_FILE, ListedInstance, copy_instance_list};
 pub use loader::Dataset;
 pub use meta::{DatasetMeta, FORMAT, LayoutInfo, Relabeling, Settings, Split};
 pub use plan::{ChunkPlan, Shard, chunk_file_name, plan_chunks, test_indices};
@@ -50,6 +52,14 @@ pub enum DatasetError {
         /// The file.
         path: PathBuf,
         /// The parser's message.
+        message: String,
+    },
+    /// An instance list that cannot be used.
+    #[error("{}: not a usable instance list: {message}", path.display())]
+    List {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong (with the line).
         message: String,
     },
     /// A chunk file is damaged or does not belong to the dataset.

@@ -27,6 +27,7 @@ pub fn write_synthetic<P: Ocp>(
             seed: 1,
             chunk_size: samples.max(1),
             solver: serde_json::json!({}),
+            instances: None,
         },
         layout: layout.clone(),
         shard_count: 1,

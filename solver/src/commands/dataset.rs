@@ -7,12 +7,13 @@ use std::collections::BTreeMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, Shard, chunk_file_name, plan_chunks};
+use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, InstanceList, Shard, chunk_file_name, plan_chunks};
 use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Ocp, ProblemKind, ProblemTask, SolveStatus};
 use toast_solver::dataset::{DatasetRequest, Progress, generate, prepare, run_worker};
 use toast_solver::stats::Summary;
 
-/// Generate a dataset: sample theta per SPEC, solve each sample cold, keep every record.
+/// Generate a dataset: sample theta per SPEC (or read it from --instances, such as the
+/// states a closed loop visited), solve each sample cold, keep every record.
 ///
 /// Records (solved or not: theta, status, cost, iterations, IPOPT time, and for solved
 /// ones the optimum w, lambda, nu) are written in safetensors chunks with a dataset.json
@@ -38,11 +39,17 @@ enum Action {
 #[derive(Debug, clap::Args)]
 struct GenerateArgs {
     /// Problem: rover or pdg.
-    #[arg(long, value_parser = parse_problem, required = true)]
+    #[arg(long, value_parser = parse_problem, required_unless_present = "instances")]
     problem: Option<ProblemKind>,
     /// Samples of the whole dataset (indices 0..samples, over all shards).
-    #[arg(long, required = true)]
+    #[arg(long, required_unless_present = "instances", conflicts_with = "instances")]
     samples: Option<u64>,
+    /// Solve the instances of this list instead of sampling: JSON lines, one SPEC
+    /// instance object each (`{"problem": ..., "theta": [...]}`, optionally `"group"`),
+    /// as `toast-simulator run` writes to `instances.jsonl` for the states a closed loop
+    /// visits. Sample i is line i; the test split takes whole groups; --seed seeds it.
+    #[arg(long, value_name = "FILE")]
+    instances: Option<PathBuf>,
     /// Sampling seed (sample i is a pure function of seed and i).
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -134,10 +141,37 @@ pub fn run_worker_command(args: WorkerArgs) -> Outcome {
 }
 
 fn generate_command(a: GenerateArgs) -> Outcome {
-    let (Some(problem), Some(samples), Some(out)) = (a.problem, a.samples, a.out.clone()) else {
-        return Err(Failure::input("dataset needs --problem, --samples and --out"));
+    let instances = match &a.instances {
+        None => None,
+        Some(file) => Some((InstanceList::read(file).map_err(Failure::input)?, file.clone())),
     };
-    problem.check(a.r_dist).map_err(|e| Failure::input(format!("--r-dist: {e}")))?;
+    let listed = instances.as_ref().map(|(list, file)| (list, file.as_path()));
+    let problem = match (a.problem, listed) {
+        (Some(p), Some((list, file))) if p.name() != list.problem => {
+            return Err(Failure::input(format!(
+                "--problem {} but {} lists {} instances",
+                p.name(),
+                file.display(),
+                list.problem
+            )));
+        }
+        (Some(p), _) => Some(p),
+        (None, Some((list, file))) => {
+            Some(list.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", file.display())))?)
+        }
+        (None, None) => None,
+    };
+    let r_dist = match (a.r_dist, listed.and_then(|(l, f)| l.r_dist.map(|r| (r, f)))) {
+        (Some(r), Some((listed, file))) if r != listed => {
+            return Err(Failure::input(format!("--r-dist {r} but {} lists r_dist {listed}", file.display())));
+        }
+        (given, from_list) => given.or(from_list.map(|(r, _)| r)),
+    };
+    let samples = a.samples.or(listed.map(|(l, _)| l.len() as u64));
+    let (Some(problem), Some(samples), Some(out)) = (problem, samples, a.out.clone()) else {
+        return Err(Failure::input("dataset needs --problem and --samples (or --instances) and --out"));
+    };
+    problem.check(r_dist).map_err(|e| Failure::input(format!("r_dist: {e}")))?;
     if samples == 0 || a.chunk_size == 0 {
         return Err(Failure::input("--samples and --chunk-size must be at least 1"));
     }
@@ -145,12 +179,13 @@ fn generate_command(a: GenerateArgs) -> Outcome {
     options.validate().map_err(Failure::input)?;
     let request = DatasetRequest {
         problem,
-        r_dist: a.r_dist,
+        r_dist,
         samples,
         seed: a.seed,
         chunk_size: a.chunk_size,
         options,
         shard: a.shard,
+        instances,
     };
     let prepared = prepare(&out, &request).map_err(dataset_failure)?;
     for why in &prepared.removed {
@@ -305,6 +340,7 @@ fn merge(m: MergeArgs) -> Outcome {
             }
         }
     }
+    toast_planner::dataset::copy_instance_list(first_dir, &m.out).map_err(dataset_failure)?;
     merged.write(&m.out).map_err(dataset_failure)?;
     let complete = merged.shards.len() as u64 == merged.shard_count;
     eprintln!(
@@ -333,6 +369,8 @@ struct InfoReport {
     iterations_solved: Option<Summary>,
     time_s_solved: Option<Summary>,
     split: SplitSizes,
+    /// The instance list the samples are (none: sampled).
+    instances: Option<toast_planner::dataset::InstanceSource>,
     check: Option<CheckReport>,
     code_version: String,
     relabeled: Vec<toast_planner::dataset::Relabeling>,
@@ -431,6 +469,7 @@ fn info(a: InfoArgs) -> Outcome {
             train_solved: solved.len() - test_solved,
             test_solved,
         },
+        instances: meta.settings.instances.clone(),
         check,
         code_version: meta.code_version.clone(),
         relabeled: meta.relabeled.clone(),
@@ -494,10 +533,14 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
     line("IPOPT time (all)", &r.time_s_all, 1e3, " ms");
     println!("percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
     let sp = &r.split;
+    let by = if r.instances.as_ref().is_some_and(|i| i.groups > 0) { "by group" } else { "by sample index" };
     println!(
-        "split (80:20 by sample index): train {} ({} solved), test {} ({} solved)",
+        "split (80:20 {by}): train {} ({} solved), test {} ({} solved)",
         sp.train_samples, sp.train_solved, sp.test_samples, sp.test_solved
     );
+    if let Some(i) = &r.instances {
+        println!("instances: the {} of the list {} ({} groups)", i.count, i.file, i.groups);
+    }
     if let Some(c) = &r.check {
         println!(
             "KKT check of {} optima: {} failed; max stationarity {:.1e}, max primal violation {:.1e}, max L - f gap {:.1e}",

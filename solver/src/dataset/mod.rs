@@ -14,10 +14,10 @@ pub use worker::{WorkerError, run_worker};
 
 use crate::{SolveStatus, SolverOptions};
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use toast_planner::dataset::{
-    ChunkPlan, DatasetError, DatasetMeta, FORMAT, LayoutInfo, Records, Settings, Shard, Split, chunk_file_name,
-    plan_chunks, test_indices,
+    ChunkPlan, DatasetError, DatasetMeta, FORMAT, InstanceList, LIST_FILE, LayoutInfo, Records, Settings, Shard, Split,
+    chunk_file_name, plan_chunks, test_indices,
 };
 use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
 
@@ -41,6 +41,9 @@ pub struct DatasetRequest {
     pub options: SolverOptions,
     /// The part of the indices to generate here.
     pub shard: Shard,
+    /// Solve these instances (sample `i` is line `i`) instead of sampling; with the
+    /// file it was read from.
+    pub instances: Option<(InstanceList, PathBuf)>,
 }
 
 /// The version written into datasets: crate version and git commit.
@@ -75,6 +78,50 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
         .map_err(|e| DatasetError::Mismatch(e.to_string()))?
         .map_err(DatasetError::Mismatch)?;
     let solver = serde_json::to_value(&request.options).map_err(|e| DatasetError::Mismatch(e.to_string()))?;
+    let split = match &request.instances {
+        None => Split {
+            rule: format!(
+                "test = the first {TEST_FRACTION} * samples of a Fisher-Yates shuffle of 0..samples seeded by the dataset seed"
+            ),
+            test_fraction: TEST_FRACTION,
+            test_indices: test_indices(request.samples, request.seed, TEST_FRACTION),
+        },
+        Some((list, _)) => Split {
+            rule: format!(
+                "test = every instance of the first {TEST_FRACTION} * groups of a Fisher-Yates shuffle of the list's groups (an instance without a group is a group of one) seeded by the dataset seed"
+            ),
+            test_fraction: TEST_FRACTION,
+            test_indices: list.test_indices(request.seed, TEST_FRACTION),
+        },
+    };
+    if let Some((list, file)) = &request.instances {
+        if list.problem != request.problem.name() || list.r_dist.is_some() && list.r_dist != r_dist {
+            return Err(DatasetError::Mismatch(format!(
+                "{} lists {} instances (r_dist {:?}), the request is for {} (r_dist {r_dist:?})",
+                file.display(),
+                list.problem,
+                list.r_dist,
+                request.problem.name()
+            )));
+        }
+        if list.len() as u64 != request.samples {
+            return Err(DatasetError::Mismatch(format!(
+                "{} lists {} instances, the request {} samples",
+                file.display(),
+                list.len(),
+                request.samples
+            )));
+        }
+        if list.instances[0].theta.len() != layout.n_theta {
+            return Err(DatasetError::Mismatch(format!(
+                "{}: {} theta values per instance, the {} problem has {}",
+                file.display(),
+                list.instances[0].theta.len(),
+                request.problem.name(),
+                layout.n_theta
+            )));
+        }
+    }
     Ok(DatasetMeta {
         format: FORMAT.into(),
         settings: Settings {
@@ -84,17 +131,12 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
             seed: request.seed,
             chunk_size: request.chunk_size,
             solver,
+            instances: request.instances.as_ref().map(|(list, file)| list.source(file)),
         },
         layout,
         shard_count: request.shard.count,
         shards: vec![request.shard.index],
-        split: Split {
-            rule: format!(
-                "test = the first {TEST_FRACTION} * samples of a Fisher-Yates shuffle of 0..samples seeded by the dataset seed"
-            ),
-            test_fraction: TEST_FRACTION,
-            test_indices: test_indices(request.samples, request.seed, TEST_FRACTION),
-        },
+        split,
         status_codes: status_codes(),
         code_version: code_version(),
         relabeled: Vec::new(),
@@ -141,9 +183,15 @@ pub fn prepare(dir: &Path, request: &DatasetRequest) -> Result<Prepared, Dataset
         }
         existing
     } else {
-        wanted.write(dir)?;
         wanted
     };
+    // The list before the description: a directory with dataset.json is complete to resume.
+    if let Some((list, _)) = &request.instances {
+        list.write(&dir.join(LIST_FILE))?;
+    }
+    if !dir.join("dataset.json").exists() {
+        meta.write(dir)?;
+    }
     for entry in std::fs::read_dir(dir).map_err(io)? {
         let path = entry.map_err(io)?.path();
         if path.extension().is_some_and(|e| e == "tmp") {

@@ -12,7 +12,7 @@ use std::collections::HashMap;
 use std::io::{BufRead, Write};
 use std::path::Path;
 use toast_planner::dataset::{
-    ChunkPlan, DatasetError, DatasetMeta, Record, Records, Shard, chunk_file_name, plan_chunks,
+    ChunkPlan, DatasetError, DatasetMeta, InstanceList, LIST_FILE, Record, Records, Shard, chunk_file_name, plan_chunks,
 };
 use toast_planner::{Ocp, ProblemKind, ProblemTask, Sampler};
 
@@ -36,6 +36,7 @@ pub enum WorkerError {
 struct Work<'a> {
     dir: &'a Path,
     meta: DatasetMeta,
+    list: Option<InstanceList>,
     options: SolverOptions,
     input: &'a mut dyn BufRead,
     output: &'a mut dyn Write,
@@ -45,7 +46,7 @@ impl ProblemTask for Work<'_> {
     type Output = Result<(), WorkerError>;
 
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
-        let Work { dir, meta, options, input, output } = self;
+        let Work { dir, meta, list, options, input, output } = self;
         let mut solver = Solver::new(problem.clone(), options).map_err(|e| WorkerError::Solver(e.to_string()))?;
         let s = &meta.settings;
         let l = &meta.layout;
@@ -69,7 +70,13 @@ impl ProblemTask for Work<'_> {
                 .ok_or_else(|| WorkerError::Protocol(format!("shard {shard} has no chunk {number}")))?;
             let mut records = Records::new(l.n_theta, l.n_w, l.n_g);
             for &index in &plan.indices {
-                let theta = problem.sample_theta(&mut Sampler::for_sample(s.seed, index));
+                let theta = match &list {
+                    None => problem.sample_theta(&mut Sampler::for_sample(s.seed, index)),
+                    Some(list) => list
+                        .theta(index)
+                        .ok_or_else(|| WorkerError::Protocol(format!("the instance list has no line {index}")))?
+                        .to_vec(),
+                };
                 let sol = solver.solve_cold(&theta).map_err(|e: SolveError| WorkerError::Solver(e.to_string()))?;
                 records.push(Record {
                     index,
@@ -105,5 +112,19 @@ pub fn run_worker(dir: &Path, input: &mut dyn BufRead, output: &mut dyn Write) -
     let options: SolverOptions =
         serde_json::from_value(meta.settings.solver.clone()).map_err(|e| WorkerError::Solver(e.to_string()))?;
     let r_dist = meta.settings.r_dist;
-    kind.run(r_dist, Work { dir, meta, options, input, output }).map_err(|e| WorkerError::Protocol(e.to_string()))?
+    let list = match &meta.settings.instances {
+        None => None,
+        Some(source) => {
+            let list = InstanceList::read(&dir.join(LIST_FILE))?;
+            if list.source(Path::new(&source.file)) != *source {
+                return Err(WorkerError::Dataset(DatasetError::Mismatch(format!(
+                    "{}: not the instance list dataset.json records",
+                    dir.join(LIST_FILE).display()
+                ))));
+            }
+            Some(list)
+        }
+    };
+    kind.run(r_dist, Work { dir, meta, list, options, input, output })
+        .map_err(|e| WorkerError::Protocol(e.to_string()))?
 }

@@ -1,0 +1,130 @@
+#!/usr/bin/env bash
+# Closed-loop training data (DAgger): the states a receding-horizon loop visits (near the
+# goal, after a new goal, an obstacle or a slip) are not those the open-loop sampler
+# draws. This runs the pipeline on fresh seeds with the deployed predictor, solves every
+# instance its cycles posed with the open-loop set's rules (SPEC cold start, then one
+# relabel pass from the model's warm start, keeping the lower-cost optimum), and trains
+# a model on the open-loop set plus these.
+#
+#   scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--scenarios 12]
+#                     [--cycles 60] [--predictor select:STEM] [--name NAME]
+#                     [--until visit|solve|relabel|train] [--out DIR]
+#                     [-- toast-predictor train flags]
+#
+#   --data DIR       the open-loop dataset the model trained on (its test split stays the
+#                    evaluation's; the visited set joins the training set as --extra-data)
+#   --model STEM     the model that relabels the visited instances (and, by default, the
+#                    predictor the loops run: select:STEM)
+#   --visit SEEDS@EVENTS  visiting runs: one pipeline run per seed with those scenario
+#                    events; repeatable (default: 2,3,4,5,6@goal=10,obstacle=15,slip=25 for
+#                    the stale plans, and 7,8@none for whole approaches to the goal). Never
+#                    seed 0 (the A/B seed of scripts/ab.sh and main.sh) nor 1 (the merit
+#                    validation's).
+#   --until STEP     stop after this step (default train)
+#   --name NAME      the trained model's name (default: the model's, with -dagger)
+#   --out DIR        where everything goes (default out/dagger-<problem>); every step
+#                    resumes: a finished step is skipped, the dataset continues
+#   after --         the training flags (default: the shipped rover feedforward's,
+#                    --arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4
+#                    --floor-duals --beta-l 1e-4 --beta-warmup 75)
+#
+# Writes OUT/visit-<seed>/ (each pipeline run), OUT/instances.jsonl (every cycle's
+# instance, grouped by scenario), OUT/visited (their dataset), OUT/visited-relabel and
+# OUT/NAME.{json,safetensors}.
+set -euo pipefail
+USAGE="scripts/dagger.sh --data DIR --model STEM [--seeds LIST] [--scenarios N] [--cycles N] [--events LIST] [--predictor P] [--name NAME] [--out DIR] [-- train flags]"
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
+ROOT=$CLI_ROOT
+BIN="$ROOT/target/release"
+
+DATA="" MODEL="" SCENARIOS=12 CYCLES=60 PREDICTOR="" NAME="" OUT="" UNTIL=train
+VISITS=() TRAIN=()
+while (($#)); do
+  case "$1" in
+    --data) need "$@"; DATA=$2; shift 2 ;;
+    --model) need "$@"; MODEL=$2; shift 2 ;;
+    --visit) need "$@"; VISITS+=("$2"); shift 2 ;;
+    --scenarios) need "$@"; SCENARIOS=$2; shift 2 ;;
+    --cycles) need "$@"; CYCLES=$2; shift 2 ;;
+    --until) need "$@"; UNTIL=$2; shift 2 ;;
+    --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
+    --name) need "$@"; NAME=$2; shift 2 ;;
+    --out) need "$@"; OUT=$2; shift 2 ;;
+    --) shift; TRAIN=("$@"); break ;;
+    -h | --help) sed -n '2,31p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) usage_error "unknown argument $1 (see --help)" ;;
+  esac
+done
+[[ -n $DATA && -n $MODEL ]] || usage_error "--data and --model are required"
+[[ -f $DATA/dataset.json ]] || usage_error "--data $DATA holds no dataset (no dataset.json)"
+[[ -f $MODEL.json ]] || usage_error "--model $MODEL: no $MODEL.json"
+((${#VISITS[@]})) || VISITS=(2,3,4,5,6@goal=10,obstacle=15,slip=25 7,8@none)
+SEEDS=() EVENTS_OF=()
+for v in "${VISITS[@]}"; do
+  [[ $v =~ ^[0-9]+(,[0-9]+)*@[a-z0-9=,]+$ ]] || usage_error "--visit $v: write SEEDS@EVENTS, like 2,3@goal=10 or 7@none"
+  for s in $(echo "${v%@*}" | tr , ' '); do
+    ((s > 1)) || echo "dagger.sh: warning: seed $s is one the evaluations use (0: A/B, 1: merit validation)" >&2
+    SEEDS+=("$s")
+    EVENTS_OF+=("${v#*@}")
+  done
+done
+[[ $(printf '%s\n' "${SEEDS[@]}" | sort | uniq -d) == "" ]] || usage_error "a seed is visited twice"
+case "$UNTIL" in visit | solve | relabel | train) ;; *) usage_error "--until $UNTIL: visit, solve, relabel or train" ;; esac
+for b in toast-simulator toast-predictor toast-solver toast-lab; do
+  [[ -x $BIN/$b ]] || { echo "$BIN/$b is missing: run scripts/setup.sh first" >&2; exit 2; }
+done
+PROBLEM=$(sed -n 's/.*"problem":"\([a-z]*\)".*/\1/p' "$MODEL.json" | head -1)
+[[ $PROBLEM == rover || $PROBLEM == pdg ]] || usage_error "--model $MODEL: cannot read its problem"
+PREDICTOR=${PREDICTOR:-select:$MODEL}
+NAME=${NAME:-$(basename "$MODEL")-dagger}
+OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
+((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75)
+
+# OUT is kept between runs (the steps resume), but only if this script made it.
+if [[ -e $OUT && -n $(ls -A -- "$OUT") && ! -e $OUT/$OUT_MARK ]]; then
+  echo "dagger.sh: refusing --out $OUT: it holds files this script did not write (no $OUT_MARK)" >&2
+  exit 2
+fi
+mkdir -p -- "$OUT"
+echo "written by dagger.sh; its steps resume from what is here" >"$OUT/$OUT_MARK"
+OUT=$(realpath -- "$OUT")
+started=$(date +%s)
+
+# 1. Visit: one pipeline run per seed (skipped where its run is complete).
+for k in "${!SEEDS[@]}"; do
+  s=${SEEDS[$k]} events=${EVENTS_OF[$k]}
+  dir=$OUT/visit-$s
+  if [[ -f $dir/phase-0.done && -f $dir/instances.jsonl ]]; then
+    echo "dagger: seed $s visited already ($(wc -l <"$dir/instances.jsonl") cycles)"
+    continue
+  fi
+  "$ROOT/scripts/run.sh" --problem "$PROBLEM" --predictor "$PREDICTOR" --scenarios "$SCENARIOS" --cycles "$CYCLES" \
+    --seed "$s" --events "$events" --out "$dir" >"$OUT/visit-$s.log" 2>&1 ||
+    { tail -20 "$OUT/visit-$s.log" >&2; exit 1; }
+  echo "dagger: seed $s, events $events: $(wc -l <"$dir/instances.jsonl") cycles visited"
+done
+list=$OUT/instances.jsonl
+if [[ ! -f $OUT/visited/dataset.json ]]; then
+  for s in "${SEEDS[@]}"; do cat "$OUT/visit-$s/instances.jsonl"; done >"$list.tmp"
+  mv "$list.tmp" "$list"
+fi
+[[ $UNTIL == visit ]] && exit 0
+
+# 2. Solve them as the open-loop set was: SPEC cold start, the dataset's IPOPT settings.
+"$BIN/toast-solver" dataset --instances "$list" --out "$OUT/visited"
+
+[[ $UNTIL == solve ]] && exit 0
+
+# 3. One relabel pass from the model's warm start.
+[[ -f $OUT/visited-relabel/dataset.json ]] ||
+  "$BIN/toast-lab" relabel --model "$MODEL" --data "$OUT/visited" --out "$OUT/visited-relabel"
+
+[[ $UNTIL == relabel ]] && exit 0
+
+# 4. Train on both.
+if [[ -f $OUT/$NAME.json ]]; then
+  echo "dagger: $OUT/$NAME.json exists, not retrained"
+else
+  "$BIN/toast-predictor" train --data "$DATA" --extra-data "$OUT/visited-relabel" "${TRAIN[@]}" --out "$OUT/$NAME"
+fi
+echo "dagger: $OUT/$NAME (trained on $DATA + $(wc -l <"$list") visited instances) in $(($(date +%s) - started)) s"
