@@ -93,6 +93,7 @@ pub fn untrained_model<P: Ocp + Clone>(
             beta_warmup: 0,
             seed: 0,
             max_samples: None,
+            max_dual: None,
             train_samples: 0,
             val_samples: 0,
             best_epoch: 0,

@@ -45,6 +45,9 @@ pub struct TrainingRecord {
     pub seed: u64,
     /// Cap on the training samples, if any.
     pub max_samples: Option<usize>,
+    /// Records with a larger multiplier were left out, if set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max_dual: Option<f64>,
     /// Training samples used.
     pub train_samples: usize,
     /// Validation samples (held out of the training split).

@@ -9,6 +9,7 @@ use crate::outputs::OutputMap;
 use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
 use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
+use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -33,6 +34,9 @@ pub struct TrainOptions {
     pub seed: u64,
     /// Use at most this many training samples.
     pub max_samples: Option<usize>,
+    /// Leave out training records with a multiplier (lambda or nu) of larger magnitude:
+    /// degenerate optima whose multipliers would widen the output normalization.
+    pub max_dual: Option<f64>,
     /// Clip multipliers to `[-c, c]` (the paper's ablation).
     pub dual_clip: Option<f64>,
     /// Hidden size (d_model).
@@ -198,6 +202,13 @@ pub fn train<P: Ocp + Clone>(
     // (dataset, record) of every solved training sample.
     let mut train_idx: Vec<(usize, usize)> =
         sets.iter().enumerate().flat_map(|(s, (d, _))| d.solved_split().0.into_iter().map(move |k| (s, k))).collect();
+    if let Some(limit) = o.max_dual {
+        let within = |&(s, k): &(usize, usize)| {
+            let r = &sets[s].0.records;
+            r.lambda_of(k).iter().chain(r.nu_of(k)).all(|x| x.abs() <= limit)
+        };
+        train_idx.retain(within);
+    }
     // A seeded shuffle, then the validation hold-out, then the cap.
     Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut train_idx);
     if let Some(m) = o.max_samples {
@@ -234,6 +245,13 @@ pub fn train<P: Ocp + Clone>(
         o.dual_clip,
     );
     let threads = o.threads.max(1);
+    // The batch's shares run on a pool of `threads` workers, and candle's GEMMs inside
+    // them (rayon-parallel) on the same pool: their own threads on top of ours
+    // oversubscribed the cores.
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| TrainError::Data(format!("cannot start {threads} training threads: {e}")))?;
     let mut workspaces: Vec<LossWorkspace<P>> = (0..threads).map(|_| LossWorkspace::new(nlp.clone())).collect();
     let mut make = |points: Vec<Point>| -> Vec<Sample> {
         points
@@ -317,28 +335,23 @@ pub fn train<P: Ocp + Clone>(
             // measured no faster at these sizes); the gradients are summed.
             let per = refs.len().div_ceil(workspaces.len());
             let (loss, share_of) = (&loss, |part: &[&Sample]| part.len() as f64 / refs.len() as f64);
-            let results: Vec<candle_core::Result<(f64, GradStore)>> = std::thread::scope(|scope| {
-                let handles: Vec<_> = refs
-                    .chunks(per)
-                    .zip(workspaces.chunks_mut(1))
+            let results: Vec<candle_core::Result<(f64, GradStore)>> = pool.install(|| {
+                refs.par_chunks(per)
+                    .zip(workspaces.par_chunks_mut(1))
                     .map(|(part, ws)| {
-                        let (predict, norm, map, dev) = (&predict, &norm, &map, &dev);
-                        scope.spawn(move || {
-                            let pred = predict(part)?;
-                            let p = to_f64(&pred)?;
-                            let mut g = vec![0.0; p.len()];
-                            let part_loss = batch_loss(ws, loss, norm, map, part, &p, Some(&mut g));
-                            // The part's mean, weighed by its share of the batch.
-                            let share = share_of(part);
-                            let g: Vec<f32> = g.iter().map(|&x| (x * share) as f32).collect();
-                            let g = Tensor::from_vec(g, pred.dims(), dev)?;
-                            // The surrogate sum(grad * prediction) has the loss's gradient.
-                            let grads = (pred * g)?.sum_all()?.backward()?;
-                            Ok((part_loss * part.len() as f64, grads))
-                        })
+                        let pred = predict(part)?;
+                        let p = to_f64(&pred)?;
+                        let mut g = vec![0.0; p.len()];
+                        let part_loss = batch_loss(ws, loss, &norm, &map, part, &p, Some(&mut g));
+                        // The part's mean, weighed by its share of the batch.
+                        let share = share_of(part);
+                        let g: Vec<f32> = g.iter().map(|&x| (x * share) as f32).collect();
+                        let g = Tensor::from_vec(g, pred.dims(), &dev)?;
+                        // The surrogate sum(grad * prediction) has the loss's gradient.
+                        let grads = (pred * g)?.sum_all()?.backward()?;
+                        Ok((part_loss * part.len() as f64, grads))
                     })
-                    .collect();
-                handles.into_iter().map(|h| h.join().expect("training thread")).collect()
+                    .collect()
             });
             let mut merged: Option<GradStore> = None;
             for result in results {
@@ -394,6 +407,7 @@ pub fn train<P: Ocp + Clone>(
             beta_warmup: o.beta_warmup,
             seed: o.seed,
             max_samples: o.max_samples,
+            max_dual: o.max_dual,
             train_samples: train_set.len(),
             val_samples: val_set.len(),
             best_epoch,

@@ -227,3 +227,33 @@ fn crafted_bad_files_are_refused_where_they_are_read() {
     meta.write(&data).unwrap();
     ok(&train(&data, &d.join("x"), "ff", "mse", "1"));
 }
+
+#[test]
+fn max_dual_leaves_out_the_records_with_larger_multipliers() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("rover");
+    synthetic_dataset(Rover::default(), &data, 40);
+    let d = toast_planner::dataset::Dataset::open(&data).unwrap();
+    let r = &d.records;
+    let largest: Vec<f64> = d
+        .solved_split()
+        .0
+        .iter()
+        .map(|&k| r.lambda_of(k).iter().chain(r.nu_of(k)).fold(0.0, |m: f64, x| m.max(x.abs())))
+        .collect();
+    let mut sorted = largest.clone();
+    sorted.sort_by(f64::total_cmp);
+    let limit = sorted[sorted.len() / 2];
+    let within = largest.iter().filter(|&&m| m <= limit).count();
+    assert!(within > 2 && within < largest.len(), "the synthetic multipliers must differ: {sorted:?}");
+    let out = tmp.path().join("m");
+    let limit_arg = limit.to_string();
+    let mut args = vec!["train", "--data", data.to_str().unwrap(), "--arch", "ff", "--loss", "mse", "--epochs", "1"];
+    args.extend(["--batch", "8", "--hidden", "8", "--max-dual", &limit_arg, "--out", out.to_str().unwrap()]);
+    ok(&run(&args));
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap();
+    let t = &m["training"];
+    let used = t["train_samples"].as_u64().unwrap() + t["val_samples"].as_u64().unwrap();
+    assert_eq!(used as usize, within);
+    assert_eq!(t["max_dual"].as_f64(), Some(limit));
+}

@@ -53,6 +53,12 @@ pub struct Args {
     /// Use at most this many training samples (quick runs).
     #[arg(long)]
     max_samples: Option<usize>,
+    /// Leave out training records with a multiplier (lambda or nu) larger than M in
+    /// magnitude: degenerate optima (such as visited states that pass an obstacle at the
+    /// clearance radius right after the start, multipliers up to 1e8) whose labels would
+    /// widen the output normalization for every record.
+    #[arg(long, value_name = "M")]
+    max_dual: Option<f64>,
     /// Weight of (L* - L_hat)^2 in lagrangian-grad and lagrangian-mse.
     #[arg(long, default_value = "0.1")]
     beta_l: f64,
@@ -126,6 +132,7 @@ impl ProblemTask for Run<'_> {
             lr: a.lr,
             seed: a.seed,
             max_samples: a.max_samples,
+            max_dual: a.max_dual,
             dual_clip: a.dual_clip,
             hidden: a.hidden,
             layers: a.layers,
