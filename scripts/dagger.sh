@@ -26,11 +26,12 @@
 #                    resumes: a finished step is skipped, the dataset continues
 #   after --         the training flags (default: the shipped rover feedforward's,
 #                    --arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4
-#                    --floor-duals --beta-l 1e-4 --beta-warmup 75, and --dual-clip 1e3:
+#                    --floor-duals --beta-l 1e-4 --beta-warmup 75, and --max-dual 100:
 #                    about 5% of the visited rover optima pass an obstacle at the
 #                    clearance radius right after the start, with multipliers up to 1e8
-#                    where the open-loop set's largest is 1.3e3; unclipped they swamp
-#                    the loss)
+#                    (the open-loop set's 99.9th percentile: 185); kept, they swamp the
+#                    loss, and clipped (--dual-clip 1e3) they widen the multipliers'
+#                    normalization 30-fold, so they are left out)
 #
 # Writes OUT/visit-<seed>/ (each pipeline run), OUT/instances.jsonl (every cycle's
 # instance, grouped by scenario), OUT/visited (their dataset), OUT/visited-relabel and
@@ -55,7 +56,7 @@ while (($#)); do
     --name) need "$@"; NAME=$2; shift 2 ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     --) shift; TRAIN=("$@"); break ;;
-    -h | --help) sed -n '2,35p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,36p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
@@ -82,7 +83,7 @@ PROBLEM=$(sed -n 's/.*"problem":"\([a-z]*\)".*/\1/p' "$MODEL.json" | head -1)
 PREDICTOR=${PREDICTOR:-select:$MODEL}
 NAME=${NAME:-$(basename "$MODEL")-dagger}
 OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
-((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75 --dual-clip 1e3)
+((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75 --max-dual 100)
 
 # OUT is kept between runs (the steps resume), but only if this script made it.
 if [[ -e $OUT && -n $(ls -A -- "$OUT") && ! -e $OUT/$OUT_MARK ]]; then

@@ -2,13 +2,13 @@
 # The main job on a fresh machine: set up (scripts/setup.sh), then run the online
 # pipeline (simulator, predictor, solver over iceoryx2, two cores) on the rover with a
 # new goal every 10 cycles, the same in every phase: the cold start, the shift baseline,
-# the shipped TOAST model, and the selecting predictor over it (the best of the model's
-# prediction, the shift and the shifted controls' rollout by merit), swapping only the
-# predictor. Prints the per-stage latency table, the A/B table, and the same split into
+# the shipped TOAST model trained with closed-loop data (scripts/dagger.sh), and the
+# selecting predictor over it (the best of the model's prediction, the shift and the
+# shifted controls' rollout by merit), swapping only the predictor. Prints the per-stage latency table, the A/B table, and the same split into
 # steady, event and start cycles.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 scripts/setup.sh
-MODEL=models/rover-ff-lagrangian-mse
+MODEL=models/rover-ff-lagrangian-mse-dagger
 scripts/ab.sh --problem rover --events goal=10 shift "$MODEL" "select:$MODEL"
