@@ -67,7 +67,7 @@ pub struct Cycle {
     pub event: Option<String>,
     /// Every candidate, in the predictor's order.
     pub tried: Vec<Tried>,
-    /// Index of the one selected (lowest merit, first of equals).
+    /// Index of the one selected ([`toast_predictor::serving::selected`]).
     pub selected: usize,
     /// IPOPT iterations of the SPEC cold start, for reference.
     pub cold_iterations: usize,
@@ -161,8 +161,7 @@ pub fn study<P: Ocp + Clone>(
                 std::hint::black_box(timing.merit(&c.w, &c.lambda, &c.nu, &mut scratch, &mut residual));
                 merit_us.push(t0.elapsed().as_secs_f64() * 1e6);
             }
-            let selected = (1..candidates.len())
-                .fold(0, |best, k| if candidates[k].merit.value() < candidates[best].merit.value() { k } else { best });
+            let selected = toast_predictor::serving::selected(&candidates);
             let mut tried = Vec::new();
             for (k, c) in candidates.iter().enumerate() {
                 let s = solver

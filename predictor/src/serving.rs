@@ -19,9 +19,39 @@ pub enum Source<P: Ocp> {
     Shift,
     /// The best of several candidates by their [`Merit`] at the new `theta`: the
     /// network's prediction, and where the previous cycle converged, its shifted
-    /// trajectory and its shifted controls rolled out from the current state. Ties go to
-    /// the shift, so that where the last plan is good the baseline is kept.
+    /// trajectory and its shifted controls rolled out from the current state. The network
+    /// needs a clearly lower merit ([`selected`]), so that where the last plan is good
+    /// the baseline is kept.
     Select(Box<Predictor<P>>),
+}
+
+/// The network's prediction is sent over the last plan's candidates only when its merit
+/// is below this share of theirs: on steady cycles the shift is nearly optimal and the
+/// merit's ties are not exact. Chosen on the merit validation seed (`toast-lab
+/// candidates --seed 1`, goal every 10 cycles; docs/closed-loop.md), never the A/B seed.
+pub const NETWORK_MERIT_SHARE: f64 = 0.5;
+
+/// Which of `candidates` the selecting predictor sends: the one of least merit among the
+/// last plan's (the first of equals), or the network's prediction where its merit is
+/// below [`NETWORK_MERIT_SHARE`] of that; the network's alone where there is no plan.
+pub fn selected(candidates: &[Candidate]) -> usize {
+    let value = |k: usize| candidates[k].merit.value();
+    let (nets, plans): (Vec<usize>, Vec<usize>) =
+        (0..candidates.len()).partition(|&k| candidates[k].source == WarmSource::Network);
+    let best_plan = plans.iter().copied().fold(None, |best: Option<usize>, k| match best {
+        Some(b) if value(b) <= value(k) => Some(b),
+        _ => Some(k),
+    });
+    let best_net = nets.iter().copied().fold(None, |best: Option<usize>, k| match best {
+        Some(b) if value(b) <= value(k) => Some(b),
+        _ => Some(k),
+    });
+    match (best_plan, best_net) {
+        (Some(p), Some(n)) if value(n) < NETWORK_MERIT_SHARE * value(p) => n,
+        (Some(p), _) => p,
+        (None, Some(n)) => n,
+        (None, None) => 0,
+    }
 }
 
 /// One candidate warm start for a problem and its merit at the problem's `theta`
@@ -188,14 +218,12 @@ impl<P: Ocp> WarmStarter<P> {
 
     /// Writes the warm start of problem `p` into `m`: everything but the process's clock
     /// readings (`received_ns`, `sent_ns`, `compute_ns`). Returns its source: for
-    /// [`Source::Select`], the candidate of the lowest merit (the first of equals).
+    /// [`Source::Select`], the candidate [`selected`] picks.
     pub fn answer(&mut self, p: &ProblemMsg, m: &mut WarmStartMsg) -> Result<WarmSource, Refusal> {
         p.check(&self.dims)?;
         let n = self.dims;
         self.candidates(p.seq, p.mpc_step, &p.theta[..n.n_theta])?;
-        let best = (1..self.count).fold(0, |best, k| {
-            if self.candidates[k].merit.value() < self.candidates[best].merit.value() { k } else { best }
-        });
+        let best = if matches!(self.source, Source::Select(_)) { selected(&self.candidates[..self.count]) } else { 0 };
         let c = &self.candidates[best];
         m.seq = p.seq;
         m.problem_sent_ns = p.sent_ns;
@@ -290,15 +318,37 @@ mod tests {
         let cands = s.candidates(2, 1, &p2.theta[..d.n_theta]).unwrap().to_vec();
         let sources: Vec<WarmSource> = cands.iter().map(|c| c.source).collect();
         assert_eq!(sources, [WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Network]);
-        let best = cands.iter().map(|c| c.merit.value()).fold(f64::INFINITY, f64::min);
+        let plan = cands[..2].iter().map(|c| c.merit.value()).fold(f64::INFINITY, f64::min);
+        let net = cands[2].merit.value();
         let sent = s.answer(&p2, &mut m).unwrap();
         let chosen = cands.iter().find(|c| c.source == sent).unwrap();
-        assert_eq!(chosen.merit.value(), best);
+        let expected = if net < NETWORK_MERIT_SHARE * plan { net } else { plan };
+        assert_eq!(chosen.merit.value(), expected);
         assert_eq!(&m.w[..d.n_w], &chosen.w[..]);
         // The rollout meets the new initial state, which the plain shift does not.
         let rollout = &cands[1];
         assert_eq!(&rollout.w[..6], &p2.theta[..6]);
         assert!(cands.iter().all(|c| c.merit.value().is_finite()));
+    }
+
+    #[test]
+    fn the_network_needs_a_clearly_lower_merit_than_the_last_plan() {
+        let c = |source, m: f64| Candidate {
+            source,
+            w: Vec::new(),
+            lambda: Vec::new(),
+            nu: Vec::new(),
+            merit: Merit { primal: m, dual: 0.0, complementarity: 0.0 },
+        };
+        let (s, r, n) = (WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Network);
+        // The rollout is the better plan (0.8); the network's 0.5 is not below half of it.
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), c(n, 0.5)]), 1);
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), c(n, 0.39)]), 2);
+        // Equal plans: the first (the shift); no plan: the network; a broken network
+        // (NaN merit is infinite) never.
+        assert_eq!(selected(&[c(s, 0.2), c(r, 0.2), c(n, 0.15)]), 0);
+        assert_eq!(selected(&[c(n, 7.0)]), 0);
+        assert_eq!(selected(&[c(s, 0.2), c(r, 0.3), c(n, f64::NAN)]), 0);
     }
 
     #[test]
