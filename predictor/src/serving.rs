@@ -36,21 +36,16 @@ pub const NETWORK_MERIT_SHARE: f64 = 0.5;
 /// below [`NETWORK_MERIT_SHARE`] of that; the network's alone where there is no plan.
 pub fn selected(candidates: &[Candidate]) -> usize {
     let value = |k: usize| candidates[k].merit.value();
-    let (nets, plans): (Vec<usize>, Vec<usize>) =
-        (0..candidates.len()).partition(|&k| candidates[k].source == WarmSource::Network);
-    let best_plan = plans.iter().copied().fold(None, |best: Option<usize>, k| match best {
-        Some(b) if value(b) <= value(k) => Some(b),
-        _ => Some(k),
-    });
-    let best_net = nets.iter().copied().fold(None, |best: Option<usize>, k| match best {
-        Some(b) if value(b) <= value(k) => Some(b),
-        _ => Some(k),
-    });
-    match (best_plan, best_net) {
+    // The first of least merit among the network's (or among the plan's) candidates.
+    let best = |network: bool| {
+        (0..candidates.len())
+            .filter(|&k| (candidates[k].source == WarmSource::Network) == network)
+            .reduce(|b, k| if value(k) < value(b) { k } else { b })
+    };
+    match (best(false), best(true)) {
         (Some(p), Some(n)) if value(n) < NETWORK_MERIT_SHARE * value(p) => n,
         (Some(p), _) => p,
-        (None, Some(n)) => n,
-        (None, None) => 0,
+        (None, n) => n.unwrap_or(0),
     }
 }
 

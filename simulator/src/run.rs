@@ -14,6 +14,7 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use toast_planner::dataset::ListedInstance;
+use toast_planner::files::InstanceFile;
 use toast_planner::{EventSchedule, Ocp};
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
@@ -138,9 +139,11 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 })?;
                 let visited = Visited {
                     instance: ListedInstance {
-                        problem: problem_name.into(),
-                        theta: lp.theta().to_vec(),
-                        r_dist: cfg.r_dist,
+                        instance: InstanceFile {
+                            problem: problem_name.into(),
+                            theta: lp.theta().to_vec(),
+                            r_dist: cfg.r_dist,
+                        },
                         group: Some(format!("seed{}-phase{phase}-scenario{scenario}", cfg.seed)),
                     },
                     step: lp.step(),

@@ -159,7 +159,8 @@ fn every_cycle_gets_a_trajectory_from_the_predictors_warm_start() {
     assert_eq!((list.len(), list.problem.as_str(), list.r_dist), (20, "rover", Some(0.075)));
     assert!(list.instances.iter().all(|i| i.group.as_deref() == Some("seed0-phase0-scenario0")));
     for (r, w) in recs.windows(2).zip(&list.instances[1..]) {
-        let (dx, dy) = (w.theta[6] - w.theta[0], w.theta[7] - w.theta[1]);
+        let t = &w.instance.theta;
+        let (dx, dy) = (t[6] - t[0], t[7] - t[1]);
         assert!((dx.hypot(dy) - r[0].distance).abs() < 1e-9, "cycle {}", r[1].seq);
         assert_eq!(r[1].goal_distance, Some(r[0].distance));
     }

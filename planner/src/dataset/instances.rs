@@ -13,24 +13,21 @@
 
 use super::DatasetError;
 use crate::Sampler;
+use crate::files::InstanceFile;
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{HashMap, HashSet};
 use std::io::Write;
 use std::path::Path;
 
 /// The copy of the instance list inside a dataset directory.
 pub const LIST_FILE: &str = "instances.jsonl";
 
-/// One line of an instance list.
+/// One line of an instance list: an instance file's object and its group.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ListedInstance {
-    /// `"rover"` or `"pdg"`.
-    pub problem: String,
-    /// The parameters.
-    pub theta: Vec<f64>,
-    /// Rover clearance radius (absent: the SPEC default).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_dist: Option<f64>,
+    /// The instance (SPEC section 5).
+    #[serde(flatten)]
+    pub instance: InstanceFile,
     /// Instances of one group go to the same side of the test split.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub group: Option<String>,
@@ -73,8 +70,9 @@ impl InstanceList {
         let mut instances: Vec<ListedInstance> = Vec::new();
         for (k, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
             let at = |m: String| bad(path, format!("line {}: {m}", k + 1));
-            let i: ListedInstance = serde_json::from_str(line).map_err(|e| at(e.to_string()))?;
-            if let Some(first) = instances.first() {
+            let listed: ListedInstance = serde_json::from_str(line).map_err(|e| at(e.to_string()))?;
+            let i = &listed.instance;
+            if let Some(first) = instances.first().map(|l| &l.instance) {
                 if i.problem != first.problem {
                     return Err(at(format!("problem `{}`, earlier lines `{}`", i.problem, first.problem)));
                 }
@@ -88,9 +86,9 @@ impl InstanceList {
             if let Some(j) = i.theta.iter().position(|v| !v.is_finite()) {
                 return Err(at(format!("theta[{j}] is not finite")));
             }
-            instances.push(i);
+            instances.push(listed);
         }
-        let Some(first) = instances.first() else {
+        let Some(first) = instances.first().map(|l| &l.instance) else {
             return Err(bad(path, "holds no instance".into()));
         };
         Ok(Self { problem: first.problem.clone(), r_dist: first.r_dist, instances })
@@ -122,13 +120,13 @@ impl InstanceList {
 
     /// Theta of sample `index`.
     pub fn theta(&self, index: u64) -> Option<&[f64]> {
-        self.instances.get(usize::try_from(index).ok()?).map(|i| &i.theta[..])
+        self.instances.get(usize::try_from(index).ok()?).map(|i| &i.instance.theta[..])
     }
 
     /// The description recorded in a dataset's settings.
     pub fn source(&self, file: &Path) -> InstanceSource {
         let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for v in self.instances.iter().flat_map(|i| &i.theta) {
+        for v in self.instances.iter().flat_map(|i| &i.instance.theta) {
             for b in v.to_bits().to_le_bytes() {
                 h = (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3);
             }
@@ -137,38 +135,41 @@ impl InstanceList {
             file: file.display().to_string(),
             count: self.len() as u64,
             fingerprint: format!("{h:016x}"),
-            groups: self.groups().len() as u64,
+            groups: self.group_keys().1 as u64,
         }
     }
 
-    /// The group names, in order of first appearance.
-    fn groups(&self) -> Vec<&str> {
-        let mut seen = BTreeMap::new();
-        for i in &self.instances {
-            if let Some(g) = &i.group {
-                let n = seen.len();
-                seen.entry(g.as_str()).or_insert(n);
-            }
+    /// Each instance's group number (the named groups in order of first appearance, then
+    /// one group for each instance without a name) and the number of named groups.
+    fn group_keys(&self) -> (Vec<usize>, usize) {
+        let mut named: HashMap<&str, usize> = HashMap::new();
+        for g in self.instances.iter().filter_map(|i| i.group.as_deref()) {
+            let n = named.len();
+            named.entry(g).or_insert(n);
         }
-        let mut v: Vec<(&str, usize)> = seen.into_iter().collect();
-        v.sort_by_key(|&(_, n)| n);
-        v.into_iter().map(|(g, _)| g).collect()
+        let mut next = named.len();
+        let keys = (self.instances.iter())
+            .map(|i| match i.group.as_deref() {
+                Some(g) => named[g],
+                None => {
+                    next += 1;
+                    next - 1
+                }
+            })
+            .collect();
+        (keys, named.len())
     }
 
     /// The test indices: all instances of the first `fraction` of the groups in a seeded
     /// shuffle (instances without a group are groups of one), sorted.
     pub fn test_indices(&self, seed: u64, fraction: f64) -> Vec<u64> {
-        let names = self.groups();
-        let key = |i: &ListedInstance, k: usize| match &i.group {
-            Some(g) => names.iter().position(|n| n == g).unwrap_or(0),
-            None => names.len() + k,
-        };
-        let n_groups = names.len() + self.instances.iter().filter(|i| i.group.is_none()).count();
+        let (keys, named) = self.group_keys();
+        let n_groups = named + self.instances.iter().filter(|i| i.group.is_none()).count();
         let mut order: Vec<usize> = (0..n_groups).collect();
         Sampler::for_sample(seed ^ 0x7E57_5B11_7000_0000, 0x6_7209).shuffle(&mut order);
         let n_test = (fraction * n_groups as f64).round() as usize;
-        let test: std::collections::HashSet<usize> = order[..n_test].iter().copied().collect();
-        (0..self.instances.len()).filter(|&k| test.contains(&key(&self.instances[k], k))).map(|k| k as u64).collect()
+        let test: HashSet<usize> = order[..n_test].iter().copied().collect();
+        (0..keys.len()).filter(|&k| test.contains(&keys[k])).map(|k| k as u64).collect()
     }
 }
 

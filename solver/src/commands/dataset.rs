@@ -145,33 +145,22 @@ fn generate_command(a: GenerateArgs) -> Outcome {
         None => None,
         Some(file) => Some((InstanceList::read(file).map_err(Failure::input)?, file.clone())),
     };
+    // What the list says where the command line does not; a disagreement is refused by
+    // the dataset's description (`describe`).
     let listed = instances.as_ref().map(|(list, file)| (list, file.as_path()));
     let problem = match (a.problem, listed) {
-        (Some(p), Some((list, file))) if p.name() != list.problem => {
-            return Err(Failure::input(format!(
-                "--problem {} but {} lists {} instances",
-                p.name(),
-                file.display(),
-                list.problem
-            )));
-        }
         (Some(p), _) => Some(p),
         (None, Some((list, file))) => {
             Some(list.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", file.display())))?)
         }
         (None, None) => None,
     };
-    let r_dist = match (a.r_dist, listed.and_then(|(l, f)| l.r_dist.map(|r| (r, f)))) {
-        (Some(r), Some((listed, file))) if r != listed => {
-            return Err(Failure::input(format!("--r-dist {r} but {} lists r_dist {listed}", file.display())));
-        }
-        (given, from_list) => given.or(from_list.map(|(r, _)| r)),
-    };
+    let r_dist = a.r_dist.or(listed.and_then(|(l, _)| l.r_dist));
     let samples = a.samples.or(listed.map(|(l, _)| l.len() as u64));
     let (Some(problem), Some(samples), Some(out)) = (problem, samples, a.out.clone()) else {
         return Err(Failure::input("dataset needs --problem and --samples (or --instances) and --out"));
     };
-    problem.check(r_dist).map_err(|e| Failure::input(format!("r_dist: {e}")))?;
+    problem.check(a.r_dist).map_err(|e| Failure::input(format!("--r-dist: {e}")))?;
     if samples == 0 || a.chunk_size == 0 {
         return Err(Failure::input("--samples and --chunk-size must be at least 1"));
     }

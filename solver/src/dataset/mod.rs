@@ -112,11 +112,11 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
                 request.samples
             )));
         }
-        if list.instances[0].theta.len() != layout.n_theta {
+        if list.instances[0].instance.theta.len() != layout.n_theta {
             return Err(DatasetError::Mismatch(format!(
                 "{}: {} theta values per instance, the {} problem has {}",
                 file.display(),
-                list.instances[0].theta.len(),
+                list.instances[0].instance.theta.len(),
                 request.problem.name(),
                 layout.n_theta
             )));
