@@ -8,7 +8,8 @@
 #
 # Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse)
 # or `select:STEM`, the selecting predictor over that model (the best of the model's
-# prediction, the shift and the shifted controls' rollout by merit). --events: scenario
+# prediction, the shift and the shifted controls' rollout by merit). --cycles: per
+# scenario at most (default one horizon, N-1 cycles: rover 60, pdg 20). --events: scenario
 # events every K cycles, the same in every phase (toast-simulator run --help). The
 # scenarios start from the first N draws of the seed whose SPEC cold solve converges
 # (OUT/starts, written by toast-solver sample --feasible).
@@ -27,7 +28,7 @@ while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    -h | --help) sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;
   esac
@@ -48,7 +49,7 @@ fresh_out "$OUT"
 OUT=$(realpath -m -- "$OUT")
 PREFIX="toast-ab-$$"
 N=${#PREDICTORS[@]}
-echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= $CYCLES cycles each, events $EVENTS, cores $CORES ($(nproc) online), outputs in $OUT"
+echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= ${CYCLES:-one horizon of} cycles each, events $EVENTS, cores $CORES ($(nproc) online), outputs in $OUT"
 
 make_starts
 start_solver
@@ -58,7 +59,7 @@ for k in $(seq 0 $((N - 1))); do
   start_predictor "$p" "$OUT/predictor-$k" "$OUT/predictor-$k.log"
   if ((k == 0)); then
     taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
-      --scenarios "$SCENARIOS" --cycles "$CYCLES" --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
+      --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
       --events "$EVENTS" --starts "$OUT/starts" \
       2>"$OUT/simulator.log" >/dev/null &
     SIM=$!

@@ -6,8 +6,8 @@
 # relabel pass from the model's warm start, keeping the lower-cost optimum), and trains
 # a model on the open-loop set plus these.
 #
-#   scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--scenarios 12]
-#                     [--cycles 60] [--predictor select:STEM] [--name NAME]
+#   scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--previous DIR]...
+#                     [--scenarios 12] [--cycles 60] [--predictor select:STEM] [--name NAME]
 #                     [--until visit|solve|relabel|train] [--out DIR]
 #                     [-- toast-predictor train flags]
 #
@@ -20,6 +20,9 @@
 #                    the stale plans, and 7,8@none for whole approaches to the goal). Never
 #                    seed 0 (the A/B seed of scripts/ab.sh and main.sh) nor 1 (the merit
 #                    validation's).
+#   --previous DIR   an earlier round's --out: its relabeled visited set joins the training
+#                    set too (a second DAgger round visits with the first round's model);
+#                    repeatable; its seeds may not be visited again
 #   --until STEP     stop after this step (default train)
 #   --name NAME      the trained model's name (default: the model's, with -dagger)
 #   --out DIR        where everything goes (default out/dagger-<problem>); every step
@@ -37,18 +40,19 @@
 # instance, grouped by scenario), OUT/visited (their dataset), OUT/visited-relabel and
 # OUT/NAME.{json,safetensors}.
 set -euo pipefail
-USAGE="scripts/dagger.sh --data DIR --model STEM [--seeds LIST] [--scenarios N] [--cycles N] [--events LIST] [--predictor P] [--name NAME] [--out DIR] [-- train flags]"
+USAGE="scripts/dagger.sh --data DIR --model STEM [--previous DIR]... [--seeds LIST] [--scenarios N] [--cycles N] [--events LIST] [--predictor P] [--name NAME] [--out DIR] [-- train flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 BIN="$ROOT/target/release"
 
 DATA="" MODEL="" SCENARIOS=12 CYCLES=60 PREDICTOR="" NAME="" OUT="" UNTIL=train
-VISITS=() TRAIN=()
+VISITS=() TRAIN=() PREVIOUS=()
 while (($#)); do
   case "$1" in
     --data) need "$@"; DATA=$2; shift 2 ;;
     --model) need "$@"; MODEL=$2; shift 2 ;;
     --visit) need "$@"; VISITS+=("$2"); shift 2 ;;
+    --previous) need "$@"; PREVIOUS+=("$2"); shift 2 ;;
     --scenarios) need "$@"; SCENARIOS=$2; shift 2 ;;
     --cycles) need "$@"; CYCLES=$2; shift 2 ;;
     --until) need "$@"; UNTIL=$2; shift 2 ;;
@@ -56,7 +60,7 @@ while (($#)); do
     --name) need "$@"; NAME=$2; shift 2 ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     --) shift; TRAIN=("$@"); break ;;
-    -h | --help) sed -n '2,36p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,39p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
@@ -74,6 +78,14 @@ for v in "${VISITS[@]}"; do
   done
 done
 [[ $(printf '%s\n' "${SEEDS[@]}" | sort | uniq -d) == "" ]] || usage_error "a seed is visited twice"
+EXTRA=()
+for p in "${PREVIOUS[@]}"; do
+  [[ -f $p/visited-relabel/dataset.json ]] || usage_error "--previous $p: no relabeled visited set ($p/visited-relabel)"
+  for s in "${SEEDS[@]}"; do
+    [[ ! -e $p/visit-$s ]] || usage_error "--previous $p visited seed $s already: visit other seeds (--visit)"
+  done
+  EXTRA+=(--extra-data "$p/visited-relabel")
+done
 case "$UNTIL" in visit | solve | relabel | train) ;; *) usage_error "--until $UNTIL: visit, solve, relabel or train" ;; esac
 for b in toast-simulator toast-predictor toast-solver toast-lab; do
   [[ -x $BIN/$b ]] || { echo "$BIN/$b is missing: run scripts/setup.sh first" >&2; exit 2; }
@@ -130,6 +142,6 @@ fi
 if [[ -f $OUT/$NAME.json ]]; then
   echo "dagger: $OUT/$NAME.json exists, not retrained"
 else
-  "$BIN/toast-predictor" train --data "$DATA" --extra-data "$OUT/visited-relabel" "${TRAIN[@]}" --out "$OUT/$NAME"
+  "$BIN/toast-predictor" train --data "$DATA" "${EXTRA[@]}" --extra-data "$OUT/visited-relabel" "${TRAIN[@]}" --out "$OUT/$NAME"
 fi
-echo "dagger: $OUT/$NAME (trained on $DATA + $(wc -l <"$list") visited instances) in $(($(date +%s) - started)) s"
+echo "dagger: $OUT/$NAME (trained on $DATA + $(wc -l <"$list") visited instances${PREVIOUS[*]:+ + the visited sets of ${PREVIOUS[*]}}) in $(($(date +%s) - started)) s"

@@ -69,7 +69,7 @@ trap 'exit 143' TERM
 
 # Options both scripts take, with their defaults. common_option parses one (from "$@")
 # and sets TAKEN to the number of words it used (0: not a common option).
-PROBLEM=rover SCENARIOS=3 CYCLES=40 SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50 EVENTS=none
+PROBLEM=rover SCENARIOS=3 CYCLES="" SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50 EVENTS=none
 common_option() {
   TAKEN=2
   case "$1" in

@@ -11,4 +11,4 @@ ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 scripts/setup.sh
 MODEL=models/rover-ff-lagrangian-mse-dagger
-scripts/ab.sh --problem rover --events goal=10 shift "$MODEL" "select:$MODEL"
+scripts/ab.sh --problem rover --cycles 40 --events goal=10 shift "$MODEL" "select:$MODEL"

@@ -7,6 +7,7 @@
 #                  [--spin] [--warm-deadline-ms MS] [--events goal=10,...]
 #                  [-- more toast-simulator run flags]
 #
+# --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg 20).
 # Outputs in DIR (default out/run-<problem>-<predictor>): records.jsonl (one line per
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
@@ -22,7 +23,7 @@ while (($#)); do
   case "$1" in
     --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
     --) shift; EXTRA=("$@"); break ;;
-    -h | --help) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
@@ -32,14 +33,14 @@ OUT=${OUT:-$ROOT/out/run-$PROBLEM-$NAME}
 fresh_out "$OUT"
 OUT=$(realpath -m -- "$OUT")
 PREFIX="toast-run-$$"
-echo "toast-rt pipeline: $PROBLEM, predictor $PREDICTOR, $SCENARIOS scenarios x <= $CYCLES cycles, cores $CORES ($(nproc) online), outputs in $OUT"
+echo "toast-rt pipeline: $PROBLEM, predictor $PREDICTOR, $SCENARIOS scenarios x <= ${CYCLES:-one horizon of} cycles, cores $CORES ($(nproc) online), outputs in $OUT"
 
 make_starts
 start_solver
 start_predictor "$PREDICTOR" "$OUT" "$OUT/predictor.log"
 
 taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --scenarios "$SCENARIOS" \
-  --cycles "$CYCLES" --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
+  ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
 SIM=$!
 PIDS+=("$SIM")
 wait "$SIM"

@@ -50,9 +50,12 @@ struct RunArgs {
     /// Seed of the scenarios.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// MPC cycles per scenario at most (a scenario also ends at its goal).
-    #[arg(long, default_value_t = 40)]
-    cycles: u32,
+    /// MPC cycles per scenario at most (a scenario also ends at its goal). Default: one
+    /// horizon, N-1 cycles (rover 60, pdg 20), the plant then having flown the OCP's T_f.
+    /// Past it a fixed-T_f plan only recedes: the lander hovers toward a landing that stays
+    /// 30 s away until none is feasible (measured: from about cycle 30 on, in every phase).
+    #[arg(long)]
+    cycles: Option<u32>,
     /// Cycles per second (default: as fast as the loop goes).
     #[arg(long)]
     rate: Option<f64>,
@@ -125,7 +128,7 @@ impl ProblemTask for Task<'_> {
             prefix: a.prefix.clone(),
             scenarios: a.scenarios,
             seed: a.seed,
-            cycles: a.cycles,
+            cycles: a.cycles.unwrap_or_else(|| horizon_cycles(&problem)),
             rate: a.rate,
             solver_deadline: Duration::from_secs_f64(solver_deadline_ms(a) / 1e3),
             spin: a.spin,
@@ -146,6 +149,11 @@ impl ProblemTask for Task<'_> {
         print!("{}", class_table(&reports));
         Ok(())
     }
+}
+
+/// One horizon of plant steps: the plant moves one OCP interval per cycle.
+fn horizon_cycles<P: Ocp>(problem: &P) -> u32 {
+    u32::try_from(problem.layout().nodes.saturating_sub(1)).unwrap_or(u32::MAX)
 }
 
 /// The solver deadline: as given, else the period at --rate, else 5 s.

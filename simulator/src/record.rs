@@ -1,7 +1,7 @@
 //! One record per MPC cycle (`records.jsonl`), and the reports built from them.
 
 use serde::{Deserialize, Serialize};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 use toast_shared::latency::Summary;
 use toast_shared::stats::{quantile, sorted};
@@ -164,6 +164,12 @@ pub const NEAR_GOAL_M: f64 = 3.0;
 /// The class name of the cycles within [`NEAR_GOAL_M`] of the goal.
 pub const NEAR_GOAL_CLASS: &str = "near-goal";
 
+/// The class name of the cycles whose problem some phase solved, shown where some other
+/// cycle's problem no phase solved: such a problem (a lander past its last feasible
+/// landing) costs every phase its deadline alike, whatever the warm start, and would
+/// make the other classes' means.
+pub const SOLVABLE_CLASS: &str = "solvable";
+
 /// The kind of a cycle, for the split of a phase.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum CycleClass {
@@ -230,8 +236,9 @@ impl ClassReport {
 
     /// A phase's classes: steady, event and start cycles (those that occur), then each
     /// event kind apart where more than one occurs, then the cycles after the start that
-    /// begin within [`NEAR_GOAL_M`] of the goal (`near-goal`, of any class).
-    fn split(rs: &[&CycleRecord]) -> Vec<Self> {
+    /// begin within [`NEAR_GOAL_M`] of the goal (`near-goal`, of any class), then, where
+    /// `solvable` is not every cycle, the cycles it holds (`solvable`, of any class).
+    fn split(rs: &[&CycleRecord], solvable: &dyn Fn(&CycleRecord) -> bool) -> Vec<Self> {
         let mut out = Vec::new();
         for class in [CycleClass::Steady, CycleClass::Event, CycleClass::Start] {
             let of: Vec<&CycleRecord> = rs.iter().copied().filter(|r| CycleClass::of(r) == class).collect();
@@ -253,6 +260,10 @@ impl ClassReport {
             rs.iter().copied().filter(|r| r.step > 0 && r.goal_distance.is_some_and(|d| d < NEAR_GOAL_M)).collect();
         if !near.is_empty() {
             out.push(Self::of(NEAR_GOAL_CLASS.into(), &near));
+        }
+        let some: Vec<&CycleRecord> = rs.iter().copied().filter(|r| solvable(r)).collect();
+        if some.len() < rs.len() {
+            out.push(Self::of(SOLVABLE_CLASS.into(), &some));
         }
         out
     }
@@ -276,6 +287,9 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
     for r in records {
         by.entry(r.phase).or_default().push(r);
     }
+    // A cycle is one (scenario, step) in every phase: the phases run the same scenarios.
+    let solved: BTreeSet<(u32, u32)> = records.iter().filter(|r| r.solved).map(|r| (r.scenario, r.step)).collect();
+    let solvable = |r: &CycleRecord| solved.contains(&(r.scenario, r.step));
     by.into_iter()
         .map(|(phase, rs)| {
             let answered: Vec<&&CycleRecord> = rs.iter().filter(|r| r.answered).collect();
@@ -301,7 +315,7 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 ipopt_ms: Stats::of(col(&|r| r.ipopt_us / 1e3)),
                 cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
                 overhead_percent: if cycle > 0.0 { 100.0 * (cycle - busy).max(0.0) / cycle } else { f64::NAN },
-                classes: ClassReport::split(&rs),
+                classes: ClassReport::split(&rs, &solvable),
             }
         })
         .collect()
@@ -436,8 +450,8 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
     }
     out += &format!(
         "start: a scenario's first cycle (no plan yet); event: a scenario event changed the problem; \
-         steady: neither; {NEAR_GOAL_CLASS}: after the start, within {NEAR_GOAL_M} m of the goal (any class). \
-         x/shift, x/cold: mean against the same cycles of the shift or cold phase\n"
+         steady: neither; {NEAR_GOAL_CLASS}: after the start, within {NEAR_GOAL_M} m of the goal (any class); \
+         {SOLVABLE_CLASS} (where some are not): cycles some phase solved (any class). x/shift, x/cold: mean against the same cycles of the shift or cold phase\n"
     );
     out
 }
@@ -533,5 +547,30 @@ mod tests {
         )
         .unwrap();
         assert_eq!(CycleClass::of(&old), CycleClass::Steady);
+        // Every cycle solved somewhere: no solvable class.
+        assert!(reports.iter().all(|r| r.classes.iter().all(|c| c.class != SOLVABLE_CLASS)));
+    }
+
+    #[test]
+    fn cycles_no_phase_solved_are_split_off_and_one_phase_solving_counts() {
+        let mut rs = vec![
+            record(0, 0, None, 40, "shift"),
+            record(0, 1, None, 3000, "shift"),
+            record(0, 2, None, 3000, "shift"),
+            record(1, 0, None, 10, "select:m"),
+            record(1, 1, None, 20, "select:m"),
+            record(1, 2, None, 3000, "select:m"),
+        ];
+        // Step 2 no phase solved; step 1 only the select phase did.
+        for k in [1, 2, 5] {
+            rs[k].solved = false;
+        }
+        let reports = phases(&rs);
+        let solvable = |p: usize| reports[p].classes.iter().find(|c| c.class == SOLVABLE_CLASS).unwrap();
+        assert_eq!((solvable(0).cycles, solvable(0).iterations.mean), (2, 1520.0));
+        assert_eq!((solvable(1).cycles, solvable(1).iterations.mean), (2, 15.0));
+        let table = class_table(&reports);
+        let row = table.lines().find(|l| l.starts_with('1') && l.contains(" solvable ")).unwrap();
+        assert!(row.contains(" 0.01x "), "{row}");
     }
 }
