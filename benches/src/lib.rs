@@ -74,6 +74,7 @@ pub fn untrained_model<P: Ocp + Clone>(
             kind: toast_predictor::losses::LossKind::Mse,
             beta_l: 0.1,
             beta_grad: 0.01,
+            l_unit: 1.0,
         },
         dual_clip: None,
         frame: false,

@@ -72,6 +72,16 @@ pub struct LossSettings {
     pub beta_l: f64,
     /// Weight of `|grad_w L_hat|^2` in `lagrangian-grad`.
     pub beta_grad: f64,
+    /// The unit `L* - L_hat` is measured in: 1 (the paper's raw term, whose weight then
+    /// depends on the problem's cost scale: rover 0.02-0.4, PDG 1e4-6e4), or the spread
+    /// of `L*` over the training split (scale-free: `toast-predictor train
+    /// --lagrangian-unit spread`). Older models have none: raw.
+    #[serde(default = "raw_unit")]
+    pub l_unit: f64,
+}
+
+fn raw_unit() -> f64 {
+    1.0
 }
 
 /// One training target: the optimum, as a prediction vector and as `w`, and `L*`.
@@ -193,11 +203,11 @@ impl<P: Ocp> LossWorkspace<P> {
         }
         if beta_l > 0.0 {
             let l_hat = self.nlp.lagrangian(&self.w_hat, lambda, nu, &mut self.scratch);
-            let e = l_hat - target.l_star;
+            let e = (l_hat - target.l_star) / settings.l_unit;
             value += beta_l * e * e;
             let (dw, dl, dn) = (&mut self.lag_w, &mut self.j_r, &mut self.h_r);
             self.nlp.lagrangian_derivatives(&self.w_hat, lambda, nu, &mut self.scratch, dw, dl, dn);
-            let c = 2.0 * beta_l * e;
+            let c = 2.0 * beta_l * e / settings.l_unit;
             for j in 0..n_w {
                 self.d_w[j] += c * dw[j];
                 self.d_nu[j] += c * dn[j];

@@ -22,8 +22,11 @@ use toast_planner::{Nlp, Ocp, Sampler};
 pub struct TrainOptions {
     /// Architecture.
     pub arch: Arch,
-    /// Loss and its weights.
+    /// Loss and its weights (`l_unit` as given, unless `lagrangian_spread`).
     pub loss: LossSettings,
+    /// Measure `L* - L_hat` in the spread (standard deviation) of `L*` over the
+    /// training split, so that `beta_L` weighs the same on every problem.
+    pub lagrangian_spread: bool,
     /// Epochs.
     pub epochs: usize,
     /// Batch size.
@@ -163,6 +166,15 @@ fn to_f64(t: &Tensor) -> candle_core::Result<Vec<f64>> {
     Ok(t.flatten_all()?.to_vec1::<f32>()?.into_iter().map(f64::from).collect())
 }
 
+/// The standard deviation of `values`; `None` where it is zero or not finite.
+fn spread(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let v: Vec<f64> = values.collect();
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = (v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / n).sqrt();
+    (sd.is_finite() && sd > 0.0).then_some(sd)
+}
+
 /// Trains a network on the solved training records of `dataset` for `problem` (and on
 /// those of every `extra` dataset: more samples of the same problem, whose test splits
 /// stay unused), calling `on_epoch` after every epoch.
@@ -266,6 +278,12 @@ pub fn train<P: Ocp + Clone>(
     };
     let train_set = make(train_points);
     let val_set = make(val_points);
+    let mut settings = o.loss;
+    if o.lagrangian_spread {
+        settings.l_unit = spread(train_set.iter().map(|s| s.target.l_star)).ok_or_else(|| {
+            TrainError::Data("L* takes one value over the training split: it has no spread to measure in".into())
+        })?;
+    }
 
     let dev = Device::Cpu;
     let shape = NetShape {
@@ -303,7 +321,7 @@ pub fn train<P: Ocp + Clone>(
         for chunk in set.chunks(o.batch.max(1)) {
             let refs: Vec<&Sample> = chunk.iter().collect();
             let p = to_f64(&predict(&refs)?.detach())?;
-            total += chunk.len() as f64 * batch_loss(workspaces, &o.loss, &norm, &map, &refs, &p, None);
+            total += chunk.len() as f64 * batch_loss(workspaces, &settings, &norm, &map, &refs, &p, None);
         }
         Ok(total / set.len() as f64)
     };
@@ -319,7 +337,7 @@ pub fn train<P: Ocp + Clone>(
             let progress = if o.epochs > 1 { (epoch - 1) as f64 / (o.epochs - 1) as f64 } else { 1.0 };
             opt.set_learning_rate(last + 0.5 * (o.lr - last) * (1.0 + (std::f64::consts::PI * progress).cos()));
         }
-        let mut loss = o.loss;
+        let mut loss = settings;
         if o.beta_warmup > 0 {
             let ramp = ((epoch - 1) as f64 / o.beta_warmup as f64).min(1.0);
             loss.beta_l *= ramp;
@@ -388,7 +406,7 @@ pub fn train<P: Ocp + Clone>(
         problem: nlp.problem().name().into(),
         r_dist: meta.settings.r_dist,
         net: shape,
-        loss: o.loss,
+        loss: settings,
         dual_clip: o.dual_clip,
         frame: o.frame,
         dual_feasible: o.dual_feasible,

@@ -229,6 +229,29 @@ fn crafted_bad_files_are_refused_where_they_are_read() {
 }
 
 #[test]
+fn a_spread_lagrangian_unit_is_measured_on_the_training_split_and_recorded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("rover");
+    synthetic_dataset(Rover::default(), &data, 24);
+    let unit = |how: &str| {
+        let out = tmp.path().join(how);
+        let mut args = vec!["train", "--data", data.to_str().unwrap(), "--arch", "ff", "--loss", "lagrangian-mse"];
+        args.extend(["--epochs", "1", "--batch", "8", "--hidden", "8", "--lagrangian-unit", how]);
+        args.extend(["--out", out.to_str().unwrap()]);
+        ok(&run(&args));
+        let m: Value = serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap();
+        m["loss"]["l_unit"].as_f64().unwrap()
+    };
+    assert_eq!(unit("raw"), 1.0);
+    let spread = unit("spread");
+    assert!(spread.is_finite() && spread > 0.0 && spread != 1.0, "{spread}");
+    let mut args = vec!["train", "--data", data.to_str().unwrap(), "--lagrangian-unit", "relative"];
+    args.extend(["--out", "unused"]);
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+}
+
+#[test]
 fn max_dual_leaves_out_the_records_with_larger_multipliers() {
     let tmp = tempfile::tempdir().unwrap();
     let data = tmp.path().join("rover");

@@ -49,7 +49,7 @@ fn case<P: Ocp + Clone>(
 
 fn check<P: Ocp + Clone>(problem: P, kind: LossKind) {
     let (mut ws, map, norm, theta, target, pred) = case(problem, 41);
-    let settings = LossSettings { kind, beta_l: 0.1, beta_grad: 0.01 };
+    let settings = LossSettings { kind, beta_l: 0.1, beta_grad: 0.01, l_unit: 1.0 };
     let mut grad = vec![0.0; map.n_pred()];
     let value = ws.loss(&settings, &norm, &map, &theta, &pred, &target, &mut grad);
     assert!(value.is_finite() && value > 0.0, "{kind}: loss {value}");
@@ -96,8 +96,27 @@ fn a_perfect_prediction_has_zero_mse_and_lagrangian_loss() {
     let (mut ws, map, norm, theta, target, _) = case(Rover::default(), 42);
     let mut grad = vec![0.0; map.n_pred()];
     for kind in [LossKind::Mse, LossKind::PrimalMse, LossKind::Lagrangian, LossKind::LagrangianMse] {
-        let settings = LossSettings { kind, beta_l: 0.1, beta_grad: 0.01 };
+        let settings = LossSettings { kind, beta_l: 0.1, beta_grad: 0.01, l_unit: 1.0 };
         let v = ws.loss(&settings, &norm, &map, &theta, &target.pred, &target, &mut grad);
         assert!(v.abs() < 1e-20, "{kind}: {v}");
     }
+}
+
+#[test]
+fn a_lagrangian_unit_s_weighs_the_term_as_beta_over_s_squared() {
+    let (mut ws, map, norm, theta, target, pred) = case(Pdg::default(), 43);
+    let kind = LossKind::LagrangianMse;
+    let s = 3.7e4;
+    let scaled = LossSettings { kind, beta_l: 0.1, beta_grad: 0.0, l_unit: s };
+    let raw = LossSettings { kind, beta_l: 0.1 / (s * s), beta_grad: 0.0, l_unit: 1.0 };
+    let (mut g1, mut g2) = (vec![0.0; map.n_pred()], vec![0.0; map.n_pred()]);
+    let v1 = ws.loss(&scaled, &norm, &map, &theta, &pred, &target, &mut g1);
+    let v2 = ws.loss(&raw, &norm, &map, &theta, &pred, &target, &mut g2);
+    assert!((v1 - v2).abs() <= 1e-12 * v1.abs(), "{v1} vs {v2}");
+    for (a, b) in g1.iter().zip(&g2) {
+        assert!((a - b).abs() <= 1e-10 * (a.abs() + b.abs()) + 1e-300, "{a} vs {b}");
+    }
+    // And the Lagrangian part does count: without it the loss is smaller.
+    let mse = LossSettings { kind: LossKind::Mse, beta_l: 0.0, beta_grad: 0.0, l_unit: 1.0 };
+    assert!(ws.loss(&mse, &norm, &map, &theta, &pred, &target, &mut g2) < v1);
 }

@@ -62,6 +62,12 @@ pub struct Args {
     /// Weight of (L* - L_hat)^2 in lagrangian-grad and lagrangian-mse.
     #[arg(long, default_value = "0.1")]
     beta_l: f64,
+    /// The unit of L* - L_hat in the Lagrangian term: `raw` (the paper's; then --beta-l
+    /// depends on the problem's cost scale: the shipped models use 1e-4 on the rover and
+    /// 1e-11 on PDG) or `spread`, the standard deviation of L* over the training split
+    /// (scale-free: one --beta-l means the same on every problem). Recorded in the model.
+    #[arg(long, default_value = "raw", value_parser = ["raw", "spread"])]
+    lagrangian_unit: String,
     /// Weight of |grad_w L_hat|^2 in lagrangian-grad.
     #[arg(long, default_value = "0.01")]
     beta_grad: f64,
@@ -126,7 +132,7 @@ impl ProblemTask for Run<'_> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let options = TrainOptions {
             arch: a.arch,
-            loss: LossSettings { kind: a.loss, beta_l: a.beta_l, beta_grad: a.beta_grad },
+            loss: LossSettings { kind: a.loss, beta_l: a.beta_l, beta_grad: a.beta_grad, l_unit: 1.0 },
             epochs: a.epochs,
             batch: a.batch,
             lr: a.lr,
@@ -142,6 +148,7 @@ impl ProblemTask for Run<'_> {
             frame: !a.world_frame,
             lr_final: a.lr_final,
             beta_warmup: a.beta_warmup,
+            lagrangian_spread: a.lagrangian_unit == "spread",
             dual_feasible: !a.free_duals,
             repair: a.repair,
             floor_duals: a.floor_duals,
