@@ -10,5 +10,5 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 scripts/setup.sh
-MODEL=models/rover-ff-lagrangian-mse-dagger
+MODEL=models/rover-ff-lagrangian-mse-dagger2
 scripts/ab.sh --problem rover --cycles 40 --events goal=10 shift "$MODEL" "select:$MODEL"
