@@ -10,9 +10,10 @@ usage_error() {
   exit 2
 }
 
-# Fails with the usage line unless option $1 is followed by a value: need "$@"
+# Fails with the usage line unless option $1 is followed by a value: need "$@". No value
+# of these scripts starts with `--`, so `--out --cycles 5` means a forgotten value.
 need() {
-  (($# >= 2)) || usage_error "$1 needs a value"
+  (($# >= 2)) && [[ $2 != --* ]] || usage_error "$1 needs a value"
 }
 
 # The file that marks a folder as one of these scripts' output folders.
