@@ -203,3 +203,17 @@ fn main() -> ExitCode {
     };
     toast_shared::exit::finish("toast-simulator", result)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scenario_lasts_one_horizon_by_default() {
+        assert_eq!(horizon_cycles(&toast_planner::Rover::default()), 60);
+        assert_eq!(horizon_cycles(&toast_planner::Pdg::default()), 20);
+        let a = Cli::try_parse_from(["toast-simulator", "run", "--problem", "pdg"]).unwrap();
+        let Command::Run(a) = a.command else { panic!("not run") };
+        assert_eq!(a.cycles, None);
+    }
+}
