@@ -40,7 +40,7 @@
 # instance, grouped by scenario), OUT/visited (their dataset), OUT/visited-relabel and
 # OUT/NAME.{json,safetensors}.
 set -euo pipefail
-USAGE="scripts/dagger.sh --data DIR --model STEM [--previous DIR]... [--seeds LIST] [--scenarios N] [--cycles N] [--events LIST] [--predictor P] [--name NAME] [--out DIR] [-- train flags]"
+USAGE="scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--previous DIR]... [--scenarios N] [--cycles N] [--predictor P] [--name NAME] [--until STEP] [--out DIR] [-- train flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 BIN="$ROOT/target/release"

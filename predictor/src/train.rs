@@ -25,7 +25,7 @@ pub struct TrainOptions {
     /// Loss and its weights (`l_unit` as given, unless `lagrangian_spread`).
     pub loss: LossSettings,
     /// Measure `L* - L_hat` in the spread (standard deviation) of `L*` over the
-    /// training split, so that `beta_L` weighs the same on every problem.
+    /// training split, so that `beta_L` carries no cost unit of the problem.
     pub lagrangian_spread: bool,
     /// Epochs.
     pub epochs: usize,

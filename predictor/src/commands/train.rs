@@ -65,7 +65,8 @@ pub struct Args {
     /// The unit of L* - L_hat in the Lagrangian term: `raw` (the paper's; then --beta-l
     /// depends on the problem's cost scale: the shipped models use 1e-4 on the rover and
     /// 1e-11 on PDG) or `spread`, the standard deviation of L* over the training split
-    /// (scale-free: one --beta-l means the same on every problem). Recorded in the model.
+    /// (scale-free: --beta-l carries no cost unit; docs/results.md has its sweep).
+    /// Recorded in the model.
     #[arg(long, default_value = "raw", value_parser = ["raw", "spread"])]
     lagrangian_unit: String,
     /// Weight of |grad_w L_hat|^2 in lagrangian-grad.
