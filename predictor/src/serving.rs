@@ -218,7 +218,8 @@ impl<P: Ocp> WarmStarter<P> {
         p.check(&self.dims)?;
         let n = self.dims;
         self.candidates(p.seq, p.mpc_step, &p.theta[..n.n_theta])?;
-        let best = if matches!(self.source, Source::Select(_)) { selected(&self.candidates[..self.count]) } else { 0 };
+        // The other sources give one candidate, which `selected` returns.
+        let best = selected(&self.candidates[..self.count]);
         let c = &self.candidates[best];
         m.seq = p.seq;
         m.problem_sent_ns = p.sent_ns;
