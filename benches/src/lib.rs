@@ -98,6 +98,8 @@ pub fn untrained_model<P: Ocp + Clone>(
             train_samples: 0,
             val_samples: 0,
             best_epoch: 0,
+            patience: None,
+            stopped: None,
             history: vec![],
             samples_per_second: 0.0,
             threads: 1,

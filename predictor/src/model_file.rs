@@ -54,6 +54,13 @@ pub struct TrainingRecord {
     pub val_samples: usize,
     /// The epoch whose weights were kept (lowest validation loss).
     pub best_epoch: usize,
+    /// The early-stopping patience, if one was set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub patience: Option<usize>,
+    /// The epoch after which training stopped for want of progress (`None`: it ran all
+    /// of `epochs`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<usize>,
     /// Per-epoch losses.
     pub history: Vec<EpochRecord>,
     /// Training throughput, samples per second (forward, loss, backward, update).

@@ -69,6 +69,9 @@ pub struct TrainOptions {
     pub repair: usize,
     /// Dual floor recorded in the model as the predictor's default.
     pub floor_duals: bool,
+    /// Stop once this many epochs after the Lagrangian ramp have not lowered the best
+    /// validation loss (`None`: run all epochs).
+    pub patience: Option<usize>,
 }
 
 /// Why training cannot run.
@@ -332,6 +335,7 @@ pub fn train<P: Ocp + Clone>(
     let started = Instant::now();
     let mut seen = 0usize;
     let batches_per_epoch = train_set.len().div_ceil(o.batch.max(1));
+    let mut stopped = None;
     for epoch in 1..=o.epochs {
         if let Some(last) = o.lr_final {
             let progress = if o.epochs > 1 { (epoch - 1) as f64 / (o.epochs - 1) as f64 } else { 1.0 };
@@ -397,6 +401,13 @@ pub fn train<P: Ocp + Clone>(
             best = Some((val_loss, epoch, params.snapshot()?));
         }
         history.push(record);
+        if let (Some(p), Some(&(_, best_epoch, _))) = (o.patience, best.as_ref()) {
+            // Epochs of the ramp change the loss itself: they do not count as stalls.
+            if epoch.saturating_sub(best_epoch.max(o.beta_warmup)) >= p && epoch < o.epochs {
+                stopped = Some(epoch);
+                break;
+            }
+        }
     }
     let elapsed = started.elapsed().as_secs_f64();
     let (_, best_epoch, weights) = best.ok_or_else(|| TrainError::Data("no epoch ran (--epochs 0?)".into()))?;
@@ -429,6 +440,8 @@ pub fn train<P: Ocp + Clone>(
             train_samples: train_set.len(),
             val_samples: val_set.len(),
             best_epoch,
+            patience: o.patience,
+            stopped,
             history,
             samples_per_second: seen as f64 / elapsed.max(1e-9),
             threads,

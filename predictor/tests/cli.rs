@@ -280,3 +280,44 @@ fn max_dual_leaves_out_the_records_with_larger_multipliers() {
     assert_eq!(used as usize, within);
     assert_eq!(t["max_dual"].as_f64(), Some(limit));
 }
+
+#[test]
+fn patience_stops_training_once_the_validation_loss_stalls_and_records_where() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("rover");
+    synthetic_dataset(Rover::default(), &data, 24);
+    let train = |patience: Option<&str>, warmup: &str| {
+        let out = tmp.path().join(format!("p{}-{warmup}", patience.unwrap_or("none")));
+        // A learning rate below f32's resolution of the weights: no epoch after the
+        // first can lower the validation loss.
+        let mut args =
+            vec!["train", "--data", data.to_str().unwrap(), "--arch", "ff", "--loss", "mse", "--lr", "1e-30"];
+        args.extend(["--epochs", "6", "--batch", "8", "--hidden", "8", "--out", out.to_str().unwrap()]);
+        args.extend(["--beta-warmup", warmup]);
+        if let Some(p) = patience {
+            args.extend(["--patience", p]);
+        }
+        let output = run(&args);
+        (output, out)
+    };
+    let record = |out: &Path| -> Value {
+        let m: Value = serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap();
+        m["training"].clone()
+    };
+    let (output, out) = train(Some("2"), "0");
+    ok(&output);
+    let t = record(&out);
+    assert_eq!(t["history"].as_array().unwrap().len(), 3, "{t}");
+    assert_eq!((t["best_epoch"].as_u64(), t["stopped"].as_u64(), t["patience"].as_u64()), (Some(1), Some(3), Some(2)));
+    // The epochs of the Lagrangian ramp do not count as stalls.
+    let (output, out) = train(Some("2"), "3");
+    ok(&output);
+    let t = record(&out);
+    assert_eq!((t["best_epoch"].as_u64(), t["stopped"].as_u64()), (Some(1), Some(5)), "{t}");
+    let (output, out) = train(None, "0");
+    ok(&output);
+    let t = record(&out);
+    assert_eq!(t["history"].as_array().unwrap().len(), 6, "{t}");
+    assert!(t.get("stopped").is_none() && t.get("patience").is_none(), "{t}");
+    bad(&train(Some("0"), "0").0, "--patience must be positive");
+}

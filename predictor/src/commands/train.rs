@@ -117,6 +117,11 @@ pub struct Args {
     /// 20.9 -> 19.8.
     #[arg(long)]
     floor_duals: bool,
+    /// Stop early once this many epochs in a row (after the --beta-warmup ramp) have not
+    /// lowered the best validation loss; --epochs stays the cap and the length of the
+    /// learning-rate schedule. Recorded in the model with the epoch it stopped after.
+    #[arg(long)]
+    patience: Option<usize>,
 }
 
 struct Run<'a> {
@@ -153,6 +158,7 @@ impl ProblemTask for Run<'_> {
             dual_feasible: !a.free_duals,
             repair: a.repair,
             floor_duals: a.floor_duals,
+            patience: a.patience,
         };
         let name = a.out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let tty = std::io::stderr().is_terminal();
@@ -193,6 +199,9 @@ impl ProblemTask for Run<'_> {
         let (json, weights) = model_paths(&a.out);
         trained.save(&json, &weights).map_err(Failure::internal)?;
         let t = &trained.model.training;
+        if let (Some(stopped), Some(p)) = (t.stopped, t.patience) {
+            eprintln!("train {name}: stopped after epoch {stopped}: {p} epochs without a lower validation loss");
+        }
         eprintln!(
             "train {name}: kept epoch {} (validation loss {:.4e}); {} training / {} validation samples, {:.1} samples/s on {} threads; wrote {} and {}",
             t.best_epoch,
@@ -211,8 +220,11 @@ impl ProblemTask for Run<'_> {
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
     let lr_ok = args.lr.is_finite() && args.lr > 0.0 && args.lr_final.is_none_or(|l| l.is_finite() && l > 0.0);
-    if args.epochs == 0 || args.batch == 0 || !lr_ok || args.hidden == 0 || args.layers == 0 {
-        return Err(Failure::input("--epochs, --batch, --lr, --lr-final, --hidden and --layers must be positive"));
+    if args.epochs == 0 || args.batch == 0 || !lr_ok || args.hidden == 0 || args.layers == 0 || args.patience == Some(0)
+    {
+        return Err(Failure::input(
+            "--epochs, --batch, --lr, --lr-final, --hidden, --layers and --patience must be positive",
+        ));
     }
     if args.arch == Arch::Transformer && (args.heads == 0 || args.hidden % args.heads != 0) {
         return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));
