@@ -187,6 +187,21 @@ mod tests {
     }
 
     #[test]
+    fn reused_workspaces_give_the_fresh_results() {
+        // The caches are not zeroed between batches: a smaller batch after a larger one,
+        // and the larger one again, must see nothing of what the last one left.
+        let (net, params) = network(5, 4, 2);
+        for (rows, shift) in [(3, 0.0), (2, 1.0), (3, 2.0)] {
+            let x = theta(rows, 5, shift);
+            let (fused, composed) = (net.forward_fused(&x).unwrap(), net.forward_composed(&x).unwrap());
+            assert!(relative(&flat(&fused), &flat(&composed)) < 1e-5, "outputs of batch {rows}");
+            for ((name, gf), (_, gc)) in gradients(&params, &fused).iter().zip(gradients(&params, &composed)) {
+                assert!(relative(gf, &gc) < 1e-5, "{name} of batch {rows}");
+            }
+        }
+    }
+
+    #[test]
     fn fused_gradients_match_finite_differences() {
         let (net, params) = network(5, 4, 2);
         let x = theta(3, 5, 0.5);

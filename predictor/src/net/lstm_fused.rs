@@ -32,6 +32,10 @@ struct Cache {
     tanh_cells: Vec<f32>,
     /// The initial cell state, zeros `[batch, H]`.
     zeros: Vec<f32>,
+    /// `[W_ih | W_hh]^T` `[in + H, 4H]`, contiguous, copied once per batch: the forward
+    /// products then read their right operand row by row, which `gemm` does faster than
+    /// through a transposed view at the per-step shape (docs/results.md).
+    w_t: Vec<f32>,
     /// The input projection shared by all steps `[batch, 4H]` (input constant in time).
     proj: Vec<f32>,
     /// Gradients of the pre-activation gates `[steps, batch, 4H]`.
@@ -44,8 +48,14 @@ struct Cache {
     d_c: Vec<f32>,
 }
 
-/// Resizes without shrinking the allocation (a smaller last batch reuses it).
+/// Resizes without shrinking the allocation (a smaller last batch reuses it), for a
+/// buffer the caller overwrites in full: what it held is left in place, not zeroed.
 fn fit(v: &mut Vec<f32>, len: usize) {
+    v.resize(len, 0.0);
+}
+
+/// Resizes as [`fit`] and zeroes, for a buffer the caller accumulates into.
+fn fit_zeroed(v: &mut Vec<f32>, len: usize) {
     v.clear();
     v.resize(len, 0.0);
 }
@@ -179,15 +189,22 @@ impl CustomOp3 for FusedLayer {
         fit(&mut cache.gates, d.steps * bg);
         fit(&mut cache.cells, d.steps * bh);
         fit(&mut cache.tanh_cells, d.steps * bh);
-        fit(&mut cache.zeros, bh);
+        fit_zeroed(&mut cache.zeros, bh);
+        let cols = d.inputs + h;
+        fit(&mut cache.w_t, cols * 4 * h);
+        for (r, row) in w.chunks_exact(cols).enumerate() {
+            for (c, &x) in row.iter().enumerate() {
+                cache.w_t[c * 4 * h + r] = x;
+            }
+        }
         fit(&mut cache.proj, if d.in_steps == 1 { bg } else { 0 });
         // Input projections of all steps plus bias, in one product.
         let proj = if d.in_steps == 1 { &mut cache.proj } else { &mut cache.gates };
         proj.chunks_exact_mut(4 * h).for_each(|row| row.copy_from_slice(bias));
         let rows = d.in_steps * b;
         let (p, xs) = (View::row_major(rows, 4 * h), View::row_major(rows, d.inputs));
-        gemm::matmul(proj, p, true, x, xs, w, d.w_ih_t(), self.parallelism)?;
-        let w_hh = &w[d.inputs..];
+        let (w_ih_t, w_hh_t) = cache.w_t.split_at(d.inputs * 4 * h);
+        gemm::matmul(proj, p, true, x, xs, w_ih_t, View::row_major(d.inputs, 4 * h), self.parallelism)?;
         let mut out = vec![0.0f32; d.steps * bh];
         for t in 0..d.steps {
             let gates = &mut cache.gates[t * bg..(t + 1) * bg];
@@ -197,7 +214,8 @@ impl CustomOp3 for FusedLayer {
             let (done, rest) = out.split_at_mut(t * bh);
             if t > 0 {
                 let (g, hp) = (View::row_major(b, 4 * h), View::row_major(b, h));
-                gemm::matmul(gates, g, true, &done[(t - 1) * bh..], hp, w_hh, d.w_hh().t(), self.parallelism)?;
+                let w = View::row_major(h, 4 * h);
+                gemm::matmul(gates, g, true, &done[(t - 1) * bh..], hp, w_hh_t, w, self.parallelism)?;
             }
             let (cells_done, cells) = cache.cells.split_at_mut(t * bh);
             let c_prev = if t > 0 { &cells_done[(t - 1) * bh..] } else { &cache.zeros[..] };
@@ -239,7 +257,7 @@ impl CustomOp3 for FusedLayer {
         let cache = guard.as_mut().ok_or_else(|| Error::Msg("fused LSTM: backward before forward".into()))?;
         fit(&mut cache.d_gates, steps * bg);
         fit(&mut cache.d_h, bh);
-        fit(&mut cache.d_c, bh);
+        fit_zeroed(&mut cache.d_c, bh);
         for t in (0..steps).rev() {
             cache.d_h.copy_from_slice(&d_out[t * bh..(t + 1) * bh]);
             let (before, after) = cache.d_gates.split_at_mut((t + 1) * bg);
@@ -268,7 +286,7 @@ impl CustomOp3 for FusedLayer {
         }
         // The gradient of the input projections: summed over the steps that share one.
         let d_proj = if d.in_steps == 1 {
-            fit(&mut cache.d_proj, bg);
+            fit_zeroed(&mut cache.d_proj, bg);
             for step in cache.d_gates.chunks_exact(bg) {
                 cache.d_proj.iter_mut().zip(step).for_each(|(s, x)| *s += x);
             }
