@@ -3,8 +3,10 @@
 //!
 //! Exit status: 0 on success, 2 for bad input (a one-line message names the file and
 //! what is wrong), 1 for anything else.
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 
+#[cfg(feature = "train")]
+mod candle_threads;
 mod commands;
 
 use clap::{Parser, Subcommand};
@@ -33,7 +35,12 @@ enum Command {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         #[cfg(feature = "train")]
-        Command::Train(args) => commands::train::run(args),
+        Command::Train(args) => {
+            // Before anything starts a thread: the trainer's threads take shares of the
+            // batch, and candle's own would contend with them.
+            candle_threads::single_threaded_candle();
+            commands::train::run(args)
+        }
         Command::Predict(args) => commands::predict::run(args),
         Command::Serve(args) => commands::serve::run(args),
         Command::Moved(words) => Err(moved(words.first().map_or("", String::as_str))),

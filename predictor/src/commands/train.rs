@@ -85,7 +85,9 @@ pub struct Args {
     #[arg(long, default_value_t = 4)]
     heads: usize,
     /// Threads, each taking a share of every batch through the network, the loss and the
-    /// backward pass (default: the cores this process may use).
+    /// backward pass (default: the cores this process may use). Candle's own operations
+    /// inside a share run on one thread unless `RAYON_NUM_THREADS` or `CANDLE_NUM_THREADS`
+    /// says otherwise: its threads would only contend with these.
     #[arg(long)]
     threads: Option<usize>,
     /// Show the network each instance in the world frame, as the paper does, instead of
