@@ -266,9 +266,9 @@ fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
 }
 
 /// A PDG start that cannot converge (instance 3 of seed 0 is infeasible: IPOPT needs
-/// 1186 iterations, seconds, to say so) under a 50 ms solve budget: every cycle is
-/// answered, by a trajectory marked out of time that the plant does not follow, and the
-/// solver takes the next problem at once, not seconds later.
+/// about 100 iterations, 40 ms on a fast machine, to say so) under a 10 ms solve budget:
+/// every cycle is answered, by a trajectory marked out of time that the plant does not
+/// follow, and the solver takes the next problem at once, not later.
 #[test]
 fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     let p = Pipeline::new("budget");
@@ -276,7 +276,7 @@ fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     let log = p.path("solver.log");
     let mut solver = Proc::start(
         Command::new(bin("toast-solver"))
-            .args(["serve", "--problem", "pdg", "--prefix", pf, "--max-solve-ms", "50", "--warm-deadline-ms", "20"])
+            .args(["serve", "--problem", "pdg", "--prefix", pf, "--max-solve-ms", "10", "--warm-deadline-ms", "20"])
             .args(["--ready-file", p.path("solver.ready").to_str().unwrap()]),
         &log,
     );
@@ -305,19 +305,19 @@ fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     for r in &infeasible {
         assert!(r.answered && r.timed_out && !r.solved, "{r:?}");
         assert_eq!(r.status, -5, "Maximum_WallTime_Exceeded: {r:?}");
-        assert_eq!(r.budget_ms, 50.0);
+        assert_eq!(r.budget_ms, 10.0);
         assert_ne!(r.applied, "solver", "an out-of-time iterate is no plan: {r:?}");
         // IPOPT checks its clock once per iteration (well under a millisecond here); the
         // bound is loose for a loaded machine, and far below the 3.8 s of the unbudgeted solve.
-        assert!(r.ipopt_us < 200_000.0, "IPOPT ran {} us on a 50 ms budget", r.ipopt_us);
+        assert!(r.ipopt_us < 200_000.0, "IPOPT ran {} us on a 10 ms budget", r.ipopt_us);
         assert!(r.cycle_us < 400_000.0, "cycle took {} us", r.cycle_us);
     }
     // Every cycle, feasible start or not, is answered within the budget's reach: the
     // solver takes each problem as it comes (whether a feasible start converges within
-    // 50 ms depends on the machine's load; the unit tests of SolveServer check that a
+    // 10 ms depends on the machine's load; the unit tests of SolveServer check that a
     // budget does not stay with the solver).
     for r in &recs {
-        assert!(r.answered && r.budget_ms == 50.0 && r.cycle_us < 400_000.0, "{r:?}");
+        assert!(r.answered && r.budget_ms == 10.0 && r.cycle_us < 400_000.0, "{r:?}");
     }
     let summary = std::fs::read_to_string(p.path("simulator-summary.json")).unwrap();
     assert!(summary.contains("\"solver deadline (ms)\": \"3000\""), "{summary}");
