@@ -14,7 +14,9 @@
 #   --data DIR           where the datasets go (default data/)
 #   --rover-samples N    rover dataset size (default 7200, the paper's)
 #   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 48% solve)
-#   --lstm-epochs E      epochs of the rover LSTMs (default 6: ~6 min each on 2 cores)
+#   --lstm-epochs E      epochs of the rover LSTMs (default 40: about 11 min each on 2 cores)
+#   --lstm-patience P    stop an LSTM once P epochs after its Lagrangian ramp have not
+#                        lowered its validation loss (default 8; 0: run all epochs)
 #   --lstm-samples N     training samples of the rover LSTMs (default: all)
 #   --ff-epochs E        epochs of the rover feedforward networks (default 150)
 #   --tf-epochs E        epochs of the PDG transformers (default 60)
@@ -24,7 +26,7 @@
 #   --models DIR         where the models go (default models/)
 #   --quick              small sizes for a smoke run (into target/quick/, not models/)
 set -euo pipefail
-USAGE="scripts/reproduce-models.sh [--quick] [--data DIR] [--models DIR] [--rover-samples N] [--pdg-samples N] [--lstm-epochs E] [--lstm-samples N] [--ff-epochs E] [--tf-epochs E] [--relabel K] [--eval-samples N]"
+USAGE="scripts/reproduce-models.sh [--quick] [--data DIR] [--models DIR] [--rover-samples N] [--pdg-samples N] [--lstm-epochs E] [--lstm-patience P] [--lstm-samples N] [--ff-epochs E] [--tf-epochs E] [--relabel K] [--eval-samples N]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 cd "$ROOT"
@@ -34,7 +36,8 @@ MODELS=models
 RESULTS=docs/results
 ROVER_SAMPLES=7200
 PDG_SAMPLES=7168
-LSTM_EPOCHS=6
+LSTM_EPOCHS=40
+LSTM_PATIENCE=8
 LSTM_SAMPLES=
 FF_EPOCHS=150
 TF_EPOCHS=60
@@ -47,6 +50,7 @@ while [ $# -gt 0 ]; do
     --rover-samples) need "$@"; ROVER_SAMPLES=$2; shift 2 ;;
     --pdg-samples) need "$@"; PDG_SAMPLES=$2; shift 2 ;;
     --lstm-epochs) need "$@"; LSTM_EPOCHS=$2; shift 2 ;;
+    --lstm-patience) need "$@"; LSTM_PATIENCE=$2; shift 2 ;;
     --lstm-samples) need "$@"; LSTM_SAMPLES=$2; shift 2 ;;
     --ff-epochs) need "$@"; FF_EPOCHS=$2; shift 2 ;;
     --tf-epochs) need "$@"; TF_EPOCHS=$2; shift 2 ;;
@@ -56,7 +60,7 @@ while [ $# -gt 0 ]; do
       DATA=target/quick/data; MODELS=target/quick/models; RESULTS=target/quick/results
       ROVER_SAMPLES=60; PDG_SAMPLES=60; LSTM_EPOCHS=2; FF_EPOCHS=2; TF_EPOCHS=2; RELABEL=1; EVAL_SAMPLES=5
       shift ;;
-    -h|--help) sed -n '2,26p' "$0"; exit 0 ;;
+    -h|--help) sed -n '2,27p' "$0"; exit 0 ;;
     *) usage_error "unknown option $1 (see --help)" ;;
   esac
 done
@@ -107,6 +111,7 @@ loss_flags() {
 }
 lstm_cap=()
 [ -n "$LSTM_SAMPLES" ] && lstm_cap=(--max-samples "$LSTM_SAMPLES")
+[ "$LSTM_PATIENCE" != 0 ] && lstm_cap+=(--patience "$LSTM_PATIENCE")
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046 # the flags are words
   train "pdg-transformer-$loss" "$DATA/pdg" transformer "$loss" "$TF_EPOCHS" --lr 1e-4 --lr-final 1e-5 --repair 3 \
