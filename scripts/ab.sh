@@ -4,7 +4,7 @@
 #
 #   scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S]
 #                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS]
-#                 [--events goal=10,obstacle=0,...] A B [C ...]
+#                 [--events goal=10,obstacle=0,...] [--interleave] A B [C ...]
 #
 # Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse)
 # or `select:STEM`, the selecting predictor over that model (the best of the model's
@@ -15,20 +15,24 @@
 # (OUT/starts, written by toast-solver sample --feasible).
 # A `cold` phase runs first unless listed: the speedups are against it. Phase k runs the
 # whole scenario set with predictor k; between phases the predictor is stopped and the
-# next one started, and the simulator waits for it. Prints the per-stage latency table,
+# next one started, and the simulator waits for it. --interleave runs the phases scenario
+# by scenario instead (scenario 0 with every predictor, then scenario 1, ...), so that the
+# machine's drift during the run falls on every phase alike. Prints the per-stage latency table,
 # the A/B table and its split into steady, event and start cycles; outputs in DIR
 # (default out/ab-<problem>). LINEAR_SOLVER=mumps in the environment runs the solver
 # with IPOPT's MUMPS instead of the default faer.
 set -euo pipefail
-USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] A B [C ...]"
+USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] [--interleave] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTORS=()
+INTERLEAVE=""
 while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --interleave) INTERLEAVE=--interleave; shift ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;
   esac
@@ -54,26 +58,36 @@ echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <
 make_starts
 start_solver
 
-for k in $(seq 0 $((N - 1))); do
-  p=${PREDICTORS[$k]}
-  start_predictor "$p" "$OUT/predictor-$k" "$OUT/predictor-$k.log"
-  if ((k == 0)); then
-    taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
-      --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
-      --events "$EVENTS" --starts "$OUT/starts" \
-      2>"$OUT/simulator.log" >/dev/null &
-    SIM=$!
-    PIDS+=("$SIM")
-  else
-    touch "$OUT/phase-$k.go"
-  fi
-  echo "phase $k: $p"
-  wait_for_file "$OUT/phase-$k.done" "$SIM" 3600
-  stop "$PRED"
+# Rounds: each phase over all scenarios in turn, or (--interleave) scenario by scenario,
+# each in every phase; the simulator's markers are phase-R or round-R accordingly.
+MARK=phase PASSES=1
+[ -n "$INTERLEAVE" ] && MARK=round PASSES=$SCENARIOS
+R=0
+for s in $(seq 0 $((PASSES - 1))); do
+  for k in $(seq 0 $((N - 1))); do
+    p=${PREDICTORS[$k]}
+    TAG=$k
+    [ -n "$INTERLEAVE" ] && TAG=$k-s$s
+    start_predictor "$p" "$OUT/predictor-$TAG" "$OUT/predictor-$TAG.log"
+    if ((R == 0)); then
+      taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
+        --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
+        --events "$EVENTS" --starts "$OUT/starts" $INTERLEAVE \
+        2>"$OUT/simulator.log" >/dev/null &
+      SIM=$!
+      PIDS+=("$SIM")
+    else
+      touch "$OUT/$MARK-$R.go"
+    fi
+    echo "phase $k: $p${INTERLEAVE:+ (scenario $s)}"
+    wait_for_file "$OUT/$MARK-$R.done" "$SIM" 3600
+    stop "$PRED"
+    R=$((R + 1))
+  done
 done
 wait "$SIM"
 stop "$SOLVER"
 # The predictor's summary of the last phase stands for the predictor row of the stage table.
-cp "$OUT/predictor-$((N - 1))/predictor-summary.json" "$OUT/predictor-summary.json"
+cp "$OUT/predictor-$TAG/predictor-summary.json" "$OUT/predictor-summary.json"
 echo
 "$BIN/toast-simulator" report --dir "$OUT" --problem "$PROBLEM" --json "$OUT/phases.json" --plot "$OUT/latency.png"

@@ -81,6 +81,13 @@ struct RunArgs {
     /// writes OUT/phase-k.done and waits for OUT/phase-(k+1).go.
     #[arg(long, default_value_t = 1)]
     phases: u32,
+    /// Run the phases scenario by scenario: scenario 0 in every phase, then scenario 1,
+    /// and so on, so that the machine's drift falls on every phase alike (the time
+    /// ratios of phases run one after the other carry it). The simulator then writes
+    /// OUT/round-r.done after round r (phase r % phases of scenario r / phases) and waits
+    /// for OUT/round-(r+1).go.
+    #[arg(long)]
+    interleave: bool,
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
     r_dist: Option<f64>,
@@ -134,6 +141,7 @@ impl ProblemTask for Task<'_> {
             spin: a.spin,
             out: a.out.clone(),
             phases: a.phases.max(1),
+            interleave: a.interleave,
             plant: Plant { noise: a.noise },
             events: a.events.clone(),
             starts: match &a.starts {

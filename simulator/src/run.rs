@@ -43,6 +43,9 @@ pub struct Config {
     /// Phases (A/B runs): the scenario set is run this many times; between phases the
     /// simulator waits for `phase-<k>.go` in `out`.
     pub phases: u32,
+    /// Run the phases scenario by scenario ([`rounds`]); the markers are then
+    /// `round-<r>.go` / `round-<r>.done`.
+    pub interleave: bool,
     /// The plant.
     pub plant: Plant,
     /// Scenario events and when they happen.
@@ -83,6 +86,28 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
 
 const STAGES: [&str; 2] = ["solver->simulator transport", "cycle"];
 
+/// One stretch of an A/B run between two hand-overs of the predictor: a phase over some
+/// of the scenarios.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Round {
+    /// The phase (the predictor) of this stretch.
+    pub phase: u32,
+    /// The scenarios it runs, in order.
+    pub scenarios: std::ops::Range<u32>,
+}
+
+/// The order of an A/B run: each phase over the whole scenario set in turn, or, with
+/// `interleave`, scenario by scenario, each in every phase before the next. Phases run
+/// one after the other take the machine's drift between them into their time ratios;
+/// interleaved, every phase meets the same drift, at the cost of more predictor swaps.
+pub fn rounds(phases: u32, scenarios: u32, interleave: bool) -> Vec<Round> {
+    if interleave {
+        (0..scenarios).flat_map(|s| (0..phases).map(move |phase| Round { phase, scenarios: s..s + 1 })).collect()
+    } else {
+        (0..phases).map(|phase| Round { phase, scenarios: 0..scenarios }).collect()
+    }
+}
+
 /// Runs the configured phases; returns the records (also written to `records.jsonl`;
 /// the problem each cycle posed goes to `instances.jsonl`).
 pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>, RunError> {
@@ -108,25 +133,30 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     stages.note("events", cfg.events.to_string());
     let mut records = Vec::new();
     let mut seq = 0u64;
-    'phases: for phase in 0..cfg.phases {
-        if phase > 0 {
-            let done = cfg.out.join(format!("phase-{}.done", phase - 1));
+    let order = rounds(cfg.phases, cfg.scenarios, cfg.interleave);
+    let marker = |r: usize, what: &str| {
+        cfg.out.join(if cfg.interleave { format!("round-{r}.{what}") } else { format!("phase-{r}.{what}") })
+    };
+    'rounds: for (r, round) in order.iter().enumerate() {
+        let phase = round.phase;
+        if r > 0 {
+            let done = marker(r - 1, "done");
             std::fs::write(&done, "done\n").map_err(io(&done))?;
-            let go = cfg.out.join(format!("phase-{phase}.go"));
-            eprintln!("toast-simulator: phase {} done; waiting for {}", phase - 1, go.display());
+            let go = marker(r, "go");
+            eprintln!("toast-simulator: {} written; waiting for {}", done.display(), go.display());
             while !go.exists() {
                 if ipc::stop_requested(&node) {
-                    break 'phases;
+                    break 'rounds;
                 }
                 std::thread::sleep(Duration::from_millis(20));
             }
             trajectories.drain()?;
         }
-        for scenario in 0..cfg.scenarios {
+        for scenario in round.scenarios.clone() {
             lp.start(phase, scenario);
             while lp.step() < cfg.cycles && !lp.reached() {
                 if ipc::stop_requested(&node) {
-                    break 'phases;
+                    break 'rounds;
                 }
                 let started = Instant::now();
                 seq += 1;
@@ -194,8 +224,29 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     }
     records_file.flush().map_err(io(&records_path))?;
     instances_file.flush().map_err(io(&instances_path))?;
-    let last = cfg.out.join(format!("phase-{}.done", cfg.phases.saturating_sub(1)));
+    let last = marker(order.len().saturating_sub(1), "done");
     std::fs::write(&last, "done\n").map_err(io(&last))?;
     stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;
     Ok(records)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{Round, rounds};
+
+    #[test]
+    fn phases_run_in_turn_or_scenario_by_scenario_covering_every_pair_once() {
+        let r = |phase, scenarios| Round { phase, scenarios };
+        assert_eq!(rounds(2, 3, false), vec![r(0, 0..3), r(1, 0..3)]);
+        let interleaved = rounds(2, 3, true);
+        assert_eq!(interleaved, vec![r(0, 0..1), r(1, 0..1), r(0, 1..2), r(1, 1..2), r(0, 2..3), r(1, 2..3)]);
+        // Either order poses every (phase, scenario) exactly once.
+        for interleave in [false, true] {
+            let mut pairs: Vec<(u32, u32)> =
+                rounds(3, 4, interleave).iter().flat_map(|x| x.scenarios.clone().map(move |s| (x.phase, s))).collect();
+            pairs.sort_unstable();
+            let all: Vec<(u32, u32)> = (0..3).flat_map(|p| (0..4).map(move |s| (p, s))).collect();
+            assert_eq!(pairs, all, "interleave {interleave}");
+        }
+    }
 }

@@ -369,3 +369,33 @@ fn the_selecting_predictor_answers_events_and_steady_cycles_with_its_candidates(
     // Steady cycles after a converged plan keep a shift candidate: it wins some of them.
     assert!(recs.iter().any(|r| r.warm_source.starts_with("shift")), "{recs:?}");
 }
+
+/// `--interleave`: two phases over two scenarios run scenario by scenario, each round
+/// behind its own marker, and every (phase, scenario) pair is run once, in that order.
+#[test]
+fn interleaved_phases_run_scenario_by_scenario_behind_round_markers() {
+    let p = Pipeline::new("interleave");
+    let _solver = p.solver("solver.ready", 5000);
+    let _predictor = p.predictor("shift", "predictor.ready");
+    let log = p.path("simulator.log");
+    let mut sim = Proc::start(
+        Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
+            .args(["run", "--problem", "rover", "--prefix", &p.prefix, "--scenarios", "2", "--cycles", "2"])
+            .args(["--phases", "2", "--interleave", "--out", p.dir.path().to_str().unwrap()]),
+        &log,
+    );
+    for r in 0..3 {
+        wait_for(&format!("round-{r}.done"), Duration::from_secs(60), || p.path(&format!("round-{r}.done")).exists());
+        assert!(!p.path(&format!("phase-{r}.done")).exists(), "interleaved rounds use round markers");
+        std::fs::write(p.path(&format!("round-{}.go", r + 1)), "").unwrap();
+    }
+    let mut status = None;
+    wait_for("the simulator to finish", Duration::from_secs(60), || {
+        status = sim.0.try_wait().unwrap();
+        status.is_some()
+    });
+    assert!(status.is_some_and(|s| s.success()), "{}", std::fs::read_to_string(&log).unwrap());
+    assert!(p.path("round-3.done").exists(), "the last round is marked done");
+    let order: Vec<(u32, u32)> = records(p.dir.path()).iter().map(|r| (r.phase, r.scenario)).collect();
+    assert_eq!(order, vec![(0, 0), (0, 0), (1, 0), (1, 0), (0, 1), (0, 1), (1, 1), (1, 1)], "{order:?}");
+}
