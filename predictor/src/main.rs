@@ -9,6 +9,11 @@
 mod candle_threads;
 mod commands;
 
+/// mimalloc for every allocation of the process: training allocates each batch's
+/// tensors afresh (measured in docs/results.md).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
