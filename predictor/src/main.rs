@@ -10,7 +10,8 @@ mod candle_threads;
 mod commands;
 
 /// mimalloc for every allocation of the process: training allocates each batch's
-/// tensors afresh (measured in docs/results.md).
+/// tensors afresh (measured in docs/results.md). The serving build has no use for it.
+#[cfg(feature = "train")]
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
