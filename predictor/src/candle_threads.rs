@@ -19,21 +19,18 @@ const VARIABLE: &str = "RAYON_NUM_THREADS";
 
 /// Runs candle on one thread per caller unless the user set its thread count.
 ///
-/// Returns whether it did: it does nothing where the variable is already set, or where
-/// the process has more than one thread (or the count cannot be read), since changing
-/// the environment is then not sound.
-pub fn single_threaded_candle() -> bool {
-    if std::env::var_os("CANDLE_NUM_THREADS").is_some() || std::env::var_os(VARIABLE).is_some() {
-        return false;
-    }
-    if !single_threaded() {
-        return false;
+/// It does nothing where a thread-count variable is already set, or where the process
+/// has more than one thread (or the count cannot be read), since changing the
+/// environment is then not sound.
+pub fn single_threaded_candle() {
+    let user_set = std::env::var_os("CANDLE_NUM_THREADS").is_some() || std::env::var_os(VARIABLE).is_some();
+    if user_set || !single_threaded() {
+        return;
     }
     // SAFETY: the process has exactly one thread (this one), counted just above, and
     // nothing in this function starts another, so no thread can read or write the
     // environment while it is changed.
     unsafe { std::env::set_var(VARIABLE, "1") };
-    true
 }
 
 /// Whether this process has exactly one thread (Linux: the entries of
