@@ -319,12 +319,25 @@ pub fn train<P: Ocp + Clone>(
         }
         p.broadcast_mul(&free_t)? + p.broadcast_mul(&sign_t)?.relu()?.broadcast_mul(&sign_t)?
     };
+    // Validation batches are shared out like training batches (the network's forward
+    // pass on one thread was 6% of an LSTM epoch with both cores otherwise idle).
     let evaluate = |workspaces: &mut [LossWorkspace<P>], set: &[Sample]| -> candle_core::Result<f64> {
         let mut total = 0.0;
         for chunk in set.chunks(o.batch.max(1)) {
             let refs: Vec<&Sample> = chunk.iter().collect();
-            let p = to_f64(&predict(&refs)?.detach())?;
-            total += chunk.len() as f64 * batch_loss(workspaces, &settings, &norm, &map, &refs, &p, None);
+            let per = refs.len().div_ceil(workspaces.len());
+            let parts: Vec<candle_core::Result<f64>> = pool.install(|| {
+                refs.par_chunks(per)
+                    .zip(workspaces.par_chunks_mut(1))
+                    .map(|(part, ws)| {
+                        let p = to_f64(&predict(part)?.detach())?;
+                        Ok(part.len() as f64 * batch_loss(ws, &settings, &norm, &map, part, &p, None))
+                    })
+                    .collect()
+            });
+            for part in parts {
+                total += part?;
+            }
         }
         Ok(total / set.len() as f64)
     };

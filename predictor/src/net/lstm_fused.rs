@@ -4,7 +4,7 @@
 //! Why: written from candle primitives, a layer is ~10 small tensors per step, each a
 //! node of the autograd graph with its own allocation and pass over memory, and that
 //! bookkeeping, not the arithmetic, bounds training. Here the input projections of all
-//! steps are one GEMM (by the `gemm` crate), a step is one GEMM over the batch
+//! steps are one GEMM (by faer), a step is one GEMM over the batch
 //! (`gates += h W_hh^T`) and one fused pass of the gate activations and the cell update;
 //! the backward pass walks the steps in reverse with one GEMM per step (`dh += dG W_hh`)
 //! and gets the weight and input gradients from one GEMM each over all steps.
@@ -14,7 +14,7 @@
 //! a cache that the operation owns and returns to a pool when the graph is dropped, so
 //! that working memory is allocated once, for the largest batch.
 
-use super::gemm::{self, Parallelism, View};
+use super::gemm::{self, View};
 use crate::infer::kernels::{sigmoid, tanh};
 use candle_core::{CpuStorage, CustomOp3, Error, Layout, Result, Shape, Storage, Tensor};
 use pulp::{Arch, Simd, WithSimd};
@@ -33,7 +33,7 @@ struct Cache {
     /// The initial cell state, zeros `[batch, H]`.
     zeros: Vec<f32>,
     /// `[W_ih | W_hh]^T` `[in + H, 4H]`, contiguous, copied once per batch: the forward
-    /// products then read their right operand row by row, which `gemm` does faster than
+    /// products then read their right operand row by row, which the GEMM does faster than
     /// through a transposed view at the per-step shape (docs/results.md).
     w_t: Vec<f32>,
     /// The input projection shared by all steps `[batch, 4H]` (input constant in time).
@@ -85,10 +85,7 @@ pub struct Weights<'a> {
 /// `x [P, batch, in]` (`P` is 1 when the input is the same at every step, else `steps`)
 /// to the hidden states `[steps, batch, H]`, with backward. CPU, f32.
 pub fn layer(x: &Tensor, w: Weights<'_>, steps: usize, workspaces: &Workspaces, arch: Arch) -> Result<Tensor> {
-    // One thread: training parallelizes over the batch instead (train.rs); rayon's
-    // parallel GEMMs were no faster at these sizes (docs/results.md).
-    let parallelism = Parallelism::None;
-    let op = FusedLayer { steps, arch, parallelism, cache: Mutex::new(None), workspaces: workspaces.clone() };
+    let op = FusedLayer { steps, arch, cache: Mutex::new(None), workspaces: workspaces.clone() };
     // One weight matrix [W_ih | W_hh]: the operation takes three arguments.
     let weights = Tensor::cat(&[w.w_ih, w.w_hh], 1)?;
     x.contiguous()?.apply_op3(&weights, &w.bias.contiguous()?, op)
@@ -97,7 +94,6 @@ pub fn layer(x: &Tensor, w: Weights<'_>, steps: usize, workspaces: &Workspaces, 
 struct FusedLayer {
     steps: usize,
     arch: Arch,
-    parallelism: Parallelism,
     /// Filled by the forward pass.
     cache: Mutex<Option<Cache>>,
     workspaces: Workspaces,
@@ -204,7 +200,7 @@ impl CustomOp3 for FusedLayer {
         let rows = d.in_steps * b;
         let (p, xs) = (View::row_major(rows, 4 * h), View::row_major(rows, d.inputs));
         let (w_ih_t, w_hh_t) = cache.w_t.split_at(d.inputs * 4 * h);
-        gemm::matmul(proj, p, true, x, xs, w_ih_t, View::row_major(d.inputs, 4 * h), self.parallelism)?;
+        gemm::matmul(proj, p, true, x, xs, w_ih_t, View::row_major(d.inputs, 4 * h))?;
         let mut out = vec![0.0f32; d.steps * bh];
         for t in 0..d.steps {
             let gates = &mut cache.gates[t * bg..(t + 1) * bg];
@@ -215,7 +211,7 @@ impl CustomOp3 for FusedLayer {
             if t > 0 {
                 let (g, hp) = (View::row_major(b, 4 * h), View::row_major(b, h));
                 let w = View::row_major(h, 4 * h);
-                gemm::matmul(gates, g, true, &done[(t - 1) * bh..], hp, w_hh_t, w, self.parallelism)?;
+                gemm::matmul(gates, g, true, &done[(t - 1) * bh..], hp, w_hh_t, w)?;
             }
             let (cells_done, cells) = cache.cells.split_at_mut(t * bh);
             let c_prev = if t > 0 { &cells_done[(t - 1) * bh..] } else { &cache.zeros[..] };
@@ -263,7 +259,7 @@ impl CustomOp3 for FusedLayer {
             let (before, after) = cache.d_gates.split_at_mut((t + 1) * bg);
             if t + 1 < steps {
                 let (g, dh) = (View::row_major(b, 4 * h), View::row_major(b, h));
-                gemm::matmul(&mut cache.d_h, dh, true, &after[..bg], g, w_hh, d.w_hh(), self.parallelism)?;
+                gemm::matmul(&mut cache.d_h, dh, true, &after[..bg], g, w_hh, d.w_hh())?;
             }
             let c_prev = if t > 0 { &cache.cells[(t - 1) * bh..t * bh] } else { &cache.zeros[..] };
             self.arch.dispatch(BackwardCells {
@@ -282,7 +278,7 @@ impl CustomOp3 for FusedLayer {
             let rows = (steps - 1) * b;
             let (dg, hp) = (View::row_major(rows, 4 * h).t(), View::row_major(rows, h));
             let dst = &mut d_w[n_in..];
-            gemm::matmul(dst, d.w_hh(), false, &cache.d_gates[bg..], dg, &out[..rows * h], hp, self.parallelism)?;
+            gemm::matmul(dst, d.w_hh(), false, &cache.d_gates[bg..], dg, &out[..rows * h], hp)?;
         }
         // The gradient of the input projections: summed over the steps that share one.
         let d_proj = if d.in_steps == 1 {
@@ -297,9 +293,9 @@ impl CustomOp3 for FusedLayer {
         let rows = d.in_steps * b;
         let (dp, xs) = (View::row_major(rows, 4 * h), View::row_major(rows, n_in));
         // dW_ih = dP^T x, dx = dP W_ih, d_bias = the column sums of dP.
-        gemm::matmul(&mut d_w, d.w_ih_t().t(), false, d_proj, dp.t(), x, xs, self.parallelism)?;
+        gemm::matmul(&mut d_w, d.w_ih_t().t(), false, d_proj, dp.t(), x, xs)?;
         let mut d_x = vec![0.0f32; rows * n_in];
-        gemm::matmul(&mut d_x, xs, false, d_proj, dp, w, d.w_ih_t().t(), self.parallelism)?;
+        gemm::matmul(&mut d_x, xs, false, d_proj, dp, w, d.w_ih_t().t())?;
         let mut d_bias = vec![0.0f32; 4 * h];
         for row in d_proj.chunks_exact(4 * h) {
             d_bias.iter_mut().zip(row).for_each(|(s, x)| *s += x);
