@@ -4,10 +4,15 @@
 Held-out instances (a sampling seed the datasets did not use) are drawn with
 `toast-solver sample`; for each, `toast-predictor predict --model M` writes the warm
 start, as a user runs it. Both IPOPTs then solve every instance from the SPEC cold start
-and from the prediction (SPEC warm settings), interleaved instance by instance. Prints,
-per solver, the mean iterations and IPOPT wall time of cold and warm solves over the
-instances both start converge on, and the reductions 1 - mean(warm)/mean(cold), next to
-the paper's claims (63% rover, 30% PDG).
+and from the prediction (SPEC warm settings), interleaved instance by instance:
+toast-solver as a fresh process per solve (`toast-solver solve`) and CasADi with one
+solver object for all. Then toast-solver solves the same list again in one process
+(`toast-solver solve --batch`, cold and warm interleaved, after one discarded solve), as
+the pipeline's solver process runs and as CasADi's object is reused: a fresh process
+pays the KKT analysis and its first-touch costs in its one solve. Prints, per solver,
+the mean iterations and IPOPT wall time of cold and warm solves over the instances both
+starts converge on, and the reductions 1 - mean(warm)/mean(cold), next to the paper's
+claims (63% rover, 30% PDG).
 
     python3 benches/casadi/warm_check.py --model models/rover-lstm-lagrangian-mse --count 100
     python3 benches/casadi/warm_check.py --model models/pdg-transformer-lagrangian-mse --count 200
@@ -54,9 +59,31 @@ def casadi_solve(prob, solvers, theta, warm):
 
 def ours(instance, warm_file=None):
     args = [SOLVER, "solve", "--instance", instance] + (["--warm", warm_file] if warm_file else [])
-    s = run_json(args)
+    return parse_ours(run_json(args))
+
+
+def parse_ours(s):
     ok = s["status"] in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
     return {"ok": ok, "iterations": s["iterations"], "time_s": s["solve_time_s"]}
+
+
+def ours_batch(pairs):
+    """Cold and warm solves of (instance, warm file) pairs in one toast-solver process."""
+    lines = [json.dumps({"instance": pairs[0][0]})]  # discarded: the process's first solve
+    for inst, warm_file in pairs:
+        lines += [json.dumps({"instance": inst}), json.dumps({"instance": inst, "warm": warm_file})]
+    with tempfile.NamedTemporaryFile("w", suffix=".jsonl", delete=False) as f:
+        f.write("\n".join(lines) + "\n")
+    try:
+        out = subprocess.run([SOLVER, "solve", "--batch", f.name], check=True, capture_output=True, text=True).stdout
+    finally:
+        os.unlink(f.name)
+    sols = [json.loads(line) for line in out.splitlines()][1:]
+    rows = []
+    for k, (inst, _) in enumerate(pairs):
+        cold, warm = sols[2 * k], sols[2 * k + 1]
+        rows.append({"file": os.path.basename(inst), "cold": parse_ours(cold), "warm": parse_ours(warm)})
+    return rows
 
 
 def summary(name, rows, problem):
@@ -85,7 +112,7 @@ def main():
     problem = json.load(open(args.model + ".json"))["problem"]
     prob = reference.rover(0.075) if problem == "rover" else reference.pdg()
     solvers = {}
-    rows_ours, rows_casadi = [], []
+    rows_ours, rows_casadi, pairs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
         inst_dir, warm_dir = os.path.join(tmp, "inst"), os.path.join(tmp, "warm")
         os.makedirs(warm_dir)
@@ -99,13 +126,17 @@ def main():
             theta = json.load(open(path))["theta"]
             warm = json.load(open(warm_file))
             rows_ours.append({"file": name, "cold": ours(path), "warm": ours(path, warm_file)})
+            pairs.append((path, warm_file))
             rows_casadi.append({"file": name, "cold": casadi_solve(prob, solvers, theta, None),
                                 "warm": casadi_solve(prob, solvers, theta, warm)})
+        rows_batch = ours_batch(pairs)
     print(f"{args.model} on {args.count} held-out {problem} instances (seed {args.seed}), {os.cpu_count()} cores")
-    print(summary("toast-solver", rows_ours, problem))
-    print(summary("CasADi      ", rows_casadi, problem))
+    print(summary("toast-solver, a process per solve", rows_ours, problem))
+    print(summary("toast-solver, one process       ", rows_batch, problem))
+    print(summary("CasADi                          ", rows_casadi, problem))
     if args.json:
-        json.dump({"ours": rows_ours, "casadi": rows_casadi}, open(args.json, "w"), indent=1)
+        json.dump({"ours": rows_ours, "ours_one_process": rows_batch, "casadi": rows_casadi}, open(args.json, "w"),
+                  indent=1)
 
 
 if __name__ == "__main__":

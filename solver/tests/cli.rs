@@ -141,6 +141,57 @@ fn solve_cold_then_warm_from_its_own_output() {
     assert!((c - w).abs() <= 1e-6 * c.abs().max(1.0));
 }
 
+/// `--batch` solves a list in one process with the results one process per solve gives,
+/// in the list's order, and refuses a bad list before it solves anything.
+#[test]
+fn a_batch_gives_the_single_solves_results_in_order() {
+    let tmp = tempfile::tempdir().unwrap();
+    let files = sample(&tmp.path().join("inst"), "rover", "3", "2");
+    let (a, b) = (files[0].to_str().unwrap(), files[1].to_str().unwrap());
+    let sol_a = tmp.path().join("a.json");
+    let single = |args: &[&str]| -> Value {
+        let out = toast_solver(args);
+        assert!(out.status.success(), "{}", stderr(&out));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let cold_a = single(&["solve", "--instance", a, "--out", sol_a.to_str().unwrap()]);
+    let cold_b = single(&["solve", "--instance", b]);
+    let warm_a = single(&["solve", "--instance", a, "--warm", sol_a.to_str().unwrap()]);
+    let line = |inst: &str, warm: Option<&Path>| match warm {
+        None => serde_json::json!({ "instance": inst }).to_string(),
+        Some(w) => serde_json::json!({ "instance": inst, "warm": w }).to_string(),
+    };
+    let list = [line(b, None), line(a, Some(&sol_a)), String::new(), line(a, None)].join("\n");
+    let list = write(tmp.path(), "list.jsonl", &list);
+    let out = toast_solver(&["solve", "--batch", list.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let got: Vec<Value> =
+        String::from_utf8(out.stdout).unwrap().lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    assert_eq!(got.len(), 3, "one line per listed solve");
+    for (g, want) in got.iter().zip([&cold_b, &warm_a, &cold_a]) {
+        for key in ["status", "iterations", "cost", "w", "lambda", "nu"] {
+            assert_eq!(g[key], want[key], "{key}");
+        }
+    }
+
+    // A bad line anywhere: exit 2 naming it, nothing solved.
+    let missing = tmp.path().join("missing.json");
+    let bad = write(tmp.path(), "bad.jsonl", &[line(a, None), line(missing.to_str().unwrap(), None)].join("\n"));
+    assert_bad_input(
+        &toast_solver(&["solve", "--batch", bad.to_str().unwrap()]),
+        &["bad.jsonl line 2", "missing.json"],
+    );
+    let pdg = sample(&tmp.path().join("pdg"), "pdg", "3", "1");
+    let mixed = write(tmp.path(), "mixed.jsonl", &[line(a, None), line(pdg[0].to_str().unwrap(), None)].join("\n"));
+    assert_bad_input(&toast_solver(&["solve", "--batch", mixed.to_str().unwrap()]), &["line 2", "one problem"]);
+    let typo = write(tmp.path(), "typo.jsonl", "{\"instanc\": \"x\"}\n");
+    assert_bad_input(&toast_solver(&["solve", "--batch", typo.to_str().unwrap()]), &["typo.jsonl line 1", "instanc"]);
+    let empty = write(tmp.path(), "empty.jsonl", "\n");
+    assert_bad_input(&toast_solver(&["solve", "--batch", empty.to_str().unwrap()]), &["no instance"]);
+    let both = toast_solver(&["solve", "--batch", list.to_str().unwrap(), "--instance", a]);
+    assert_eq!(both.status.code(), Some(2));
+}
+
 #[test]
 fn bad_warm_files_exit_2() {
     let tmp = tempfile::tempdir().unwrap();

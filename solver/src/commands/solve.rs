@@ -1,9 +1,10 @@
-//! `toast-solver solve`: one instance, cold or warm-started, to a solution file.
+//! `toast-solver solve`: one instance, cold or warm-started, to a solution file; or a
+//! list of them in one process.
 
 use super::{Failure, IpoptArgs, Outcome};
-use std::io::IsTerminal;
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
-use toast_planner::files::{InstanceFile, read_instance, read_solution, write_json};
+use toast_planner::files::{InstanceFile, SolutionFile, read_instance, read_solution, write_json};
 use toast_planner::{Ocp, ProblemKind, ProblemTask};
 use toast_solver::{SolveError, Solver, WarmStart};
 
@@ -15,14 +16,23 @@ use toast_solver::{SolveError, Solver, WarmStart};
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Instance file: {"problem": "rover"|"pdg", "theta": [...], "r_dist": ...}.
-    #[arg(long)]
-    instance: PathBuf,
+    #[arg(long, required_unless_present = "batch", conflicts_with = "batch")]
+    instance: Option<PathBuf>,
     /// Warm start: a solution file of the same problem (its w, lambda and nu).
-    #[arg(long)]
+    #[arg(long, requires = "instance")]
     warm: Option<PathBuf>,
     /// Also write the solution JSON to this file.
-    #[arg(long)]
+    #[arg(long, requires = "instance")]
     out: Option<PathBuf>,
+    /// Solve a list in one process instead: a JSON-lines file whose lines are
+    /// {"instance": PATH} or {"instance": PATH, "warm": PATH}, one problem and r_dist
+    /// throughout; prints one solution JSON per line, in the list's order. One IPOPT
+    /// solves them all, as `serve` does, so the KKT analysis and the process's start are
+    /// paid once (a fresh process per rover solve pays about 2.6 ms more IPOPT time).
+    /// Every line is read and checked before the first solve. --mu-init applies to the
+    /// warm solves, --cold-mu-init to the cold ones.
+    #[arg(long, value_name = "FILE")]
+    batch: Option<PathBuf>,
     #[command(flatten)]
     ipopt: IpoptArgs,
 }
@@ -36,9 +46,17 @@ pub fn check_instance(path: &Path, inst: &InstanceFile) -> Result<ProblemKind, F
     }
 }
 
+/// One solve of a run: the instance's theta and, if warm, the start and its file.
+struct Item {
+    /// The instance file, for messages.
+    path: PathBuf,
+    theta: Vec<f64>,
+    warm: Option<(PathBuf, SolutionFile)>,
+}
+
 struct Solve<'a> {
     args: &'a Args,
-    theta: Vec<f64>,
+    items: Vec<Item>,
 }
 
 impl ProblemTask for Solve<'_> {
@@ -47,50 +65,112 @@ impl ProblemTask for Solve<'_> {
     fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
         let args = self.args;
         let mut options = args.ipopt.options();
-        if args.warm.is_none() {
+        if args.batch.is_none() && args.warm.is_none() {
+            // One cold solve: --mu-init is its barrier start.
             options.cold_mu_init = args.ipopt.mu_init.or(args.ipopt.cold_mu_init);
         }
         let mut solver = Solver::new(problem, options).map_err(Failure::internal)?;
-        let instance = args.instance.display();
-        solver.nlp().check_theta(&self.theta).map_err(|e| Failure::input(format!("{instance}: {e}")))?;
-        let solution = match &args.warm {
-            // Theta was checked above: what is left is internal.
-            None => solver.solve_cold(&self.theta).map_err(Failure::internal)?,
-            Some(path) => {
-                let warm = read_solution(path).map_err(Failure::input)?;
-                let start = WarmStart { w: &warm.w, lambda: &warm.lambda, nu: &warm.nu };
-                solver.solve_warm(&self.theta, start).map_err(|e| match e {
-                    SolveError::WarmLength { .. } | SolveError::WarmNonFinite { .. } => {
-                        Failure::input(format!("{}: {e}", path.display()))
-                    }
-                    other => Failure::internal(other),
-                })?
-            }
-        };
-        let file = solution.to_file();
-        if let Some(out) = &args.out {
-            write_json(out, &file).map_err(Failure::internal)?;
+        for item in &self.items {
+            let instance = item.path.display();
+            solver.nlp().check_theta(&item.theta).map_err(|e| Failure::input(format!("{instance}: {e}")))?;
         }
-        let json = serde_json::to_string(&file).map_err(Failure::internal)?;
-        println!("{json}");
-        if std::io::stderr().is_terminal() {
-            eprintln!(
-                "{}: {} in {} iterations, {:.2} ms, cost {:.6e}",
-                instance,
-                file.status,
-                file.iterations,
-                file.solve_time_s * 1e3,
-                file.cost
-            );
+        let mut stdout = std::io::stdout().lock();
+        for item in &self.items {
+            let solution = match &item.warm {
+                // Theta was checked above: what is left is internal.
+                None => solver.solve_cold(&item.theta).map_err(Failure::internal)?,
+                Some((path, warm)) => {
+                    let start = WarmStart { w: &warm.w, lambda: &warm.lambda, nu: &warm.nu };
+                    solver.solve_warm(&item.theta, start).map_err(|e| match e {
+                        SolveError::WarmLength { .. } | SolveError::WarmNonFinite { .. } => {
+                            Failure::input(format!("{}: {e}", path.display()))
+                        }
+                        other => Failure::internal(other),
+                    })?
+                }
+            };
+            let file = solution.to_file();
+            if let Some(out) = &args.out {
+                write_json(out, &file).map_err(Failure::internal)?;
+            }
+            let json = serde_json::to_string(&file).map_err(Failure::internal)?;
+            // Line by line, so that a reader of a long batch sees each result as it lands.
+            writeln!(stdout, "{json}").and_then(|()| stdout.flush()).map_err(Failure::internal)?;
+            if std::io::stderr().is_terminal() {
+                eprintln!(
+                    "{}: {} in {} iterations, {:.2} ms, cost {:.6e}",
+                    item.path.display(),
+                    file.status,
+                    file.iterations,
+                    file.solve_time_s * 1e3,
+                    file.cost
+                );
+            }
         }
         Ok(())
     }
 }
 
+/// One line of a `--batch` list.
+#[derive(serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BatchLine {
+    instance: PathBuf,
+    #[serde(default)]
+    warm: Option<PathBuf>,
+}
+
+/// The instances of a `--batch` list, every file read and checked, and their problem.
+fn read_batch(list: &Path) -> Result<(ProblemKind, Option<f64>, Vec<Item>), Failure> {
+    let text = std::fs::read_to_string(list).map_err(|e| Failure::input(format!("{}: {e}", list.display())))?;
+    let mut problem: Option<(ProblemKind, Option<f64>, PathBuf)> = None;
+    let mut items = Vec::new();
+    for (k, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let at = |e: &dyn std::fmt::Display| Failure::input(format!("{} line {}: {e}", list.display(), k + 1));
+        let entry: BatchLine = serde_json::from_str(line).map_err(|e| at(&e))?;
+        let inst = read_instance(&entry.instance).map_err(|e| at(&e))?;
+        let kind = check_instance(&entry.instance, &inst).map_err(|e| at(&e.message))?;
+        match &problem {
+            None => problem = Some((kind, inst.r_dist, entry.instance.clone())),
+            Some((first, r_dist, path)) if (*first, *r_dist) != (kind, inst.r_dist) => {
+                return Err(at(&format!(
+                    "{} is {kind} (r_dist {:?}) but {} is {first} (r_dist {r_dist:?}): a batch solves one problem",
+                    entry.instance.display(),
+                    inst.r_dist,
+                    path.display()
+                )));
+            }
+            Some(_) => {}
+        }
+        let warm = match entry.warm {
+            None => None,
+            Some(path) => {
+                let solution = read_solution(&path).map_err(|e| at(&e))?;
+                Some((path, solution))
+            }
+        };
+        items.push(Item { path: entry.instance, theta: inst.theta, warm });
+    }
+    let (kind, r_dist, _) =
+        problem.ok_or_else(|| Failure::input(format!("{}: no instance in the list", list.display())))?;
+    Ok((kind, r_dist, items))
+}
+
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
-    let inst = read_instance(&args.instance).map_err(Failure::input)?;
-    let kind = check_instance(&args.instance, &inst)?;
     args.ipopt.options().validate().map_err(Failure::input)?;
-    kind.run(inst.r_dist, Solve { args: &args, theta: inst.theta }).map_err(Failure::input)?
+    let (kind, r_dist, items) = match (&args.batch, &args.instance) {
+        (Some(list), _) => read_batch(list)?,
+        (None, Some(path)) => {
+            let inst: InstanceFile = read_instance(path).map_err(Failure::input)?;
+            let kind = check_instance(path, &inst)?;
+            let warm = match &args.warm {
+                None => None,
+                Some(w) => Some((w.clone(), read_solution(w).map_err(Failure::input)?)),
+            };
+            (kind, inst.r_dist, vec![Item { path: path.clone(), theta: inst.theta, warm }])
+        }
+        (None, None) => return Err(Failure::input("give --instance or --batch")),
+    };
+    kind.run(r_dist, Solve { args: &args, items }).map_err(Failure::input)?
 }
