@@ -59,32 +59,27 @@ make_starts
 start_solver
 
 # Rounds: each phase over all scenarios in turn, or (--interleave) scenario by scenario,
-# each in every phase; the simulator's markers are phase-R or round-R accordingly.
-MARK=phase PASSES=1
-[ -n "$INTERLEAVE" ] && MARK=round PASSES=$SCENARIOS
-R=0
-for s in $(seq 0 $((PASSES - 1))); do
-  for k in $(seq 0 $((N - 1))); do
-    p=${PREDICTORS[$k]}
-    TAG=$k
-    [ -n "$INTERLEAVE" ] && TAG=$k-s$s
-    start_predictor "$p" "$OUT/predictor-$TAG" "$OUT/predictor-$TAG.log"
-    if ((R == 0)); then
-      taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
-        --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
-        --events "$EVENTS" --starts "$OUT/starts" $INTERLEAVE \
-        2>"$OUT/simulator.log" >/dev/null &
-      SIM=$!
-      PIDS+=("$SIM")
-    else
-      touch "$OUT/$MARK-$R.go"
-    fi
-    echo "phase $k: $p${INTERLEAVE:+ (scenario $s)}"
-    wait_for_file "$OUT/$MARK-$R.done" "$SIM" 3600
-    stop "$PRED"
-    R=$((R + 1))
-  done
-done
+# each in every phase: the simulator's own order and marker names (`toast-simulator rounds`).
+ROUNDS=$("$BIN/toast-simulator" rounds --phases "$N" --scenarios "$SCENARIOS" $INTERLEAVE)
+while read -r R k first _ stem; do
+  p=${PREDICTORS[$k]}
+  TAG=$k
+  [ -n "$INTERLEAVE" ] && TAG=$k-s$first
+  start_predictor "$p" "$OUT/predictor-$TAG" "$OUT/predictor-$TAG.log"
+  if ((R == 0)); then
+    taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
+      --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
+      --events "$EVENTS" --starts "$OUT/starts" $INTERLEAVE \
+      2>"$OUT/simulator.log" >/dev/null </dev/null &
+    SIM=$!
+    PIDS+=("$SIM")
+  else
+    touch "$OUT/$stem.go"
+  fi
+  echo "phase $k: $p${INTERLEAVE:+ (scenario $first)}"
+  wait_for_file "$OUT/$stem.done" "$SIM" 3600
+  stop "$PRED"
+done <<< "$ROUNDS"
 wait "$SIM"
 stop "$SOLVER"
 # The predictor's summary of the last phase stands for the predictor row of the stage table.

@@ -11,7 +11,7 @@ use toast_planner::{EventSchedule, Ocp, ProblemKind, ProblemTask};
 use toast_shared::exit::{Failure, Outcome};
 use toast_simulator::plant::Plant;
 use toast_simulator::record::{class_table, phase_table, phases, read_records, read_summaries, stage_table};
-use toast_simulator::run::{Config, run};
+use toast_simulator::run::{Config, marker_stem, rounds, run};
 use toast_simulator::starts::read_starts;
 
 /// The plant and receding-horizon loop of toast-rt, talking to `toast-predictor serve`
@@ -27,9 +27,26 @@ struct Cli {
 enum Command {
     Run(RunArgs),
     Report(ReportArgs),
+    Rounds(RoundsArgs),
     /// Remove the iceoryx2 shared-memory resources left by processes that died (every
     /// toast-rt process also does this at start). Prints how many were removed.
     Cleanup,
+}
+
+/// Print the order in which `run --phases N` runs its rounds, one line each: round,
+/// phase, first scenario, end scenario (exclusive), and the stem of the round's marker
+/// files (`<stem>.go`, `<stem>.done`). scripts/ab.sh starts each round's predictor by it.
+#[derive(Debug, clap::Args)]
+struct RoundsArgs {
+    /// Phases (as `run --phases`).
+    #[arg(long)]
+    phases: u32,
+    /// Scenarios (as `run --scenarios`).
+    #[arg(long)]
+    scenarios: u32,
+    /// Scenario by scenario (as `run --interleave`).
+    #[arg(long)]
+    interleave: bool,
 }
 
 /// Run seeded scenarios in closed loop: each cycle sends the current state as a
@@ -182,6 +199,13 @@ fn main() -> ExitCode {
             }
             kind.run(a.r_dist, Task(&a, kind)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
         })(),
+        Command::Rounds(a) => {
+            for (r, round) in rounds(a.phases, a.scenarios, a.interleave).iter().enumerate() {
+                let (first, end) = (round.scenarios.start, round.scenarios.end);
+                println!("{r} {} {first} {end} {}", round.phase, marker_stem(r, a.interleave));
+            }
+            Ok(())
+        }
         Command::Cleanup => toast_shared::ipc::remove_dead_nodes()
             .map(|n| println!("removed the stale resources of {n} dead process(es)"))
             .map_err(Failure::internal),

@@ -108,6 +108,12 @@ pub fn rounds(phases: u32, scenarios: u32, interleave: bool) -> Vec<Round> {
     }
 }
 
+/// The file stem of round `r`'s markers in the output folder: the simulator waits for
+/// `<stem>.go` before the round (from the second on) and writes `<stem>.done` after it.
+pub fn marker_stem(r: usize, interleave: bool) -> String {
+    if interleave { format!("round-{r}") } else { format!("phase-{r}") }
+}
+
 /// Runs the configured phases; returns the records (also written to `records.jsonl`;
 /// the problem each cycle posed goes to `instances.jsonl`).
 pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>, RunError> {
@@ -134,9 +140,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     let mut records = Vec::new();
     let mut seq = 0u64;
     let order = rounds(cfg.phases, cfg.scenarios, cfg.interleave);
-    let marker = |r: usize, what: &str| {
-        cfg.out.join(if cfg.interleave { format!("round-{r}.{what}") } else { format!("phase-{r}.{what}") })
-    };
+    let marker = |r: usize, what: &str| cfg.out.join(format!("{}.{what}", marker_stem(r, cfg.interleave)));
     'rounds: for (r, round) in order.iter().enumerate() {
         let phase = round.phase;
         if r > 0 {

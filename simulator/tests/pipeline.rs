@@ -384,10 +384,27 @@ fn interleaved_phases_run_scenario_by_scenario_behind_round_markers() {
             .args(["--phases", "2", "--interleave", "--out", p.dir.path().to_str().unwrap()]),
         &log,
     );
-    for r in 0..3 {
-        wait_for(&format!("round-{r}.done"), Duration::from_secs(60), || p.path(&format!("round-{r}.done")).exists());
+    // Driven as scripts/ab.sh drives it: by the order and markers `rounds` prints.
+    let plan = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
+        .args(["rounds", "--phases", "2", "--scenarios", "2", "--interleave"])
+        .output()
+        .unwrap();
+    assert!(plan.status.success());
+    let plan: Vec<(u32, u32, String)> = String::from_utf8(plan.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let f: Vec<&str> = l.split(' ').collect();
+            (f[1].parse().unwrap(), f[2].parse().unwrap(), f[4].to_string())
+        })
+        .collect();
+    assert_eq!(plan.len(), 4, "{plan:?}");
+    for (r, (_, _, stem)) in plan.iter().enumerate() {
+        if r > 0 {
+            std::fs::write(p.path(&format!("{stem}.go")), "").unwrap();
+        }
+        wait_for(&format!("{stem}.done"), Duration::from_secs(60), || p.path(&format!("{stem}.done")).exists());
         assert!(!p.path(&format!("phase-{r}.done")).exists(), "interleaved rounds use round markers");
-        std::fs::write(p.path(&format!("round-{}.go", r + 1)), "").unwrap();
     }
     let mut status = None;
     wait_for("the simulator to finish", Duration::from_secs(60), || {
@@ -398,4 +415,6 @@ fn interleaved_phases_run_scenario_by_scenario_behind_round_markers() {
     assert!(p.path("round-3.done").exists(), "the last round is marked done");
     let order: Vec<(u32, u32)> = records(p.dir.path()).iter().map(|r| (r.phase, r.scenario)).collect();
     assert_eq!(order, vec![(0, 0), (0, 0), (1, 0), (1, 0), (0, 1), (0, 1), (1, 1), (1, 1)], "{order:?}");
+    let planned: Vec<(u32, u32)> = plan.iter().flat_map(|&(phase, s, _)| [(phase, s), (phase, s)]).collect();
+    assert_eq!(order, planned, "the rounds ran in the printed order");
 }
