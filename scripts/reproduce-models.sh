@@ -14,7 +14,7 @@
 #   --data DIR           where the datasets go (default data/)
 #   --rover-samples N    rover dataset size (default 7200, the paper's)
 #   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 48% solve)
-#   --lstm-epochs E      epochs of the rover LSTMs (default 40: about 11 min each on 2 cores)
+#   --lstm-epochs E      epochs of the rover LSTMs (default 100: 17-18 min each on 2 cores)
 #   --lstm-patience P    stop an LSTM once P epochs after its Lagrangian ramp have not
 #                        lowered its validation loss (default 8; 0: run all epochs)
 #   --lstm-samples N     training samples of the rover LSTMs (default: all)
@@ -36,7 +36,7 @@ MODELS=models
 RESULTS=docs/results
 ROVER_SAMPLES=7200
 PDG_SAMPLES=7168
-LSTM_EPOCHS=40
+LSTM_EPOCHS=100
 LSTM_PATIENCE=8
 LSTM_SAMPLES=
 FF_EPOCHS=150
