@@ -304,8 +304,8 @@ impl<P: Ocp> Solver<P> {
         self.run()
     }
 
-    /// Solves for `theta` warm-started from a full primal-dual guess.
-    pub fn solve_warm(&mut self, theta: &[f64], warm: WarmStart<'_>) -> Result<&Solution, SolveError> {
+    /// Whether `warm` can start this problem: its lengths, and every value finite.
+    pub fn check_warm(&self, warm: WarmStart<'_>) -> Result<(), SolveError> {
         let nlp = &self.adapter.nlp;
         let problem = nlp.problem().name();
         for (what, v, expected) in
@@ -318,6 +318,12 @@ impl<P: Ocp> Solver<P> {
                 return Err(SolveError::WarmNonFinite { what, index, value });
             }
         }
+        Ok(())
+    }
+
+    /// Solves for `theta` warm-started from a full primal-dual guess.
+    pub fn solve_warm(&mut self, theta: &[f64], warm: WarmStart<'_>) -> Result<&Solution, SolveError> {
+        self.check_warm(warm)?;
         self.adapter.nlp.set_theta(theta)?;
         let a = &mut self.adapter;
         a.start_w.copy_from_slice(warm.w);

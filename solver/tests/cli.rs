@@ -186,6 +186,15 @@ fn a_batch_gives_the_single_solves_results_in_order() {
     assert_bad_input(&toast_solver(&["solve", "--batch", mixed.to_str().unwrap()]), &["line 2", "one problem"]);
     let typo = write(tmp.path(), "typo.jsonl", "{\"instanc\": \"x\"}\n");
     assert_bad_input(&toast_solver(&["solve", "--batch", typo.to_str().unwrap()]), &["typo.jsonl line 1", "instanc"]);
+    // A warm start of the wrong length on the last line: refused before the first line
+    // is solved (stdout stays empty).
+    let short = write(
+        tmp.path(),
+        "short-warm.json",
+        r#"{"status": "x", "cost": 0, "iterations": 0, "solve_time_s": 0, "w": [1, 2], "lambda": [], "nu": []}"#,
+    );
+    let late = write(tmp.path(), "late.jsonl", &[line(a, None), line(b, Some(&short))].join("\n"));
+    assert_bad_input(&toast_solver(&["solve", "--batch", late.to_str().unwrap()]), &["short-warm.json", "w has 2"]);
     let empty = write(tmp.path(), "empty.jsonl", "\n");
     assert_bad_input(&toast_solver(&["solve", "--batch", empty.to_str().unwrap()]), &["no instance"]);
     let both = toast_solver(&["solve", "--batch", list.to_str().unwrap(), "--instance", a]);

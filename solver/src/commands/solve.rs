@@ -6,7 +6,7 @@ use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use toast_planner::files::{InstanceFile, SolutionFile, read_instance, read_solution, write_json};
 use toast_planner::{Ocp, ProblemKind, ProblemTask};
-use toast_solver::{SolveError, Solver, WarmStart};
+use toast_solver::{Solver, WarmStart};
 
 /// Solve one instance file and print its solution JSON (SPEC.md section 5) on stdout.
 ///
@@ -73,21 +73,16 @@ impl ProblemTask for Solve<'_> {
         for item in &self.items {
             let instance = item.path.display();
             solver.nlp().check_theta(&item.theta).map_err(|e| Failure::input(format!("{instance}: {e}")))?;
+            if let Some((path, warm)) = &item.warm {
+                solver.check_warm(start(warm)).map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
+            }
         }
         let mut stdout = std::io::stdout().lock();
         for item in &self.items {
             let solution = match &item.warm {
-                // Theta was checked above: what is left is internal.
+                // Theta and the warm start were checked above: what is left is internal.
                 None => solver.solve_cold(&item.theta).map_err(Failure::internal)?,
-                Some((path, warm)) => {
-                    let start = WarmStart { w: &warm.w, lambda: &warm.lambda, nu: &warm.nu };
-                    solver.solve_warm(&item.theta, start).map_err(|e| match e {
-                        SolveError::WarmLength { .. } | SolveError::WarmNonFinite { .. } => {
-                            Failure::input(format!("{}: {e}", path.display()))
-                        }
-                        other => Failure::internal(other),
-                    })?
-                }
+                Some((_, warm)) => solver.solve_warm(&item.theta, start(warm)).map_err(Failure::internal)?,
             };
             let file = solution.to_file();
             if let Some(out) = &args.out {
@@ -109,6 +104,11 @@ impl ProblemTask for Solve<'_> {
         }
         Ok(())
     }
+}
+
+/// A solution file's primal-dual point as a warm start.
+fn start(warm: &SolutionFile) -> WarmStart<'_> {
+    WarmStart { w: &warm.w, lambda: &warm.lambda, nu: &warm.nu }
 }
 
 /// One line of a `--batch` list.
