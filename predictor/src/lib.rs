@@ -17,7 +17,7 @@
 //!
 //! Depends on the planner and the wire only: evaluation against IPOPT, relabeling and
 //! the paper's figures are the offline lab's (`toast-lab`).
-// Denied, not forbidden: `net::gemm` allows it for its one call into the `gemm` crate.
+// Denied, not forbidden: `candle_threads` allows it for its one `std::env::set_var`.
 #![deny(unsafe_code)]
 
 pub mod cli;
