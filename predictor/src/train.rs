@@ -117,9 +117,10 @@ struct Sample {
 }
 
 /// Mean loss of `batch` and, unless `grads` is `None`, the gradient of the mean with
-/// respect to the predictions (in `grads`, row-major).
+/// respect to the predictions (in `grads`, row-major). Runs on the caller's thread: the
+/// batch's shares are already spread over the workers ([`in_shares`]).
 fn batch_loss<P: Ocp + Clone>(
-    workspaces: &mut [LossWorkspace<P>],
+    ws: &mut LossWorkspace<P>,
     settings: &LossSettings,
     norm: &Normalization,
     map: &OutputMap,
@@ -134,26 +135,27 @@ fn batch_loss<P: Ocp + Clone>(
         Some(g) => g,
         None => &mut local,
     };
-    let per = b.div_ceil(workspaces.len());
-    let total: f64 = std::thread::scope(|scope| {
-        let handles: Vec<_> = workspaces
-            .iter_mut()
-            .zip(samples.chunks(per).zip(preds.chunks(per * n)).zip(grads.chunks_mut(per * n)))
-            .map(|(ws, ((ss, ps), gs))| {
-                scope.spawn(move || {
-                    ss.iter()
-                        .zip(ps.chunks(n).zip(gs.chunks_mut(n)))
-                        .map(|(s, (p, g))| ws.loss(settings, norm, map, &s.theta, p, &s.target, g))
-                        .sum::<f64>()
-                })
-            })
-            .collect();
-        handles.into_iter().map(|h| h.join().expect("loss thread")).sum()
-    });
+    let total: f64 = samples
+        .iter()
+        .zip(preds.chunks(n).zip(grads.chunks_mut(n)))
+        .map(|(s, (p, g))| ws.loss(settings, norm, map, &s.theta, p, &s.target, g))
+        .sum();
     for g in grads.iter_mut() {
         *g /= b as f64;
     }
     total / b as f64
+}
+
+/// `f` on each worker's share of `batch`, with that worker's loss workspace, on `pool`;
+/// the results in the order of the shares.
+fn in_shares<P, T, F>(pool: &rayon::ThreadPool, batch: &[&Sample], workspaces: &mut [LossWorkspace<P>], f: F) -> Vec<T>
+where
+    P: Ocp + Clone + Send,
+    T: Send,
+    F: Fn(&[&Sample], &mut LossWorkspace<P>) -> T + Sync,
+{
+    let per = batch.len().div_ceil(workspaces.len().max(1)).max(1);
+    pool.install(|| batch.par_chunks(per).zip(workspaces.par_iter_mut()).map(|(part, ws)| f(part, ws)).collect())
 }
 
 fn dataset_ref(d: &Dataset, dir: &Path) -> DatasetRef {
@@ -325,15 +327,9 @@ pub fn train<P: Ocp + Clone>(
         let mut total = 0.0;
         for chunk in set.chunks(o.batch.max(1)) {
             let refs: Vec<&Sample> = chunk.iter().collect();
-            let per = refs.len().div_ceil(workspaces.len());
-            let parts: Vec<candle_core::Result<f64>> = pool.install(|| {
-                refs.par_chunks(per)
-                    .zip(workspaces.par_chunks_mut(1))
-                    .map(|(part, ws)| {
-                        let p = to_f64(&predict(part)?.detach())?;
-                        Ok(part.len() as f64 * batch_loss(ws, &settings, &norm, &map, part, &p, None))
-                    })
-                    .collect()
+            let parts = in_shares(&pool, &refs, workspaces, |part, ws| -> candle_core::Result<f64> {
+                let p = to_f64(&predict(part)?.detach())?;
+                Ok(part.len() as f64 * batch_loss(ws, &settings, &norm, &map, part, &p, None))
             });
             for part in parts {
                 total += part?;
@@ -368,26 +364,21 @@ pub fn train<P: Ocp + Clone>(
             // Data parallel: each thread takes a share of the batch through the network,
             // the loss and the backward pass (one GEMM thread each: rayon's parallel GEMMs
             // measured no faster at these sizes); the gradients are summed.
-            let per = refs.len().div_ceil(workspaces.len());
             let (loss, share_of) = (&loss, |part: &[&Sample]| part.len() as f64 / refs.len() as f64);
-            let results: Vec<candle_core::Result<(f64, GradStore)>> = pool.install(|| {
-                refs.par_chunks(per)
-                    .zip(workspaces.par_chunks_mut(1))
-                    .map(|(part, ws)| {
-                        let pred = predict(part)?;
-                        let p = to_f64(&pred)?;
-                        let mut g = vec![0.0; p.len()];
-                        let part_loss = batch_loss(ws, loss, &norm, &map, part, &p, Some(&mut g));
-                        // The part's mean, weighed by its share of the batch.
-                        let share = share_of(part);
-                        let g: Vec<f32> = g.iter().map(|&x| (x * share) as f32).collect();
-                        let g = Tensor::from_vec(g, pred.dims(), &dev)?;
-                        // The surrogate sum(grad * prediction) has the loss's gradient.
-                        let grads = (pred * g)?.sum_all()?.backward()?;
-                        Ok((part_loss * part.len() as f64, grads))
-                    })
-                    .collect()
-            });
+            let results =
+                in_shares(&pool, &refs, &mut workspaces, |part, ws| -> candle_core::Result<(f64, GradStore)> {
+                    let pred = predict(part)?;
+                    let p = to_f64(&pred)?;
+                    let mut g = vec![0.0; p.len()];
+                    let part_loss = batch_loss(ws, loss, &norm, &map, part, &p, Some(&mut g));
+                    // The part's mean, weighed by its share of the batch.
+                    let share = share_of(part);
+                    let g: Vec<f32> = g.iter().map(|&x| (x * share) as f32).collect();
+                    let g = Tensor::from_vec(g, pred.dims(), &dev)?;
+                    // The surrogate sum(grad * prediction) has the loss's gradient.
+                    let grads = (pred * g)?.sum_all()?.backward()?;
+                    Ok((part_loss * part.len() as f64, grads))
+                });
             let mut merged: Option<GradStore> = None;
             for result in results {
                 let (part_total, grads) = result?;
