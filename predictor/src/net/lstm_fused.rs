@@ -33,8 +33,9 @@ struct Cache {
     /// The initial cell state, zeros `[batch, H]`.
     zeros: Vec<f32>,
     /// `[W_ih | W_hh]^T` `[in + H, 4H]`, contiguous, copied once per batch: the forward
-    /// products then read their right operand row by row, which the GEMM does faster than
-    /// through a transposed view at the per-step shape (docs/results.md).
+    /// products then read their right operand row by row, which the `gemm` crate did
+    /// faster than through a transposed view at the per-step shape (docs/results.md; not
+    /// measured again with faer).
     w_t: Vec<f32>,
     /// The input projection shared by all steps `[batch, 4H]` (input constant in time).
     proj: Vec<f32>,
