@@ -7,8 +7,8 @@
 # a model on the open-loop set plus these.
 #
 #   scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--previous DIR]...
-#                     [--scenarios 12] [--cycles 60] [--predictor select:STEM] [--name NAME]
-#                     [--until visit|solve|relabel|train] [--out DIR]
+#                     [--scenarios 12] [--cycles N] [--predictor select:STEM] [--name NAME]
+#                     [--deadline-ms MS] [--until visit|solve|relabel|train] [--out DIR]
 #                     [-- toast-predictor train flags]
 #
 #   --data DIR       the open-loop dataset the model trained on (its test split stays the
@@ -17,9 +17,14 @@
 #                    predictor the loops run: select:STEM)
 #   --visit SEEDS@EVENTS  visiting runs: one pipeline run per seed with those scenario
 #                    events; repeatable (default: 2,3,4,5,6@goal=10,obstacle=15,slip=25 for
-#                    the stale plans, and 7,8@none for whole approaches to the goal). Never
+#                    the stale plans, and 7,8@none for whole approaches to the goal; PDG
+#                    2,3,4,5,6@divert=10,kick=15 and 7,8@none for whole descents). Never
 #                    seed 0 (the A/B seed of scripts/ab.sh and main.sh) nor 1 (the merit
 #                    validation's).
+#   --cycles N       cycles per scenario (default one horizon: rover 60, PDG 20)
+#   --deadline-ms MS the simulator's solver deadline while visiting (default its own, 5000):
+#                    a PDG lander that has hovered out of fuel poses landings no solve
+#                    finds, and each such cycle runs to the deadline
 #   --previous DIR   an earlier round's --out: its relabeled visited set joins the training
 #                    set too (a second DAgger round visits with the first round's model);
 #                    repeatable; its seeds may not be visited again
@@ -27,7 +32,10 @@
 #   --name NAME      the trained model's name (default: the model's, with -dagger)
 #   --out DIR        where everything goes (default out/dagger-<problem>); every step
 #                    resumes: a finished step is skipped, the dataset continues
-#   after --         the training flags (default: the shipped rover feedforward's,
+#   after --         the training flags (default, PDG: the shipped transformer's,
+#                    --arch transformer --loss lagrangian-mse --epochs 60 --lr 1e-4
+#                    --lr-final 1e-5 --repair 3 --beta-l 1e-11 --beta-warmup 30; rover:
+#                    the shipped feedforward's,
 #                    --arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4
 #                    --floor-duals --beta-l 1e-4 --beta-warmup 75, and --max-dual 100:
 #                    about 5% of the visited rover optima pass an obstacle at the
@@ -36,16 +44,19 @@
 #                    loss, and clipped (--dual-clip 1e3) they widen the multipliers'
 #                    normalization 30-fold, so they are left out)
 #
+# The visited PDG instances are solved with the open-loop PDG set's --max-iter 300
+# (scripts/reproduce-models.sh says why); the rover's with the dataset default.
+#
 # Writes OUT/visit-<seed>/ (each pipeline run), OUT/instances.jsonl (every cycle's
 # instance, grouped by scenario), OUT/visited (their dataset), OUT/visited-relabel and
 # OUT/NAME.{json,safetensors}.
 set -euo pipefail
-USAGE="scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--previous DIR]... [--scenarios N] [--cycles N] [--predictor P] [--name NAME] [--until STEP] [--out DIR] [-- train flags]"
+USAGE="scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--previous DIR]... [--scenarios N] [--cycles N] [--predictor P] [--name NAME] [--deadline-ms MS] [--until STEP] [--out DIR] [-- train flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 BIN="$ROOT/target/release"
 
-DATA="" MODEL="" SCENARIOS=12 CYCLES=60 PREDICTOR="" NAME="" OUT="" UNTIL=train
+DATA="" MODEL="" SCENARIOS=12 CYCLES="" PREDICTOR="" NAME="" OUT="" UNTIL=train DEADLINE=""
 VISITS=() TRAIN=() PREVIOUS=()
 while (($#)); do
   case "$1" in
@@ -58,16 +69,23 @@ while (($#)); do
     --until) need "$@"; UNTIL=$2; shift 2 ;;
     --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
     --name) need "$@"; NAME=$2; shift 2 ;;
+    --deadline-ms) need "$@"; DEADLINE=$2; shift 2 ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     --) shift; TRAIN=("$@"); break ;;
-    -h | --help) sed -n '2,39p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,50p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
 [[ -n $DATA && -n $MODEL ]] || usage_error "--data and --model are required"
 [[ -f $DATA/dataset.json ]] || usage_error "--data $DATA holds no dataset (no dataset.json)"
 [[ -f $MODEL.json ]] || usage_error "--model $MODEL: no $MODEL.json"
-((${#VISITS[@]})) || VISITS=(2,3,4,5,6@goal=10,obstacle=15,slip=25 7,8@none)
+[[ -z $DEADLINE || $DEADLINE =~ ^[1-9][0-9]*$ ]] || usage_error "--deadline-ms $DEADLINE: a positive whole number of ms"
+[[ -z $CYCLES || $CYCLES =~ ^[1-9][0-9]*$ ]] || usage_error "--cycles $CYCLES: a positive whole number"
+PROBLEM=$(sed -n 's/.*"problem":"\([a-z]*\)".*/\1/p' "$MODEL.json" | head -1)
+[[ $PROBLEM == rover || $PROBLEM == pdg ]] || usage_error "--model $MODEL: cannot read its problem"
+if ((${#VISITS[@]} == 0)); then
+  if [[ $PROBLEM == pdg ]]; then VISITS=(2,3,4,5,6@divert=10,kick=15 7,8@none); else VISITS=(2,3,4,5,6@goal=10,obstacle=15,slip=25 7,8@none); fi
+fi
 SEEDS=() EVENTS_OF=()
 for v in "${VISITS[@]}"; do
   [[ $v =~ ^[0-9]+(,[0-9]+)*@[a-z0-9=,]+$ ]] || usage_error "--visit $v: write SEEDS@EVENTS, like 2,3@goal=10 or 7@none"
@@ -90,12 +108,17 @@ case "$UNTIL" in visit | solve | relabel | train) ;; *) usage_error "--until $UN
 for b in toast-simulator toast-predictor toast-solver toast-lab; do
   [[ -x $BIN/$b ]] || { echo "$BIN/$b is missing: run scripts/setup.sh first" >&2; exit 2; }
 done
-PROBLEM=$(sed -n 's/.*"problem":"\([a-z]*\)".*/\1/p' "$MODEL.json" | head -1)
-[[ $PROBLEM == rover || $PROBLEM == pdg ]] || usage_error "--model $MODEL: cannot read its problem"
 PREDICTOR=${PREDICTOR:-select:$MODEL}
 NAME=${NAME:-$(basename "$MODEL")-dagger}
 OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
+SOLVE=()
+if [[ $PROBLEM == pdg ]]; then
+  SOLVE=(--max-iter 300)
+  ((${#TRAIN[@]})) || TRAIN=(--arch transformer --loss lagrangian-mse --epochs 60 --lr 1e-4 --lr-final 1e-5 --repair 3 --beta-l 1e-11 --beta-warmup 30)
+fi
 ((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75 --max-dual 100)
+SIM=()
+[[ -n $DEADLINE ]] && SIM=(-- --solver-deadline-ms "$DEADLINE")
 
 # OUT is kept between runs (the steps resume), but only if this script made it.
 if [[ -e $OUT && -n $(ls -A -- "$OUT") && ! -e $OUT/$OUT_MARK ]]; then
@@ -115,8 +138,8 @@ for k in "${!SEEDS[@]}"; do
     echo "dagger: seed $s visited already ($(wc -l <"$dir/instances.jsonl") cycles)"
     continue
   fi
-  "$ROOT/scripts/run.sh" --problem "$PROBLEM" --predictor "$PREDICTOR" --scenarios "$SCENARIOS" --cycles "$CYCLES" \
-    --seed "$s" --events "$events" --out "$dir" >"$OUT/visit-$s.log" 2>&1 ||
+  "$ROOT/scripts/run.sh" --problem "$PROBLEM" --predictor "$PREDICTOR" --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} \
+    --seed "$s" --events "$events" --out "$dir" "${SIM[@]}" >"$OUT/visit-$s.log" 2>&1 ||
     { tail -20 "$OUT/visit-$s.log" >&2; exit 1; }
   echo "dagger: seed $s, events $events: $(wc -l <"$dir/instances.jsonl") cycles visited"
 done
@@ -128,7 +151,7 @@ fi
 [[ $UNTIL == visit ]] && exit 0
 
 # 2. Solve them as the open-loop set was: SPEC cold start, the dataset's IPOPT settings.
-"$BIN/toast-solver" dataset --instances "$list" --out "$OUT/visited"
+"$BIN/toast-solver" dataset --instances "$list" "${SOLVE[@]}" --out "$OUT/visited"
 
 [[ $UNTIL == solve ]] && exit 0
 
