@@ -44,6 +44,8 @@ pub struct Tried {
     pub dual: f64,
     /// See [`Merit::complementarity`].
     pub complementarity: f64,
+    /// See [`Merit::dual_corrected`].
+    pub dual_corrected: f64,
     /// [`Merit::value`].
     pub merit: f64,
     /// IPOPT iterations from it.
@@ -142,7 +144,7 @@ pub fn study<P: Ocp + Clone>(
     let mut starter = WarmStarter::new(problem.clone(), Source::Select(Box::new(model)), "study")?;
     let mut solver = Solver::new(problem.clone(), solver_options).map_err(|e| e.to_string())?;
     let mut timing = Nlp::new(problem).map_err(|e| e.to_string())?;
-    let (mut scratch, mut residual) = (timing.scratch(), vec![0.0; timing.n_w()]);
+    let (mut scratch, mut work) = (timing.scratch(), timing.merit_work());
     let dims = *lp.dims();
     let mut msg: Box<ProblemMsg> = bytemuck::zeroed_box();
     let mut traj: Box<TrajectoryMsg> = bytemuck::zeroed_box();
@@ -158,7 +160,7 @@ pub fn study<P: Ocp + Clone>(
             timing.set_theta(&theta).map_err(|e| e.to_string())?;
             for c in &candidates {
                 let t0 = Instant::now();
-                std::hint::black_box(timing.merit(&c.w, &c.lambda, &c.nu, &mut scratch, &mut residual));
+                std::hint::black_box(timing.merit(&c.w, &c.lambda, &c.nu, &mut scratch, &mut work));
                 merit_us.push(t0.elapsed().as_secs_f64() * 1e6);
             }
             let selected = toast_predictor::serving::selected(&candidates);
@@ -208,6 +210,7 @@ fn tried_of(source: &str, m: &Merit, s: &toast_solver::Solution) -> Tried {
         primal: m.primal,
         dual: m.dual,
         complementarity: m.complementarity,
+        dual_corrected: m.dual_corrected,
         merit: m.value(),
         iterations: s.iterations,
         solved: s.status.is_success(),

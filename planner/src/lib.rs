@@ -49,7 +49,7 @@ mod status;
 
 pub use events::{Event, EventSchedule, ScheduleError};
 pub use layout::Layout;
-pub use merit::Merit;
+pub use merit::{Merit, MeritWork};
 pub use metrics::{DualSignReport, Violations};
 pub use metrics::{KktReport, LAGRANGIAN_GAP_TOLERANCE, VIOLATION_TOLERANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};

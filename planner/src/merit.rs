@@ -2,6 +2,8 @@
 //! instance it is meant for, measured as IPOPT measures its own iterates, so that a
 //! predictor can rank candidate warm starts before the solver sees any of them.
 
+use toast_kkt::{KktSettings, KktSolver, Triplets};
+
 use crate::{Nlp, Ocp, Scratch};
 
 /// IPOPT's `s_max`: multipliers larger on average than this scale the dual and
@@ -21,13 +23,22 @@ pub struct Merit {
     /// Largest `|m_k (value_k - b_k)|` over the multipliers `m_k` and their bounds
     /// `b_k` (the one the sign points at), divided by IPOPT's `s_c`.
     pub complementarity: f64,
+    /// [`dual`](Self::dual) after the equality rows' multipliers are moved to their
+    /// least-squares best for this `w`: the stationarity error that a change of those
+    /// multipliers cannot remove. The residual is linear in the multipliers, so IPOPT's
+    /// first Newton step removes the rest; a network's costates can be poor while its
+    /// primal is good, and this part does not count that against it.
+    pub dual_corrected: f64,
 }
 
 impl Merit {
-    /// `E_0 = max(primal, dual, complementarity)`: lower is closer to a KKT point; NaN
-    /// anywhere makes it infinite, so a broken candidate is never chosen.
+    /// `max(primal, dual_corrected, complementarity)`: IPOPT's `E_0` with the dual part
+    /// that its first step cannot remove; lower is closer to a KKT point. NaN anywhere
+    /// makes it infinite, so a broken candidate is never chosen. (With `dual` instead,
+    /// the costates an LSTM predicts poorly hid its better primal after a new goal:
+    /// docs/closed-loop.md.)
     pub fn value(&self) -> f64 {
-        let parts = [self.primal, self.dual, self.complementarity];
+        let parts = [self.primal, self.dual_corrected, self.complementarity];
         if parts.iter().any(|x| x.is_nan()) { f64::INFINITY } else { parts.into_iter().fold(0.0, f64::max) }
     }
 }
@@ -45,11 +56,81 @@ fn pair(m: f64, x: f64, lower: f64, upper: f64) -> (f64, f64) {
     if b.is_finite() { (0.0, (m * (x - b)).abs()) } else { (m.abs(), 0.0) }
 }
 
+/// Working memory of [`Nlp::merit`], made once per NLP by [`Nlp::merit_work`].
+pub struct MeritWork {
+    residual: Vec<f64>,
+    correction: Option<Correction>,
+}
+
+/// The least-squares change of the equality rows' multipliers: `min_d |r + J_E^T d|_2`
+/// is the augmented system `[I J_E^T; J_E 0] [y; -d] = [r; 0]`, quasi-definite, so
+/// toast-kkt's LDL^T without pivoting factors it (its structure analyzed once per
+/// process); `y` is the residual left.
+struct Correction {
+    solver: KktSolver,
+    /// Position in the NLP's Jacobian entries of each equality-row entry, in the order
+    /// of the augmented system's triplets after its `n_w + n_e` diagonal ones.
+    entries: Vec<usize>,
+    values: Vec<f64>,
+    rhs: Vec<f64>,
+    n_w: usize,
+    n_e: usize,
+}
+
+impl Correction {
+    fn new<P: Ocp>(nlp: &Nlp<P>) -> Option<Self> {
+        let (n_w, (lower, upper)) = (nlp.n_w(), nlp.g_bounds());
+        let mut compact = vec![usize::MAX; nlp.n_g()];
+        let mut n_e = 0;
+        for (_, c) in compact.iter_mut().enumerate().filter(|(i, _)| lower[*i] == upper[*i]) {
+            (*c, n_e) = (n_e, n_e + 1);
+        }
+        let (rows, cols) = nlp.jacobian_structure();
+        let entries: Vec<usize> = (0..rows.len()).filter(|&k| compact[rows[k]] != usize::MAX).collect();
+        let index = |x: usize| i32::try_from(x).ok();
+        let (mut t_rows, mut t_cols) = (Vec::new(), Vec::new());
+        for k in 0..n_w + n_e {
+            t_rows.push(index(k)?);
+            t_cols.push(index(k)?);
+        }
+        for &k in &entries {
+            t_rows.push(index(n_w + compact[rows[k]])?);
+            t_cols.push(index(cols[k])?);
+        }
+        let mut solver = KktSolver::new(KktSettings::default());
+        solver.analyze(Triplets { dim: n_w + n_e, rows: &t_rows, cols: &t_cols, base: 0 }).ok()?;
+        let mut values = vec![0.0; t_rows.len()];
+        values[..n_w].fill(1.0);
+        Some(Self { solver, entries, values, rhs: vec![0.0; n_w + n_e], n_w, n_e })
+    }
+
+    /// `|y|_inf` for the Jacobian values `jac` and the residual `r`; `None` where the
+    /// system is singular (equality rows that are not independent at this `w`).
+    fn residual_left(&mut self, jac: &[f64], r: &[f64]) -> Option<f64> {
+        let first = self.n_w + self.n_e;
+        for (v, &k) in self.values[first..].iter_mut().zip(&self.entries) {
+            *v = jac[k];
+        }
+        self.solver.factor(&self.values, self.n_e).ok()?;
+        self.rhs[..self.n_w].copy_from_slice(r);
+        self.rhs[self.n_w..].fill(0.0);
+        self.solver.solve(&mut self.rhs).ok()?;
+        Some(self.rhs[..self.n_w].iter().fold(0.0_f64, |a, x| a.max(x.abs())))
+    }
+}
+
 impl<P: Ocp> Nlp<P> {
-    /// The [`Merit`] of `(w, lambda, nu)` at the current `theta`. `residual` (length
-    /// `n_w`) is working memory. No allocation.
-    pub fn merit(&self, w: &[f64], lambda: &[f64], nu: &[f64], scratch: &mut Scratch, residual: &mut [f64]) -> Merit {
+    /// Working memory for [`merit`](Self::merit) on this NLP (analyzes the structure of
+    /// its multiplier correction).
+    pub fn merit_work(&self) -> MeritWork {
+        MeritWork { residual: vec![0.0; self.n_w()], correction: Correction::new(self) }
+    }
+
+    /// The [`Merit`] of `(w, lambda, nu)` at the current `theta`. `work` comes from
+    /// [`merit_work`](Self::merit_work) of an NLP of the same problem. No allocation.
+    pub fn merit(&self, w: &[f64], lambda: &[f64], nu: &[f64], scratch: &mut Scratch, work: &mut MeritWork) -> Merit {
         let (n_w, n_g) = (self.n_w(), self.n_g());
+        let residual = &mut work.residual[..];
         self.lagrangian_gradient(w, lambda, nu, scratch, residual);
         let (g_lower, g_upper) = self.g_bounds();
         let (w_lower, w_upper) = self.w_bounds();
@@ -74,6 +155,9 @@ impl<P: Ocp> Nlp<P> {
         let s_c = S_MAX.max(sum_nu / n_w as f64) / S_MAX;
         let stationarity = residual.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
         m.dual = stationarity.max(wrong) / s_d;
+        // Where the correction cannot be solved, the error stands as it is.
+        let corrected = work.correction.as_mut().and_then(|c| c.residual_left(&scratch.jac, residual));
+        m.dual_corrected = corrected.unwrap_or(stationarity).max(wrong) / s_d;
         m.complementarity = compl / s_c;
         // A NaN anywhere must not hide behind `max`.
         if w.iter().chain(lambda).chain(nu).any(|x| !x.is_finite()) {
@@ -92,7 +176,7 @@ mod tests {
         let mut nlp = Nlp::new(Rover::default()).unwrap();
         let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(1, 0));
         nlp.set_theta(&theta).unwrap();
-        let (mut scratch, mut r) = (nlp.scratch(), vec![0.0; nlp.n_w()]);
+        let (mut scratch, mut r) = (nlp.scratch(), nlp.merit_work());
         let mut w = vec![0.0; nlp.n_w()];
         nlp.cold_start(&mut w);
         let (lambda, nu) = (vec![0.0; nlp.n_g()], vec![0.0; nlp.n_w()]);
@@ -111,5 +195,41 @@ mod tests {
         assert!(nlp.merit(&w, &bad, &nu, &mut scratch, &mut r).dual >= 5.0 / 1.0 - 1e-12);
         far[3] = f64::NAN;
         assert_eq!(nlp.merit(&far, &lambda, &nu, &mut scratch, &mut r).value(), f64::INFINITY);
+    }
+
+    #[test]
+    fn the_corrected_dual_ignores_the_equality_multipliers_but_not_the_others() {
+        let mut nlp = Nlp::new(Rover::default()).unwrap();
+        let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(2, 0));
+        nlp.set_theta(&theta).unwrap();
+        let (mut scratch, mut r) = (nlp.scratch(), nlp.merit_work());
+        let mut w = vec![0.0; nlp.n_w()];
+        nlp.cold_start(&mut w);
+        nlp.rollout_in_place(&mut w);
+        let nu = vec![0.0; nlp.n_w()];
+        let (lower, upper) = nlp.g_bounds();
+        let base = vec![0.0; nlp.n_g()];
+        let zero = nlp.merit(&w, &base, &nu, &mut scratch, &mut r);
+        // Equality multipliers of any size: the stationarity error grows, its corrected
+        // part stays (up to the truncated conjugate gradients).
+        let mut costates = base.clone();
+        let mut sampler = Sampler::for_sample(3, 0);
+        for i in (0..nlp.n_g()).filter(|&i| lower[i] == upper[i]) {
+            costates[i] = sampler.uniform(-25.0, 25.0);
+        }
+        let m = nlp.merit(&w, &costates, &nu, &mut scratch, &mut r);
+        assert!(m.dual > 10.0 * zero.dual, "{} against {}", m.dual, zero.dual);
+        assert!(
+            (m.dual_corrected - zero.dual_corrected).abs() <= 1e-8 * zero.dual_corrected.max(1e-6),
+            "{} against {}",
+            m.dual_corrected,
+            zero.dual_corrected
+        );
+        assert!(zero.dual_corrected <= zero.dual);
+        // A multiplier on an inequality row is not corrected away.
+        let mut bound = base.clone();
+        let row = nlp.blocks().iter().find(|b| b.name == "obstacles").unwrap().row_offset;
+        bound[row] = -5.0;
+        assert!(nlp.merit(&w, &bound, &nu, &mut scratch, &mut r).dual_corrected >= 5.0 - 1e-12);
     }
 }

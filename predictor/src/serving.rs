@@ -3,7 +3,7 @@
 //! solver's trajectories. The `serve` command only carries the messages.
 
 use crate::infer::Predictor;
-use toast_planner::{Merit, Nlp, Ocp, Scratch, SolveStatus, ThetaError};
+use toast_planner::{Merit, MeritWork, Nlp, Ocp, Scratch, SolveStatus, ThetaError};
 use toast_shared::msg::{Dims, Malformed};
 use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmStartMsg, write_name};
 
@@ -29,7 +29,7 @@ pub enum Source<P: Ocp> {
 /// is below this share of theirs: on steady cycles the shift is nearly optimal and the
 /// merit's ties are not exact. Chosen on the merit validation seed (`toast-lab
 /// candidates --seed 1`, goal every 10 cycles; docs/closed-loop.md), never the A/B seed.
-pub const NETWORK_MERIT_SHARE: f64 = 0.5;
+pub const NETWORK_MERIT_SHARE: f64 = 0.2;
 
 /// Which of `candidates` the selecting predictor sends: the one of least merit among the
 /// last plan's (the first of equals), or the network's prediction where its merit is
@@ -95,7 +95,7 @@ pub struct WarmStarter<P: Ocp> {
     candidates: Vec<Candidate>,
     count: usize,
     scratch: Scratch,
-    residual: Vec<f64>,
+    merit_work: MeritWork,
 }
 
 impl<P: Ocp + Clone> WarmStarter<P> {
@@ -120,7 +120,7 @@ impl<P: Ocp + Clone> WarmStarter<P> {
             candidates: vec![candidate; 3],
             count: 0,
             scratch: nlp.scratch(),
-            residual: vec![0.0; dims.n_w],
+            merit_work: nlp.merit_work(),
             nlp,
         })
     }
@@ -205,7 +205,7 @@ impl<P: Ocp> WarmStarter<P> {
         self.count = count;
         if matches!(self.source, Source::Select(_)) {
             for c in &mut self.candidates[..count] {
-                c.merit = self.nlp.merit(&c.w, &c.lambda, &c.nu, &mut self.scratch, &mut self.residual);
+                c.merit = self.nlp.merit(&c.w, &c.lambda, &c.nu, &mut self.scratch, &mut self.merit_work);
             }
         }
         Ok(&self.candidates[..count])
@@ -334,12 +334,19 @@ mod tests {
             w: Vec::new(),
             lambda: Vec::new(),
             nu: Vec::new(),
-            merit: Merit { primal: m, dual: 0.0, complementarity: 0.0 },
+            merit: Merit { primal: m, ..Merit::default() },
         };
         let (s, r, n) = (WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Network);
-        // The rollout is the better plan (0.8); the network's 0.5 is not below half of it.
+        // The rollout is the better plan (0.8); the network's 0.5 is not below a fifth of it.
         assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), c(n, 0.5)]), 1);
-        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), c(n, 0.39)]), 2);
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), c(n, 0.17)]), 1);
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), c(n, 0.15)]), 2);
+        // The dual error that a change of the equality multipliers removes does not count.
+        let mut costates = c(n, 0.1);
+        costates.merit.dual = 50.0;
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), costates.clone()]), 2);
+        costates.merit.dual_corrected = 50.0;
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), costates]), 1);
         // Equal plans: the first (the shift); no plan: the network; a broken network
         // (NaN merit is infinite) never.
         assert_eq!(selected(&[c(s, 0.2), c(r, 0.2), c(n, 0.15)]), 0);
