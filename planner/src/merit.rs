@@ -11,7 +11,8 @@ use crate::{Nlp, Ocp, Scratch};
 const S_MAX: f64 = 100.0;
 
 /// The three parts of IPOPT's optimality error `E_0` at a point (its eq. (5) with the
-/// barrier parameter at zero): what the solve has to drive below its tolerance.
+/// barrier parameter at zero), what the solve has to drive below its tolerance, and
+/// the dual part that IPOPT's first step cannot remove.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Merit {
     /// Largest violation of any row (initial state and dynamics included) or bound, in
@@ -65,7 +66,10 @@ pub struct MeritWork {
 /// The least-squares change of the equality rows' multipliers: `min_d |r + J_E^T d|_2`
 /// is the augmented system `[I J_E^T; J_E 0] [y; -d] = [r; 0]`, quasi-definite, so
 /// toast-kkt's LDL^T without pivoting factors it (its structure analyzed once per
-/// process); `y` is the residual left.
+/// process); `y` is the residual left. Its factorizations count in toast-kkt's
+/// process-wide counters, which a solve reads as the difference around itself: a merit
+/// computed on another thread during a solve would show in that solve's KKT figures
+/// (the callers compute merits between solves or in processes without IPOPT).
 struct Correction {
     solver: KktSolver,
     /// Position in the NLP's Jacobian entries of each equality-row entry, in the order
@@ -82,8 +86,10 @@ impl Correction {
         let (n_w, (lower, upper)) = (nlp.n_w(), nlp.g_bounds());
         let mut compact = vec![usize::MAX; nlp.n_g()];
         let mut n_e = 0;
-        for (_, c) in compact.iter_mut().enumerate().filter(|(i, _)| lower[*i] == upper[*i]) {
-            (*c, n_e) = (n_e, n_e + 1);
+        for (i, c) in compact.iter_mut().enumerate() {
+            if lower[i] == upper[i] {
+                (*c, n_e) = (n_e, n_e + 1);
+            }
         }
         let (rows, cols) = nlp.jacobian_structure();
         let entries: Vec<usize> = (0..rows.len()).filter(|&k| compact[rows[k]] != usize::MAX).collect();

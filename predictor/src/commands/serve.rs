@@ -21,8 +21,9 @@ use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg};
 /// trajectory shifted by one node (classic MPC warm starting; the first cycle of a
 /// scenario is cold). With --select the model's prediction competes with the shifted
 /// last trajectory and its shifted controls rolled out from the new state: each is
-/// scored by its merit (IPOPT's optimality error at the new theta) and the best is sent,
-/// ties to the shift. Any number of predictors may be swapped in and out while the
+/// scored by its merit (IPOPT's optimality error at the new theta, its dual part after a
+/// least-squares correction of the equality multipliers) and the best is sent, ties to
+/// the shift; the prediction needs a merit below a fifth of the best plan's. Any number of predictors may be swapped in and out while the
 /// simulator and solver run: the solver falls back to its own cold start meanwhile.
 /// Stops on SIGINT/SIGTERM, then prints its latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
