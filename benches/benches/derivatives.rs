@@ -1,5 +1,6 @@
 //! One evaluation of gradient + Jacobian + Hessian (what IPOPT asks per iteration), per
-//! problem, and each part alone.
+//! problem, and each part alone; and the merit of one candidate warm start (what the
+//! selecting predictor computes per candidate, its multiplier correction included).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -34,6 +35,10 @@ fn bench_problem<P: Ocp>(c: &mut Criterion, problem: P) {
     group.bench_function("jacobian", |b| b.iter(|| nlp.jacobian_values(black_box(&w), &mut jac)));
     group.bench_function("hessian", |b| {
         b.iter(|| nlp.hessian_values(black_box(&w), 1.0, black_box(&lambda), &mut hess))
+    });
+    let (mut scratch, mut work, nu) = (nlp.scratch(), nlp.merit_work(), vec![0.0; nlp.n_w()]);
+    group.bench_function("merit", |b| {
+        b.iter(|| black_box(nlp.merit(black_box(&w), black_box(&lambda), &nu, &mut scratch, &mut work)))
     });
     group.finish();
 }

@@ -103,7 +103,10 @@ impl Correction {
             t_rows.push(index(n_w + compact[rows[k]])?);
             t_cols.push(index(cols[k])?);
         }
-        let mut solver = KktSolver::new(KktSettings::default());
+        // A ranking needs a few digits, not IPOPT's accuracy: no refinement of the
+        // regularized solve (1e-10 on the multiplier rows), accepted to 1e-6.
+        let settings = KktSettings { refinement_steps: 0, singular_residual: 1e-6, ..KktSettings::default() };
+        let mut solver = KktSolver::new(settings);
         solver.analyze(Triplets { dim: n_w + n_e, rows: &t_rows, cols: &t_cols, base: 0 }).ok()?;
         let mut values = vec![0.0; t_rows.len()];
         values[..n_w].fill(1.0);
@@ -217,7 +220,7 @@ mod tests {
         let base = vec![0.0; nlp.n_g()];
         let zero = nlp.merit(&w, &base, &nu, &mut scratch, &mut r);
         // Equality multipliers of any size: the stationarity error grows, its corrected
-        // part stays (up to the truncated conjugate gradients).
+        // part stays (to a few digits: the solve is not refined).
         let mut costates = base.clone();
         let mut sampler = Sampler::for_sample(3, 0);
         for i in (0..nlp.n_g()).filter(|&i| lower[i] == upper[i]) {
@@ -226,7 +229,7 @@ mod tests {
         let m = nlp.merit(&w, &costates, &nu, &mut scratch, &mut r);
         assert!(m.dual > 10.0 * zero.dual, "{} against {}", m.dual, zero.dual);
         assert!(
-            (m.dual_corrected - zero.dual_corrected).abs() <= 1e-8 * zero.dual_corrected.max(1e-6),
+            (m.dual_corrected - zero.dual_corrected).abs() <= 1e-4 * zero.dual_corrected.max(1e-6),
             "{} against {}",
             m.dual_corrected,
             zero.dual_corrected
