@@ -63,6 +63,15 @@ pub struct MeritWork {
     correction: Option<Correction>,
 }
 
+impl std::fmt::Debug for MeritWork {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("MeritWork")
+            .field("n_w", &self.residual.len())
+            .field("multiplier_rows", &self.correction.as_ref().map(|c| c.n_e))
+            .finish()
+    }
+}
+
 /// The least-squares change of the equality rows' multipliers: `min_d |r + J_E^T d|_2`
 /// is the augmented system `[I J_E^T; J_E 0] [y; -d] = [r; 0]`, quasi-definite, so
 /// toast-kkt's LDL^T without pivoting factors it (its structure analyzed once per
