@@ -44,8 +44,9 @@
 #                    loss, and clipped (--dual-clip 1e3) they widen the multipliers'
 #                    normalization 30-fold, so they are left out)
 #
-# The visited PDG instances are solved with the open-loop PDG set's --max-iter 300
-# (scripts/reproduce-models.sh says why); the rover's with the dataset default.
+# The visited instances are solved with the IPOPT iteration limit that --data's own
+# dataset.json records (the open-loop PDG set's 300, scripts/reproduce-models.sh says
+# why; the rover's 3000).
 #
 # Writes OUT/visit-<seed>/ (each pipeline run), OUT/instances.jsonl (every cycle's
 # instance, grouped by scenario), OUT/visited (their dataset), OUT/visited-relabel and
@@ -111,9 +112,9 @@ done
 PREDICTOR=${PREDICTOR:-select:$MODEL}
 NAME=${NAME:-$(basename "$MODEL")-dagger}
 OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
-SOLVE=()
+MAX_ITER=$(sed -n 's/.*"max_iter":\([0-9]*\).*/\1/p' "$DATA/dataset.json" | head -1)
+[[ -n $MAX_ITER ]] || usage_error "--data $DATA: its dataset.json records no max_iter"
 if [[ $PROBLEM == pdg ]]; then
-  SOLVE=(--max-iter 300)
   ((${#TRAIN[@]})) || TRAIN=(--arch transformer --loss lagrangian-mse --epochs 60 --lr 1e-4 --lr-final 1e-5 --repair 3 --beta-l 1e-11 --beta-warmup 30)
 fi
 ((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75 --max-dual 100)
@@ -151,7 +152,7 @@ fi
 [[ $UNTIL == visit ]] && exit 0
 
 # 2. Solve them as the open-loop set was: SPEC cold start, the dataset's IPOPT settings.
-"$BIN/toast-solver" dataset --instances "$list" "${SOLVE[@]}" --out "$OUT/visited"
+"$BIN/toast-solver" dataset --instances "$list" --max-iter "$MAX_ITER" --out "$OUT/visited"
 
 [[ $UNTIL == solve ]] && exit 0
 

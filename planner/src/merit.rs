@@ -187,16 +187,23 @@ impl<P: Ocp> Nlp<P> {
 
 #[cfg(test)]
 mod tests {
-    use crate::{Nlp, Ocp, Rover, Sampler};
+    use super::MeritWork;
+    use crate::{Nlp, Ocp, Rover, Sampler, Scratch};
+
+    /// The rover NLP at sample `seed` of the sampler, its working memory and cold start.
+    fn rover_at(seed: u64) -> (Nlp<Rover>, Scratch, MeritWork, Vec<f64>) {
+        let mut nlp = Nlp::new(Rover::default()).unwrap();
+        let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(seed, 0));
+        nlp.set_theta(&theta).unwrap();
+        let mut w = vec![0.0; nlp.n_w()];
+        nlp.cold_start(&mut w);
+        let (scratch, work) = (nlp.scratch(), nlp.merit_work());
+        (nlp, scratch, work, w)
+    }
 
     #[test]
     fn the_merit_grows_with_the_distance_from_a_kkt_point_and_refuses_nan() {
-        let mut nlp = Nlp::new(Rover::default()).unwrap();
-        let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(1, 0));
-        nlp.set_theta(&theta).unwrap();
-        let (mut scratch, mut r) = (nlp.scratch(), nlp.merit_work());
-        let mut w = vec![0.0; nlp.n_w()];
-        nlp.cold_start(&mut w);
+        let (nlp, mut scratch, mut r, w) = rover_at(1);
         let (lambda, nu) = (vec![0.0; nlp.n_g()], vec![0.0; nlp.n_w()]);
         let cold = nlp.merit(&w, &lambda, &nu, &mut scratch, &mut r);
         // The cold start meets the initial state and the goal but not the dynamics.
@@ -217,12 +224,7 @@ mod tests {
 
     #[test]
     fn the_corrected_dual_ignores_the_equality_multipliers_but_not_the_others() {
-        let mut nlp = Nlp::new(Rover::default()).unwrap();
-        let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(2, 0));
-        nlp.set_theta(&theta).unwrap();
-        let (mut scratch, mut r) = (nlp.scratch(), nlp.merit_work());
-        let mut w = vec![0.0; nlp.n_w()];
-        nlp.cold_start(&mut w);
+        let (nlp, mut scratch, mut r, mut w) = rover_at(2);
         nlp.rollout_in_place(&mut w);
         let nu = vec![0.0; nlp.n_w()];
         let (lower, upper) = nlp.g_bounds();
