@@ -7,10 +7,11 @@
 #                 [--events goal=10,obstacle=0,...] [--interleave] A B [C ...]
 #
 # Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse)
-# or `select:STEM`, the selecting predictor over that model (the best of the model's
-# prediction, the shift and the shifted controls' rollout by merit). --cycles: per
-# scenario at most (default one horizon, N-1 cycles: rover 60, pdg 20). --events: scenario
-# events every K cycles, the same in every phase (toast-simulator run --help). The
+# or `select:STEM`, the selecting predictor over that model (the best by merit of the
+# model's prediction, the shift, the shifted controls' rollout and, for pdg, the re-timed
+# plan). --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg
+# 20). --events: scenario events every K cycles, the same in every phase
+# (toast-simulator run --help). The
 # scenarios start from the first N draws of the seed whose SPEC cold solve converges
 # (OUT/starts, written by toast-solver sample --feasible).
 # A `cold` phase runs first unless listed: the speedups are against it. Phase k runs the
@@ -31,7 +32,7 @@ while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    -h | --help) sed -n '2,23p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --interleave) INTERLEAVE=--interleave; shift ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;

@@ -91,6 +91,9 @@ pub struct PolicyMeans {
     pub shift: f64,
     /// Of the shifted controls' rollout (the cold start where there is none).
     pub shift_rollout: f64,
+    /// Of the re-timed last plan, where the problem offers it ([`Ocp::retimed_plans`];
+    /// the cold start where there is no plan).
+    pub stretch: Option<f64>,
     /// Of the best candidate in hindsight.
     pub oracle: f64,
     /// Of the SPEC cold start.
@@ -265,6 +268,10 @@ fn means(cycles: &[&Cycle]) -> PolicyMeans {
         network: mean(&|c| of(c, "network").unwrap_or(c.cold_iterations)),
         shift: mean(&|c| of(c, "shift").unwrap_or(c.cold_iterations)),
         shift_rollout: mean(&|c| of(c, "shift-rollout").unwrap_or(c.cold_iterations)),
+        stretch: cycles
+            .iter()
+            .any(|c| of(c, "stretch").is_some())
+            .then(|| mean(&|c| of(c, "stretch").unwrap_or(c.cold_iterations))),
         oracle: mean(&|c| c.tried.iter().map(|t| t.iterations).min().unwrap_or(0)),
         cold: mean(&|c| c.cold_iterations),
     }
@@ -341,19 +348,27 @@ pub fn markdown(r: &StudyReport, what: &str) -> String {
         r.worse_than_shift, r.worse_than_shift_by
     );
     out += &format!("- merit per candidate: {:.1} us median, {:.1} us p99\n\n", r.merit_us_p50, r.merit_us_p99);
-    out += "| cycles | count | with shift | selected | network | shift | shift-rollout | best in hindsight | cold |\n";
-    out += "|---|---|---|---|---|---|---|---|---|\n";
+    let stretch = r.all.stretch.is_some();
+    out += "| cycles | count | with shift | selected | network | shift | shift-rollout |";
+    out += if stretch { " stretch | best in hindsight | cold |\n" } else { " best in hindsight | cold |\n" };
+    out += &"|---".repeat(if stretch { 10 } else { 9 });
+    out += "|\n";
     for (name, m) in [("all", &r.all), ("steady", &r.steady), ("event", &r.event), ("start", &r.start)] {
         if m.cycles == 0 {
             continue;
         }
         out += &format!(
-            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} |\n",
-            m.cycles, m.with_shift, m.selected, m.network, m.shift, m.shift_rollout, m.oracle, m.cold
+            "| {name} | {} | {} | {:.2} | {:.2} | {:.2} | {:.2} |",
+            m.cycles, m.with_shift, m.selected, m.network, m.shift, m.shift_rollout
         );
+        if stretch {
+            // A class without any plan (the starts) counts the cold start, as the shift does.
+            out += &format!(" {:.2} |", m.stretch.unwrap_or(m.shift));
+        }
+        out += &format!(" {:.2} | {:.2} |\n", m.oracle, m.cold);
     }
     out += "\nMean IPOPT iterations per cycle. Where a cycle has no shift candidate (a scenario's start, or after a \
-            failed solve) the shift and shift-rollout columns count the SPEC cold start solved with the cold settings \
+            failed solve) the shift, shift-rollout and stretch columns count the SPEC cold start solved with the cold settings \
             (the shift baseline sends the cold start too, but as a warm start).\n";
     out
 }

@@ -54,7 +54,7 @@ pub use metrics::{DualSignReport, Violations};
 pub use metrics::{KktReport, LAGRANGIAN_GAP_TOLERANCE, VIOLATION_TOLERANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};
 pub use ocp::{BlockSpec, Ocp, Stage};
-pub use pdg::{Pdg, PdgParams};
+pub use pdg::{FUEL_MARGIN_KG, Pdg, PdgParams};
 pub use problem::{ProblemError, ProblemKind, ProblemTask, UnknownProblem};
 pub use repair::{ACTIVE_TOL, DUAL_FLOOR, MAX_REPAIR_ROWS, RepairWork};
 pub use rover::{Rover, RoverParams};

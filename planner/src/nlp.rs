@@ -5,6 +5,10 @@ use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
 use num_dual::{Dual64, HyperDual64};
 use std::ops::Range;
 
+/// IPOPT's `acceptable_constr_viol_tol` (0.01), taken relative to a bound's size: a
+/// violation within it could still end a solve as a success.
+const ACCEPTABLE_VIOLATION: f64 = 0.01;
+
 /// What a block of rows of `g` is.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BlockKind {
@@ -383,6 +387,25 @@ impl<P: Ocp> Nlp<P> {
             return Err(ThetaError::NonFinite { problem, index, name: self.theta_names[index].clone(), value });
         }
         Ok(())
+    }
+
+    /// Why instance `theta` (checked) has no feasible point, found without solving: its
+    /// initial state outside the bounds of node 0 by more than IPOPT's acceptable
+    /// violation (0.01 relative), or the problem's own condition ([`Ocp::infeasibility`]).
+    /// `None` proves nothing.
+    pub fn infeasibility(&self, theta: &[f64]) -> Option<String> {
+        let z0 = self.problem.initial_state(theta);
+        let range = self.layout.states(0);
+        let (lower, upper) = (&self.w_lower[range.clone()], &self.w_upper[range]);
+        let names = self.problem.state_names();
+        for (i, (&z, (&lo, &hi))) in z0.iter().zip(lower.iter().zip(upper)).enumerate() {
+            let slack = |b: f64| ACCEPTABLE_VIOLATION * b.abs().max(1.0);
+            if z < lo - slack(lo) || z > hi + slack(hi) {
+                let name = names.get(i).copied().unwrap_or("?");
+                return Some(format!("initial {name} = {z} outside its bounds [{lo}, {hi}]"));
+            }
+        }
+        self.problem.infeasibility(theta)
     }
 
     /// Targets the NLP at new parameters: recomputes the cold start and the Jacobian

@@ -141,6 +141,24 @@ pub trait Ocp: Send + Sync {
     /// (zero for a state that no disturbance moves, such as the lander's mass).
     fn state_scale(&self) -> &'static [f64];
 
+    /// Why instance `theta` has no feasible point, where a necessary condition of
+    /// feasibility that the problem knows fails by more than IPOPT's tolerances could
+    /// hide; `None` otherwise (which proves nothing). Lets a real-time solver skip a
+    /// solve that could only run to its budget ([`Nlp::infeasibility`](crate::Nlp::infeasibility)
+    /// adds the initial state's bounds).
+    fn infeasibility(&self, _theta: &[f64]) -> Option<String> {
+        None
+    }
+
+    /// Whether the selecting predictor also offers the rest of the last plan re-timed
+    /// over the new horizon ([`Nlp::stretch`](crate::Nlp::stretch)). Chosen per problem
+    /// on the merit validation seed (docs/closed-loop.md): it pays where the shift's
+    /// padded last interval is far from the dynamics (the lander's landing burn), and
+    /// it costs where interpolated positions move the rover against its obstacles.
+    fn retimed_plans(&self) -> bool {
+        false
+    }
+
     /// The scenario events this problem has ([`apply_event`](Ocp::apply_event)).
     fn events(&self) -> &'static [Event] {
         &[]

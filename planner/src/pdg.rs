@@ -60,6 +60,11 @@ pub struct Pdg {
 /// Constant thrust of the straight-line cold start: the mean of the magnitude bounds.
 const COLD_THRUST: f64 = 33e3;
 
+/// How much fuel a lander may lack before [`Ocp::infeasibility`] calls it infeasible:
+/// IPOPT's acceptable termination allows 0.01 of violation per dynamics row, 0.2 kg over
+/// the 20 mass rows, so a smaller shortfall could still end as a success.
+pub const FUEL_MARGIN_KG: f64 = 1.0;
+
 impl Pdg {
     /// The lander with the given constants.
     pub fn new(params: PdgParams) -> Self {
@@ -226,6 +231,22 @@ impl Ocp for Pdg {
 
     fn state_scale(&self) -> &'static [f64] {
         &[100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 0.0]
+    }
+
+    /// The fuel: every interval burns at least the minimum thrust, so the lander needs
+    /// `T_f T_min / (Isp g0)` (245 kg) above its dry mass. Reported when it lacks more
+    /// than [`FUEL_MARGIN_KG`].
+    fn infeasibility(&self, theta: &[f64]) -> Option<String> {
+        let p = &self.params;
+        let needed = p.final_time * p.thrust_min / (p.isp * p.g0);
+        let propellant = theta.get(6)? - p.dry_mass;
+        (propellant < needed - FUEL_MARGIN_KG).then(|| {
+            format!("{propellant:.1} kg of propellant, the minimum thrust over {} s burns {needed:.1}", p.final_time)
+        })
+    }
+
+    fn retimed_plans(&self) -> bool {
+        true
     }
 
     fn events(&self) -> &'static [Event] {

@@ -40,6 +40,66 @@ impl<P: Ocp> Nlp<P> {
     }
 }
 
+impl<P: Ocp> Nlp<P> {
+    /// Re-times the previous cycle's `(w, lambda, nu)` into the `out_*` buffers: what is
+    /// left of the last plan (from node 1 to its end, `N - 2` intervals) spread over the
+    /// new horizon's `N - 1` intervals, each node and each block row linearly
+    /// interpolated at its fractional position. Why: with a fixed final time, the new
+    /// cycle's problem lands (or reaches its goal) one interval later than the shifted
+    /// plan does, and the shift makes up for it all in its last interval.
+    pub fn stretch(
+        &self,
+        w: &[f64],
+        lambda: &[f64],
+        nu: &[f64],
+        out_w: &mut [f64],
+        out_lambda: &mut [f64],
+        out_nu: &mut [f64],
+    ) {
+        let l = self.layout();
+        let nodes = l.nodes;
+        for (src, dst) in [(w, &mut *out_w), (nu, &mut *out_nu)] {
+            for t in 0..nodes {
+                let (lo, hi, a) = retimed(t, nodes);
+                for ((d, x), y) in dst[l.states(t)].iter_mut().zip(&src[l.states(lo)]).zip(&src[l.states(hi)]) {
+                    *d = (1.0 - a) * x + a * y;
+                }
+                if t + 1 < nodes {
+                    let (lo, hi, a) = retimed(t, nodes - 1);
+                    for ((d, x), y) in dst[l.controls(t)].iter_mut().zip(&src[l.controls(lo)]).zip(&src[l.controls(hi)])
+                    {
+                        *d = (1.0 - a) * x + a * y;
+                    }
+                }
+            }
+        }
+        for b in self.blocks() {
+            let count = b.nodes.len();
+            for k in 0..count {
+                let (lo, hi, a) = retimed(k, count);
+                let (dst, x, y) = (b.row_offset + k * b.rows, b.row_offset + lo * b.rows, b.row_offset + hi * b.rows);
+                for r in 0..b.rows {
+                    out_lambda[dst + r] = (1.0 - a) * lambda[x + r] + a * lambda[y + r];
+                }
+            }
+        }
+    }
+}
+
+/// Where item `k` of `count` (nodes, intervals or a block's rows) of the new horizon lies
+/// in the last plan when its items `1..count` are spread over `0..count`: the two items
+/// around it and the weight of the second. A single item keeps its own place.
+fn retimed(k: usize, count: usize) -> (usize, usize, f64) {
+    if count < 3 {
+        let k = (k + 1).min(count - 1);
+        return (k, k, 0.0);
+    }
+    let s = 1.0 + k as f64 * (count - 2) as f64 / (count - 1) as f64;
+    let lo = (s.floor() as usize).min(count - 1);
+    let hi = (lo + 1).min(count - 1);
+    (lo, hi, s - lo as f64)
+}
+
 #[cfg(test)]
 mod tests {
     use crate::{Nlp, Pdg};
@@ -68,5 +128,49 @@ mod tests {
         seen.sort_by(f64::total_cmp);
         seen.dedup();
         assert!(seen.len() > nlp.n_g() / 2, "rows come from their own block");
+    }
+
+    #[test]
+    fn stretch_spreads_the_rest_of_a_plan_over_the_whole_horizon() {
+        let nlp = Nlp::new(Pdg::default()).unwrap();
+        let l = nlp.layout();
+        // Every entry of node t (and of interval t) is t; every row of a block's k-th
+        // node is k: the re-timed plan shows where each item was taken from.
+        let mut w = vec![0.0; nlp.n_w()];
+        for t in 0..l.nodes {
+            w[l.states(t)].fill(t as f64);
+            if t + 1 < l.nodes {
+                w[l.controls(t)].fill(t as f64);
+            }
+        }
+        let mut lambda = vec![0.0; nlp.n_g()];
+        for b in nlp.blocks() {
+            for k in 0..b.nodes.len() {
+                lambda[b.row_offset + k * b.rows..][..b.rows].fill(k as f64);
+            }
+        }
+        let nu: Vec<f64> = w.iter().map(|v| -v).collect();
+        let (mut sw, mut sl, mut sn) = (vec![0.0; nlp.n_w()], vec![0.0; nlp.n_g()], vec![0.0; nlp.n_w()]);
+        nlp.stretch(&w, &lambda, &nu, &mut sw, &mut sl, &mut sn);
+        let at = |k: usize, count: usize| 1.0 + k as f64 * (count - 2) as f64 / (count - 1) as f64;
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-12;
+        for t in 0..l.nodes {
+            assert!(sw[l.states(t)].iter().all(|&v| close(v, at(t, l.nodes))), "node {t}");
+            assert!(sn[l.states(t)].iter().all(|&v| close(v, -at(t, l.nodes))), "node {t}");
+            if t + 1 < l.nodes {
+                assert!(sw[l.controls(t)].iter().all(|&v| close(v, at(t, l.nodes - 1))), "interval {t}");
+            }
+        }
+        // The new plan starts where the last one stood a node later and ends where it ended.
+        assert_eq!(sw[l.states(0)], w[l.states(1)]);
+        assert_eq!(sw[l.states(l.nodes - 1)], w[l.states(l.nodes - 1)]);
+        for b in nlp.blocks() {
+            let n = b.nodes.len();
+            for k in 0..n {
+                let want = if n < 3 { (k + 1).min(n - 1) as f64 } else { at(k, n) };
+                let rows = &sl[b.row_offset + k * b.rows..][..b.rows];
+                assert!(rows.iter().all(|&v| close(v, want)), "{} node {k}: {rows:?}", b.name);
+            }
+        }
     }
 }

@@ -7,7 +7,9 @@ use std::str::FromStr;
 
 macro_rules! statuses {
     ($($variant:ident = $code:expr, $name:literal;)*) => {
-        /// How a solve ended: IPOPT's `ApplicationReturnStatus`.
+        /// How a solve ended: IPOPT's `ApplicationReturnStatus`, and one of toast-rt's own
+        /// (`Screened_Infeasible`: not solved, a necessary condition of feasibility
+        /// failed, [`Nlp::infeasibility`](crate::Nlp::infeasibility)).
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum SolveStatus {
             $(
@@ -59,6 +61,7 @@ statuses! {
     NonIpoptExceptionThrown = -101, "NonIpopt_Exception_Thrown";
     InsufficientMemory = -102, "Insufficient_Memory";
     InternalError = -199, "Internal_Error";
+    ScreenedInfeasible = 100, "Screened_Infeasible";
 }
 
 impl SolveStatus {

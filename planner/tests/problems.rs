@@ -232,3 +232,29 @@ fn lagrangian_and_metrics_at_a_simple_point() {
     let crossing = (366..666).filter(|&i| g[i] > 1e-6).count();
     assert_eq!(v.violated, crossing);
 }
+
+#[test]
+fn infeasibility_is_found_where_a_necessary_condition_fails_and_only_there() {
+    let pdg = Pdg::default();
+    let nlp = Nlp::new(pdg.clone()).unwrap();
+    let p = &pdg.params;
+    let burn = p.final_time * p.thrust_min / (p.isp * p.g0);
+    assert!((burn - 244.7).abs() < 0.1, "{burn}");
+    let theta = |fuel: f64| vec![300.0, -200.0, 1500.0, 10.0, -5.0, -40.0, p.dry_mass + fuel];
+    // Short of the minimum burn by more than the margin: infeasible, and said why.
+    let why = nlp.infeasibility(&theta(burn - 5.0)).expect("short of fuel");
+    assert!(why.contains("propellant"), "{why}");
+    // Within the margin, or with enough fuel: no verdict.
+    assert_eq!(nlp.infeasibility(&theta(burn - 0.5 * toast_planner::FUEL_MARGIN_KG)), None);
+    assert_eq!(nlp.infeasibility(&theta(burn + 100.0)), None);
+    // An initial state outside the bounds of node 0 (below the ground).
+    let mut under = theta(burn + 100.0);
+    under[2] = -50.0;
+    assert!(nlp.infeasibility(&under).unwrap().contains("r_z"), "{:?}", nlp.infeasibility(&under));
+    // Sampled rover instances start inside their bounds, and the rover knows no other condition.
+    let rover = Nlp::new(Rover::default()).unwrap();
+    for i in 0..50 {
+        let theta = Rover::default().sample_theta(&mut Sampler::for_sample(3, i));
+        assert_eq!(rover.infeasibility(&theta), None, "draw {i}");
+    }
+}

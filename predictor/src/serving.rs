@@ -19,7 +19,9 @@ pub enum Source<P: Ocp> {
     Shift,
     /// The best of several candidates by their [`Merit`] at the new `theta`: the
     /// network's prediction, and where the previous cycle converged, its shifted
-    /// trajectory and its shifted controls rolled out from the current state. The network
+    /// trajectory and its shifted controls rolled out from the current state (and where
+    /// the problem asks for them, [`Ocp::retimed_plans`], the same re-timed over the new
+    /// horizon, [`Nlp::stretch`]). The network
     /// needs a clearly lower merit ([`selected`]), so that where the last plan is good
     /// the baseline is kept.
     Select(Box<Predictor<P>>),
@@ -64,6 +66,9 @@ pub struct Candidate {
     /// How far it is from a KKT point of the problem.
     pub merit: Merit,
 }
+
+/// Candidates at most: the network's and three re-uses of the last plan.
+const MAX_CANDIDATES: usize = 4;
 
 /// The last converged trajectory, for the shift baseline (buffers allocated once).
 struct LastPlan {
@@ -117,7 +122,7 @@ impl<P: Ocp + Clone> WarmStarter<P> {
             dims,
             name: name.to_string(),
             last,
-            candidates: vec![candidate; 3],
+            candidates: vec![candidate; MAX_CANDIDATES],
             count: 0,
             scratch: nlp.scratch(),
             merit_work: nlp.merit_work(),
@@ -198,6 +203,11 @@ impl<P: Ocp> WarmStarter<P> {
                         nlp.rollout_in_place(&mut c.w);
                     });
                 }
+                if fresh && nlp.problem().retimed_plans() {
+                    push(WarmSource::Stretch, &mut |c| {
+                        nlp.stretch(&last.w, &last.lambda, &last.nu, &mut c.w, &mut c.lambda, &mut c.nu)
+                    });
+                }
                 pred.predict(theta)?;
                 push(WarmSource::Network, &mut |c| copy_prediction(pred, c));
             }
@@ -245,7 +255,7 @@ fn copy_prediction<P: Ocp>(pred: &Predictor<P>, c: &mut Candidate) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use toast_planner::{Rover, Sampler};
+    use toast_planner::{Pdg, Rover, Sampler};
 
     fn problem(dims: &Dims, seq: u64, step: u32) -> Box<ProblemMsg> {
         let theta = Rover::default().sample_theta(&mut Sampler::for_sample(4, seq));
@@ -325,6 +335,37 @@ mod tests {
         let rollout = &cands[1];
         assert_eq!(&rollout.w[..6], &p2.theta[..6]);
         assert!(cands.iter().all(|c| c.merit.value().is_finite()));
+    }
+
+    #[test]
+    fn the_lander_is_also_offered_its_last_plan_re_timed() {
+        let stem = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/pdg-transformer-lagrangian-mse");
+        let model = Box::new(Predictor::load(&stem, Pdg::default()).unwrap());
+        let mut s = WarmStarter::new(Pdg::default(), Source::Select(model), "sel").unwrap();
+        let d = *s.dims();
+        let mut m: Box<WarmStartMsg> = bytemuck::zeroed_box();
+        let lander = |seq: u64, step: u32| {
+            let mut p = problem(&d, seq, step);
+            let theta = Pdg::default().sample_theta(&mut Sampler::for_sample(4, seq));
+            p.theta[..theta.len()].copy_from_slice(&theta);
+            p
+        };
+        let p1 = lander(1, 0);
+        s.answer(&p1, &mut m).unwrap();
+        let mut t = trajectory(&d, 1, 0, 0.0);
+        t.w[..d.n_w].copy_from_slice(&m.w[..d.n_w]);
+        s.observe(&t);
+        let p2 = lander(2, 1);
+        let cands = s.candidates(2, 1, &p2.theta[..d.n_theta]).unwrap().to_vec();
+        let sources: Vec<WarmSource> = cands.iter().map(|c| c.source).collect();
+        assert_eq!(sources, [WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Stretch, WarmSource::Network]);
+        let l = s.nlp.layout();
+        // Re-timed: it starts where the plan stood a node later and lands where it landed.
+        assert_eq!(cands[2].w[l.states(0)], m.w[l.states(1)]);
+        assert_eq!(cands[2].w[l.states(l.nodes - 1)], m.w[l.states(l.nodes - 1)]);
+        assert!(cands.iter().all(|c| c.merit.value().is_finite()));
+        let sent = s.answer(&p2, &mut m).unwrap();
+        assert_eq!(sent, cands[selected(&cands)].source);
     }
 
     #[test]

@@ -45,12 +45,16 @@ pub enum WarmSource {
     /// The previous trajectory's controls shifted by one node and rolled out from the
     /// current state (its multipliers shifted).
     ShiftRollout = 4,
+    /// What is left of the previous trajectory re-timed over the new horizon.
+    Stretch = 5,
 }
 
 impl WarmSource {
     /// The source of a wire code.
     pub fn from_code(code: u32) -> Option<Self> {
-        [Self::Network, Self::Cold, Self::Shift, Self::ShiftRollout].into_iter().find(|s| *s as u32 == code)
+        [Self::Network, Self::Cold, Self::Shift, Self::ShiftRollout, Self::Stretch]
+            .into_iter()
+            .find(|s| *s as u32 == code)
     }
 
     /// Lower-case name for tables.
@@ -60,6 +64,7 @@ impl WarmSource {
             Self::Cold => "cold",
             Self::Shift => "shift",
             Self::ShiftRollout => "shift-rollout",
+            Self::Stretch => "stretch",
         }
     }
 }

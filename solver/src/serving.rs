@@ -51,11 +51,17 @@ pub enum ServeError {
 /// ([`SolverOptions::max_wall_time_s`]) when one is set. A solve that runs out returns
 /// its last iterate under its own status ([`SolveStatus::is_out_of_time`]), which no
 /// one takes for a plan.
+///
+/// A problem that cannot be feasible ([`Nlp::infeasibility`](toast_planner::Nlp::infeasibility):
+/// the lander short of fuel) is not solved where the server screens: it is answered at
+/// once as [`SolveStatus::ScreenedInfeasible`], as a solve that failed, instead of a
+/// solve that runs to its budget to fail.
 pub struct SolveServer<P: Ocp> {
     solver: Solver<P>,
     dims: Dims,
     theta: Vec<f64>,
     margin: Duration,
+    screen: bool,
 }
 
 impl<P: Ocp> SolveServer<P> {
@@ -67,7 +73,14 @@ impl<P: Ocp> SolveServer<P> {
         let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
             .ok_or(ServeError::NoWireCode(nlp.problem().name()))?;
         let theta = vec![0.0; dims.n_theta];
-        Ok(Self { solver, dims, theta, margin })
+        Ok(Self { solver, dims, theta, margin, screen: true })
+    }
+
+    /// Whether problems that cannot be feasible are answered without a solve (the
+    /// default) or solved like any other.
+    pub fn with_screen(mut self, screen: bool) -> Self {
+        self.screen = screen;
+        self
     }
 
     /// The budget of a solve of `problem` starting at `now_ns` (the shared clock): the
@@ -119,12 +132,14 @@ impl<P: Ocp> SolveServer<P> {
         let used = if warm.is_some() { WarmUsed::Predictor } else { fallback };
         t.budget_us = budget.map_or(0, |b| u32::try_from(b.as_micros()).unwrap_or(u32::MAX));
         self.solver.set_time_budget(budget);
+        let screened = if self.screen { self.solver.nlp().infeasibility(&self.theta) } else { None };
         let result = match warm {
-            Some(w) => self.solver.solve_warm(
-                &self.theta,
-                WarmStart { w: &w.w[..n.n_w], lambda: &w.lambda[..n.n_g], nu: &w.nu[..n.n_w] },
-            ),
-            None => self.solver.solve_cold(&self.theta),
+            _ if screened.is_some() => Err(None),
+            Some(w) => self
+                .solver
+                .solve_warm(&self.theta, WarmStart { w: &w.w[..n.n_w], lambda: &w.lambda[..n.n_g], nu: &w.nu[..n.n_w] })
+                .map_err(Some),
+            None => self.solver.solve_cold(&self.theta).map_err(Some),
         };
         t.seq = problem.seq;
         t.problem_sent_ns = problem.sent_ns;
@@ -154,11 +169,18 @@ impl<P: Ocp> SolveServer<P> {
                 t.nu[..n.n_w].copy_from_slice(&s.nu);
                 Answered { used, status: s.status, ipopt_ns: t.ipopt_ns }
             }
-            Err(e) => {
-                eprintln!("toast-solver: problem {}: {e}", problem.seq);
-                t.status = SolveStatus::InternalError.code();
+            Err(error) => {
+                let status = match error {
+                    // The status says it all; the plant keeps its last plan.
+                    None => SolveStatus::ScreenedInfeasible,
+                    Some(e) => {
+                        eprintln!("toast-solver: problem {}: {e}", problem.seq);
+                        SolveStatus::InternalError
+                    }
+                };
+                t.status = status.code();
                 (t.cost, t.iterations, t.ipopt_ns) = (0.0, 0, 0);
-                Answered { used, status: SolveStatus::InternalError, ipopt_ns: 0 }
+                Answered { used, status, ipopt_ns: 0 }
             }
         }
     }
@@ -227,6 +249,27 @@ mod tests {
         assert!(t.iterations < cold.iterations / 2, "{} vs cold {}", t.iterations, cold.iterations);
         assert!((t.cost - cold.cost).abs() <= 1e-6 * cold.cost.abs());
         assert_eq!((t.warm_source, toast_shared::read_name(&t.predictor)), (WarmSource::Network as u32, "test"));
+    }
+
+    #[test]
+    fn a_lander_short_of_fuel_is_screened_and_ipopt_agrees_that_it_is_infeasible() {
+        // An iteration limit that keeps the unscreened solve short (it would run
+        // to 3000 or declare infeasibility).
+        let options = SolverOptions { max_iter: 300, ..SolverOptions::default() };
+        let mut server = SolveServer::new(Pdg::default(), options, MARGIN).unwrap();
+        let (mut p, _) = solvable(&mut server);
+        // 240 kg of propellant, where the minimum thrust burns 244.7 over the horizon.
+        p.theta[6] = Pdg::default().params.dry_mass + 240.0;
+        let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
+        let a = server.answer(&p, None, WarmUsed::FallbackLate, None, &mut t);
+        assert_eq!((a.status, a.ipopt_ns, t.iterations), (SolveStatus::ScreenedInfeasible, 0, 0));
+        assert_eq!(SolveStatus::from_code(t.status), SolveStatus::ScreenedInfeasible);
+        assert!(!SolveStatus::code_is_success(t.status));
+        // Unscreened, IPOPT solves it and cannot converge.
+        let mut server = server.with_screen(false);
+        let a = server.answer(&p, None, WarmUsed::FallbackLate, None, &mut t);
+        assert!(!a.status.is_success() && a.status != SolveStatus::ScreenedInfeasible, "{:?}", a.status);
+        assert!(a.ipopt_ns > 0 && t.iterations > 0);
     }
 
     #[test]

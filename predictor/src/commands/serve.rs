@@ -20,7 +20,8 @@ use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg};
 /// use anyway, through the whole pipeline); `shift` sends the previous cycle's
 /// trajectory shifted by one node (classic MPC warm starting; the first cycle of a
 /// scenario is cold). With --select the model's prediction competes with the shifted
-/// last trajectory and its shifted controls rolled out from the new state: each is
+/// last trajectory and its shifted controls rolled out from the new state (the lander:
+/// also what is left of its last plan re-timed over the new horizon): each is
 /// scored by its merit (IPOPT's optimality error at the new theta, its dual part after a
 /// least-squares correction of the equality multipliers) and the best is sent, ties to
 /// the shift; the prediction needs a merit below a fifth of the best plan's. Any number of predictors may be swapped in and out while the

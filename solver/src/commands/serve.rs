@@ -9,6 +9,7 @@ use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
 use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg, WarmUsed};
+use toast_solver::SolveStatus;
 use toast_solver::serving::{SolveServer, Verdict};
 
 /// Answer each ProblemMsg with a TrajectoryMsg, solved from the predictor's warm start.
@@ -20,6 +21,9 @@ use toast_solver::serving::{SolveServer, Verdict};
 /// loop never stalls on the predictor. Nor on IPOPT: each solve gets what is left of its
 /// cycle (see --reply-margin-ms, --max-solve-ms) and one that runs out answers with its
 /// last iterate as `Maximum_WallTime_Exceeded`, which the simulator does not follow.
+/// A problem that cannot be feasible (the lander short of the fuel the minimum thrust
+/// burns over the horizon, an initial state outside its bounds) is answered at once as
+/// `Screened_Infeasible`, without IPOPT, unless --no-screen.
 /// Stops on SIGINT/SIGTERM (or after --cycles problems), then prints its per-stage
 /// latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
@@ -54,6 +58,9 @@ pub struct Args {
     /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
     #[arg(long)]
     r_dist: Option<f64>,
+    /// Solve problems that cannot be feasible too (they run to their budget and fail).
+    #[arg(long)]
+    no_screen: bool,
     #[command(flatten)]
     ipopt: IpoptArgs,
 }
@@ -86,7 +93,9 @@ impl ProblemTask for Serve<'_> {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
         let margin = Duration::from_secs_f64(args.reply_margin_ms / 1e3);
-        let mut server = SolveServer::new(problem, args.ipopt.options(), margin).map_err(Failure::input)?;
+        let mut server = SolveServer::new(problem, args.ipopt.options(), margin)
+            .map_err(Failure::input)?
+            .with_screen(!args.no_screen);
         let node = ipc::node("toast-solver").map_err(Failure::internal)?;
         let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let warms =
@@ -103,7 +112,7 @@ impl ProblemTask for Serve<'_> {
             },
         );
         let deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
-        let (mut answered, mut refused, mut fallbacks) = (0u64, 0u64, 0u64);
+        let (mut answered, mut refused, mut fallbacks, mut screened) = (0u64, 0u64, 0u64, 0u64);
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
             let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
@@ -154,7 +163,11 @@ impl ProblemTask for Serve<'_> {
                 })
                 .map_err(Failure::internal)?;
             let a = solved.ok_or_else(|| Failure::internal("no answer written"))?;
-            stages.record(STAGES[3], a.ipopt_ns);
+            if a.status == SolveStatus::ScreenedInfeasible {
+                screened += 1;
+            } else {
+                stages.record(STAGES[3], a.ipopt_ns);
+            }
             stages.record(STAGES[4], sent);
             if a.used != WarmUsed::Predictor {
                 fallbacks += 1;
@@ -163,7 +176,8 @@ impl ProblemTask for Serve<'_> {
             answered += 1;
         }
         eprintln!(
-            "toast-solver: answered {answered} problems ({fallbacks} from its own cold start), refused {refused}"
+            "toast-solver: answered {answered} problems ({fallbacks} from its own cold start, {screened} screened \
+             infeasible), refused {refused}"
         );
         stages.finish(args.out.as_deref()).map_err(Failure::internal)
     }
