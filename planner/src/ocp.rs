@@ -154,7 +154,9 @@ pub trait Ocp: Send + Sync {
     /// over the new horizon ([`Nlp::stretch`](crate::Nlp::stretch)). Chosen per problem
     /// on the merit validation seed (docs/closed-loop.md): it pays where the shift's
     /// padded last interval is far from the dynamics (the lander's landing burn), and
-    /// it costs where interpolated positions move the rover against its obstacles.
+    /// it costs where interpolated positions move the rover against its obstacles (its
+    /// small primal part would have it chosen in most cycles, 1.12-1.14x the shift's
+    /// iterations on steady cycles).
     fn retimed_plans(&self) -> bool {
         false
     }

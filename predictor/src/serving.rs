@@ -20,10 +20,10 @@ pub enum Source<P: Ocp> {
     /// The best of several candidates by their [`Merit`] at the new `theta`: the
     /// network's prediction, and where the previous cycle converged, its shifted
     /// trajectory and its shifted controls rolled out from the current state (and where
-    /// the problem asks for them, [`Ocp::retimed_plans`], the same re-timed over the new
-    /// horizon, [`Nlp::stretch`]). The network
-    /// needs a clearly lower merit ([`selected`]), so that where the last plan is good
-    /// the baseline is kept.
+    /// the problem asks for it, [`Ocp::retimed_plans`], the trajectory re-timed over the
+    /// new horizon, [`Nlp::stretch`]). The plans are ranked by their primal part and the
+    /// network needs a clearly lower merit ([`selected`]), so that where the last plan
+    /// is good the baseline is kept.
     Select(Box<Predictor<P>>),
 }
 
@@ -33,18 +33,30 @@ pub enum Source<P: Ocp> {
 /// candidates --seed 1`, goal every 10 cycles; docs/closed-loop.md), never the A/B seed.
 pub const NETWORK_MERIT_SHARE: f64 = 0.2;
 
-/// Which of `candidates` the selecting predictor sends: the one of least merit among the
-/// last plan's (the first of equals), or the network's prediction where its merit is
-/// below [`NETWORK_MERIT_SHARE`] of that; the network's alone where there is no plan.
+/// Which of `candidates` the selecting predictor sends: among the last plan's, the one of
+/// least primal part (the first of equals), or the network's prediction where its merit
+/// is below [`NETWORK_MERIT_SHARE`] of that plan's; the network's alone where there is
+/// no plan.
+///
+/// Why the plans by their primal part: they all re-use one converged solution, so what
+/// tells them apart is how each moved its states and controls (the shift's padded last
+/// interval, the rollout's miss of the end conditions, the re-timing's small dynamics
+/// errors); their dual and complementarity parts follow from the same multipliers moved
+/// with them. On the validation seed the lander's re-timed plan, which the full merit
+/// ranked below the shifted rollout by its complementarity, took 0.69x the shift's
+/// iterations chosen so, against 0.79x; on the rover both rules chose the same plan in
+/// every cycle of its validation records (docs/closed-loop.md).
 pub fn selected(candidates: &[Candidate]) -> usize {
     let value = |k: usize| candidates[k].merit.value();
-    // The first of least merit among the network's (or among the plan's) candidates.
-    let best = |network: bool| {
+    // A NaN anywhere makes a candidate's merit infinite: it is then never preferred.
+    let primal = |k: usize| if value(k).is_finite() { candidates[k].merit.primal } else { f64::INFINITY };
+    // The first of least key among the network's (or among the plan's) candidates.
+    let best = |network: bool, key: &dyn Fn(usize) -> f64| {
         (0..candidates.len())
             .filter(|&k| (candidates[k].source == WarmSource::Network) == network)
-            .reduce(|b, k| if value(k) < value(b) { k } else { b })
+            .reduce(|b, k| if key(k) < key(b) { k } else { b })
     };
-    match (best(false), best(true)) {
+    match (best(false, &primal), best(true, &value)) {
         (Some(p), Some(n)) if value(n) < NETWORK_MERIT_SHARE * value(p) => n,
         (Some(p), _) => p,
         (None, n) => n.unwrap_or(0),
@@ -324,12 +336,13 @@ mod tests {
         let cands = s.candidates(2, 1, &p2.theta[..d.n_theta]).unwrap().to_vec();
         let sources: Vec<WarmSource> = cands.iter().map(|c| c.source).collect();
         assert_eq!(sources, [WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Network]);
-        let plan = cands[..2].iter().map(|c| c.merit.value()).fold(f64::INFINITY, f64::min);
-        let net = cands[2].merit.value();
+        // The plan of least primal part, unless the network's merit is below a fifth of its merit.
+        let plan = if cands[1].merit.primal < cands[0].merit.primal { &cands[1] } else { &cands[0] };
+        let net = &cands[2];
         let sent = s.answer(&p2, &mut m).unwrap();
         let chosen = cands.iter().find(|c| c.source == sent).unwrap();
-        let expected = if net < NETWORK_MERIT_SHARE * plan { net } else { plan };
-        assert_eq!(chosen.merit.value(), expected);
+        let expected = if net.merit.value() < NETWORK_MERIT_SHARE * plan.merit.value() { net } else { plan };
+        assert_eq!(chosen.source, expected.source);
         assert_eq!(&m.w[..d.n_w], &chosen.w[..]);
         // The rollout meets the new initial state, which the plain shift does not.
         let rollout = &cands[1];
@@ -393,6 +406,15 @@ mod tests {
         assert_eq!(selected(&[c(s, 0.2), c(r, 0.2), c(n, 0.15)]), 0);
         assert_eq!(selected(&[c(n, 7.0)]), 0);
         assert_eq!(selected(&[c(s, 0.2), c(r, 0.3), c(n, f64::NAN)]), 0);
+        // Plans by their primal part alone: a larger complementarity does not move the
+        // choice between them, but the network is compared with the chosen plan's merit.
+        let mut stretch = c(WarmSource::Stretch, 0.5);
+        stretch.merit.complementarity = 3.0;
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), stretch.clone(), c(n, 0.7)]), 2);
+        assert_eq!(selected(&[c(s, 1.0), c(r, 0.8), stretch.clone(), c(n, 0.5)]), 3);
+        // A plan with a NaN anywhere is never chosen.
+        stretch.merit.dual_corrected = f64::NAN;
+        assert_eq!(selected(&[c(s, 1.0), stretch, c(r, 0.8), c(n, 0.7)]), 2);
     }
 
     #[test]
