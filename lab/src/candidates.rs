@@ -368,8 +368,8 @@ pub fn markdown(r: &StudyReport, what: &str) -> String {
         out += &format!(" {:.2} | {:.2} |\n", m.oracle, m.cold);
     }
     out += "\nMean IPOPT iterations per cycle. Where a cycle has no shift candidate (a scenario's start, or after a \
-            failed solve) the shift, shift-rollout and stretch columns count the SPEC cold start solved with the cold settings \
-            (the shift baseline sends the cold start too, but as a warm start).\n";
+            failed solve) the shift, shift-rollout and stretch columns count the SPEC cold start solved with the cold \
+            settings (the shift baseline sends the cold start too, but as a warm start).\n";
     out
 }
 

@@ -1,5 +1,6 @@
-//! The classic MPC warm start: the previous cycle's primal-dual solution advanced by one
-//! node, the last node repeated. The baseline a learned warm start has to beat.
+//! Warm starts from the previous cycle's primal-dual solution: the classic MPC shift
+//! (advanced by one node, the last node repeated), the baseline a learned warm start has
+//! to beat, and the same solution re-timed over the new horizon.
 
 use crate::{Nlp, Ocp};
 
@@ -38,9 +39,7 @@ impl<P: Ocp> Nlp<P> {
             }
         }
     }
-}
 
-impl<P: Ocp> Nlp<P> {
     /// Re-times the previous cycle's `(w, lambda, nu)` into the `out_*` buffers: what is
     /// left of the last plan (from node 1 to its end, `N - 2` intervals) spread over the
     /// new horizon's `N - 1` intervals, each node and each block row linearly

@@ -133,6 +133,9 @@ impl<P: Ocp> SolveServer<P> {
         t.budget_us = budget.map_or(0, |b| u32::try_from(b.as_micros()).unwrap_or(u32::MAX));
         self.solver.set_time_budget(budget);
         let screened = if self.screen { self.solver.nlp().infeasibility(&self.theta) } else { None };
+        if let Some(why) = &screened {
+            eprintln!("toast-solver: problem {}: not solved, cannot be feasible: {why}", problem.seq);
+        }
         let result = match warm {
             _ if screened.is_some() => Err(None),
             Some(w) => self
@@ -171,7 +174,7 @@ impl<P: Ocp> SolveServer<P> {
             }
             Err(error) => {
                 let status = match error {
-                    // The status says it all; the plant keeps its last plan.
+                    // Said above; the plant keeps its last plan.
                     None => SolveStatus::ScreenedInfeasible,
                     Some(e) => {
                         eprintln!("toast-solver: problem {}: {e}", problem.seq);

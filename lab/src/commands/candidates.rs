@@ -15,7 +15,8 @@ use toast_solver::SolverOptions;
 /// Runs the simulator's closed loop in this process with scenario events; every cycle,
 /// each candidate warm start of `toast-predictor serve --select` (the model's
 /// prediction, the shifted last trajectory, its shifted controls rolled out from the new
-/// state, and for the lander the last trajectory re-timed) is solved by IPOPT, and so is the SPEC cold start. Reports the rank
+/// state, and for the lander the last trajectory re-timed) is solved by IPOPT, and so is
+/// the SPEC cold start. Reports the rank
 /// correlation of the merit with the iterations, how often the selected candidate was
 /// the best, when it was worse than the shift, the merit's cost, and the mean
 /// iterations of each policy on steady, event and start cycles. The loop follows the

@@ -25,8 +25,9 @@ use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg};
 /// scored by its merit (IPOPT's optimality error at the new theta, its dual part after a
 /// least-squares correction of the equality multipliers); of the plans the one of least
 /// primal part is taken, ties to the shift, and the prediction is sent instead where its
-/// merit is below a fifth of that plan's. Any number of predictors may be swapped in and out while the
-/// simulator and solver run: the solver falls back to its own cold start meanwhile.
+/// merit is below a fifth of that plan's. Any number of predictors may be swapped in and
+/// out while the simulator and solver run: the solver falls back to its own cold start
+/// meanwhile.
 /// Stops on SIGINT/SIGTERM, then prints its latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
 pub struct Args {
