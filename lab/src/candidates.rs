@@ -31,6 +31,19 @@ pub struct StudyOptions {
     pub noise: f64,
     /// Scenario starts ([`ClosedLoop::with_starts`]).
     pub starts: Vec<Vec<f64>>,
+    /// Whose solution the loop follows: the selected candidate's (the pipeline's
+    /// selecting predictor), or the network's (its `network alone` phase).
+    pub follow: Follow,
+}
+
+/// Whose solution the study's loop follows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Follow {
+    /// The candidate the selecting predictor picks.
+    Selected,
+    /// The network's prediction, as a predictor serving the model alone does.
+    Network,
 }
 
 /// One candidate of one cycle and what IPOPT made of it.
@@ -67,12 +80,20 @@ pub struct Cycle {
     pub class: &'static str,
     /// The events of this cycle, if any.
     pub event: Option<String>,
+    /// Whether it began within 3 m of the goal, after the start (the simulator report's
+    /// `near-goal` class, [`toast_simulator::record::CycleRecord::near_goal`]).
+    pub near_goal: bool,
     /// Every candidate, in the predictor's order.
     pub tried: Vec<Tried>,
     /// Index of the one selected ([`toast_predictor::serving::selected`]).
     pub selected: usize,
+    /// Index of the one whose solution the loop followed ([`StudyOptions::follow`]).
+    pub followed: usize,
     /// IPOPT iterations of the SPEC cold start, for reference.
     pub cold_iterations: usize,
+    /// IPOPT iterations of the SPEC cold start sent as a warm start (multipliers zero,
+    /// the warm settings), as the A/B's `cold` phase sends it.
+    pub cold_phase_iterations: usize,
 }
 
 /// Iterations of each policy over some cycles.
@@ -98,6 +119,8 @@ pub struct PolicyMeans {
     pub oracle: f64,
     /// Of the SPEC cold start.
     pub cold: f64,
+    /// Of the SPEC cold start sent as a warm start, as the A/B's `cold` phase does.
+    pub cold_phase: f64,
 }
 
 /// What the study found.
@@ -130,6 +153,9 @@ pub struct StudyReport {
     pub event: PolicyMeans,
     /// Scenario starts.
     pub start: PolicyMeans,
+    /// Cycles within 3 m of the goal (any class): each candidate and the cold start on
+    /// the same instances.
+    pub near_goal: PolicyMeans,
 }
 
 /// Runs the study of `model` on `problem`; `progress` is called after each cycle.
@@ -148,6 +174,7 @@ pub fn study<P: Ocp + Clone>(
     let mut solver = Solver::new(problem.clone(), solver_options).map_err(|e| e.to_string())?;
     let mut timing = Nlp::new(problem).map_err(|e| e.to_string())?;
     let (mut scratch, mut work) = (timing.scratch(), timing.merit_work());
+    let (mut cold_w, zero_w, zero_g) = (vec![0.0; timing.n_w()], vec![0.0; timing.n_w()], vec![0.0; timing.n_g()]);
     let dims = *lp.dims();
     let mut msg: Box<ProblemMsg> = bytemuck::zeroed_box();
     let mut traj: Box<TrajectoryMsg> = bytemuck::zeroed_box();
@@ -168,12 +195,18 @@ pub fn study<P: Ocp + Clone>(
             }
             let selected = toast_predictor::serving::selected(&candidates);
             let mut tried = Vec::new();
+            let mut followed_index = selected;
             for (k, c) in candidates.iter().enumerate() {
                 let s = solver
                     .solve_warm(&theta, WarmStart { w: &c.w, lambda: &c.lambda, nu: &c.nu })
                     .map_err(|e| e.to_string())?;
                 tried.push(tried_of(c.source.name(), &c.merit, s));
-                if k == selected {
+                let followed = match opts.follow {
+                    Follow::Selected => k == selected,
+                    Follow::Network => c.source == toast_shared::WarmSource::Network,
+                };
+                if followed {
+                    followed_index = k;
                     traj.seq = seq;
                     traj.problem = dims.problem;
                     (traj.n_w, traj.n_g) = (dims.n_w as u32, dims.n_g as u32);
@@ -189,6 +222,9 @@ pub fn study<P: Ocp + Clone>(
                 }
             }
             let cold_iterations = solver.solve_cold(&theta).map_err(|e| e.to_string())?.iterations;
+            timing.cold_start(&mut cold_w);
+            let as_warm = WarmStart { w: &cold_w, lambda: &zero_g, nu: &zero_w };
+            let cold_phase_iterations = solver.solve_warm(&theta, as_warm).map_err(|e| e.to_string())?.iterations;
             starter.observe(&traj);
             let rec = lp.apply(seq, Some(&traj)).map_err(|e| e.to_string())?;
             cycles.push(Cycle {
@@ -196,9 +232,12 @@ pub fn study<P: Ocp + Clone>(
                 step: rec.step,
                 class: CycleClass::of(&rec).name(),
                 event: rec.event.clone(),
+                near_goal: rec.near_goal(),
                 tried,
                 selected,
+                followed: followed_index,
                 cold_iterations,
+                cold_phase_iterations,
             });
             progress(1);
         }
@@ -274,6 +313,7 @@ fn means(cycles: &[&Cycle]) -> PolicyMeans {
             .then(|| mean(&|c| of(c, "stretch").unwrap_or(c.cold_iterations))),
         oracle: mean(&|c| c.tried.iter().map(|t| t.iterations).min().unwrap_or(0)),
         cold: mean(&|c| c.cold_iterations),
+        cold_phase: mean(&|c| c.cold_phase_iterations),
     }
 }
 
@@ -324,6 +364,7 @@ fn summarize(cycles: &[Cycle], merit_us: &[f64]) -> StudyReport {
         steady: class("steady"),
         event: class("event"),
         start: class("start"),
+        near_goal: means(&cycles.iter().filter(|c| c.near_goal).collect::<Vec<_>>()),
     }
 }
 
@@ -350,10 +391,12 @@ pub fn markdown(r: &StudyReport, what: &str) -> String {
     out += &format!("- merit per candidate: {:.1} us median, {:.1} us p99\n\n", r.merit_us_p50, r.merit_us_p99);
     let stretch = r.all.stretch.is_some();
     out += "| cycles | count | with shift | selected | network | shift | shift-rollout |";
-    out += if stretch { " stretch | best in hindsight | cold |\n" } else { " best in hindsight | cold |\n" };
-    out += &"|---".repeat(if stretch { 10 } else { 9 });
+    out += if stretch { " stretch |" } else { "" };
+    out += " best in hindsight | cold | cold phase |\n";
+    out += &"|---".repeat(if stretch { 11 } else { 10 });
     out += "|\n";
-    for (name, m) in [("all", &r.all), ("steady", &r.steady), ("event", &r.event), ("start", &r.start)] {
+    let classes = [("all", &r.all), ("steady", &r.steady), ("event", &r.event), ("start", &r.start)];
+    for (name, m) in classes.into_iter().chain([("near-goal", &r.near_goal)]) {
         if m.cycles == 0 {
             continue;
         }
@@ -365,11 +408,14 @@ pub fn markdown(r: &StudyReport, what: &str) -> String {
             // A class without any plan (the starts) counts the cold start, as the shift does.
             out += &format!(" {:.2} |", m.stretch.unwrap_or(m.shift));
         }
-        out += &format!(" {:.2} | {:.2} |\n", m.oracle, m.cold);
+        out += &format!(" {:.2} | {:.2} | {:.2} |\n", m.oracle, m.cold, m.cold_phase);
     }
     out += "\nMean IPOPT iterations per cycle. Where a cycle has no shift candidate (a scenario's start, or after a \
             failed solve) the shift, shift-rollout and stretch columns count the SPEC cold start solved with the cold \
-            settings (the shift baseline sends the cold start too, but as a warm start).\n";
+            settings (the shift baseline sends the cold start too, but as a warm start). Near-goal: the cycles after \
+            the start that begin within 3 m of the goal, of any class, every column on the same instances. Cold: the \
+            SPEC cold start solved with the cold settings; cold phase: the same start sent as a warm start \
+            (multipliers zero, the warm settings), as the A/B's cold phase does.\n";
     out
 }
 

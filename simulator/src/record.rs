@@ -164,6 +164,14 @@ pub const NEAR_GOAL_M: f64 = 3.0;
 /// The class name of the cycles within [`NEAR_GOAL_M`] of the goal.
 pub const NEAR_GOAL_CLASS: &str = "near-goal";
 
+impl CycleRecord {
+    /// Whether the cycle is of the `near-goal` class: after the start, beginning within
+    /// [`NEAR_GOAL_M`] of the goal.
+    pub fn near_goal(&self) -> bool {
+        self.step > 0 && self.goal_distance.is_some_and(|d| d < NEAR_GOAL_M)
+    }
+}
+
 /// The class name of the cycles whose problem some phase solved, shown where some other
 /// cycle's problem no phase solved: such a problem (a lander past its last feasible
 /// landing) costs every phase its deadline alike, whatever the warm start, and would
@@ -256,8 +264,7 @@ impl ClassReport {
                 out.push(Self::of(format!("event:{k}"), &of));
             }
         }
-        let near: Vec<&CycleRecord> =
-            rs.iter().copied().filter(|r| r.step > 0 && r.goal_distance.is_some_and(|d| d < NEAR_GOAL_M)).collect();
+        let near: Vec<&CycleRecord> = rs.iter().copied().filter(|r| r.near_goal()).collect();
         if !near.is_empty() {
             out.push(Self::of(NEAR_GOAL_CLASS.into(), &near));
         }

@@ -3,7 +3,7 @@
 use super::eval::progress_bar;
 use super::{Failure, Outcome};
 use std::path::PathBuf;
-use toast_lab::candidates::{StudyOptions, markdown, study};
+use toast_lab::candidates::{Follow, StudyOptions, markdown, study};
 use toast_planner::{EventSchedule, Ocp, ProblemKind, ProblemTask};
 use toast_predictor::infer::Predictor;
 use toast_predictor::model_file::{ModelFile, model_paths};
@@ -19,8 +19,9 @@ use toast_solver::SolverOptions;
 /// the SPEC cold start. Reports the rank
 /// correlation of the merit with the iterations, how often the selected candidate was
 /// the best, when it was worse than the shift, the merit's cost, and the mean
-/// iterations of each policy on steady, event and start cycles. The loop follows the
-/// selected candidate's solution. Writes OUT/candidates.jsonl (every cycle),
+/// iterations of each policy on steady, event, start and near-goal cycles (every policy
+/// on the same instances). The loop follows the selected candidate's solution, or with
+/// --follow network the network's, as the model alone would drive it. Writes OUT/candidates.jsonl (every cycle),
 /// OUT/candidates.json and OUT/candidates.md. Choose settings on a seed of your own,
 /// not on the seed of the runs you report.
 #[derive(Debug, clap::Args)]
@@ -57,6 +58,9 @@ pub struct Args {
     #[arg(long, value_name = "NAME", default_value = toast_solver::DEFAULT_LINEAR_SOLVER,
           value_parser = clap::builder::PossibleValuesParser::new(toast_solver::LINEAR_SOLVERS))]
     linear_solver: String,
+    /// Whose solution the loop follows: the selected candidate's or the network's.
+    #[arg(long, value_enum, default_value = "selected")]
+    follow: Follow,
     /// Output directory (default: MODEL.candidates next to the model).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -76,6 +80,7 @@ impl ProblemTask for Run<'_> {
             seed: a.seed,
             events: a.events.clone(),
             noise: a.noise,
+            follow: a.follow,
             starts: match &a.starts {
                 Some(dir) => read_starts(dir, problem.name(), a.scenarios).map_err(Failure::input)?,
                 None => Vec::new(),
@@ -102,13 +107,17 @@ impl ProblemTask for Run<'_> {
         write("candidates.jsonl", lines)?;
         write("candidates.json", serde_json::to_string_pretty(&report).map_err(Failure::internal)? + "\n")?;
         let what = format!(
-            "{}, {} scenarios x <= {} cycles, seed {}, events {}, noise {}",
+            "{}, {} scenarios x <= {} cycles, seed {}, events {}, noise {}, the loop following the {}",
             a.model.display(),
             a.scenarios,
             a.cycles,
             a.seed,
             a.events,
-            a.noise
+            a.noise,
+            match a.follow {
+                Follow::Selected => "selected candidate",
+                Follow::Network => "network",
+            }
         );
         let md = markdown(&report, &what);
         write("candidates.md", md.clone())?;
