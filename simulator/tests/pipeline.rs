@@ -329,6 +329,66 @@ fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     assert!(table.contains(" out ") && table.contains("out: the solve ran out of its time budget"), "{table}");
 }
 
+/// A lander that starts without the fuel the minimum thrust burns over the horizon: the
+/// solver answers each of its cycles at once as `Screened_Infeasible` (no IPOPT time, no
+/// plan the plant follows) and says why in its log; with `--no-screen` IPOPT runs on it
+/// and fails after spending time.
+#[test]
+fn a_lander_short_of_fuel_is_answered_at_once_without_ipopt() {
+    for screen in [true, false] {
+        let p = Pipeline::new(if screen { "screen" } else { "no-screen" });
+        let pf = p.prefix.as_str();
+        let starts = p.path("starts");
+        std::fs::create_dir(&starts).unwrap();
+        // 200 kg of propellant above the 2200 kg dry mass; the minimum thrust burns 244.7.
+        let start = r#"{"problem": "pdg", "theta": [400.0, -300.0, 1500.0, 10.0, -5.0, -40.0, 2400.0]}"#;
+        std::fs::write(starts.join("pdg-00000.json"), start).unwrap();
+        let log = p.path("solver.log");
+        let mut args = vec!["serve", "--problem", "pdg", "--prefix", pf, "--max-solve-ms", "2000"];
+        if !screen {
+            args.push("--no-screen");
+        }
+        let mut solver = Proc::start(
+            Command::new(bin("toast-solver"))
+                .args(&args)
+                .args(["--ready-file", p.path("solver.ready").to_str().unwrap()]),
+            &log,
+        );
+        solver.wait_ready(&p.path("solver.ready"), &log);
+        let plog = p.path("predictor.log");
+        let mut predictor = Proc::start(
+            Command::new(bin("toast-predictor"))
+                .args(["serve", "--baseline", "cold", "--problem", "pdg", "--prefix", pf])
+                .args(["--ready-file", p.path("predictor.ready").to_str().unwrap()]),
+            &plog,
+        );
+        predictor.wait_ready(&p.path("predictor.ready"), &plog);
+        let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
+            .args(["run", "--problem", "pdg", "--prefix", pf, "--scenarios", "1", "--cycles", "2"])
+            .args(["--starts", starts.to_str().unwrap(), "--solver-deadline-ms", "5000"])
+            .args(["--out", p.dir.path().to_str().unwrap()])
+            .stderr(std::fs::File::create(p.path("simulator.log")).unwrap())
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success(), "{}", std::fs::read_to_string(p.path("simulator.log")).unwrap_or_default());
+        assert!(predictor.terminate().success() && solver.terminate().success());
+        let recs = records(p.dir.path());
+        assert_eq!(recs.len(), 2, "{recs:?}");
+        let said = std::fs::read_to_string(&log).unwrap();
+        for r in &recs {
+            assert!(r.answered && !r.solved && r.applied != "solver", "{r:?}");
+            if screen {
+                assert_eq!((r.status, r.iterations, r.ipopt_us), (100, 0, 0.0), "Screened_Infeasible: {r:?}");
+            } else {
+                assert!(r.status != 100 && r.iterations > 0 && r.ipopt_us > 0.0, "{r:?}");
+            }
+        }
+        assert_eq!(said.contains("cannot be feasible") && said.contains("propellant"), screen, "{said}");
+        assert_eq!(said.contains("2 screened infeasible"), screen, "{said}");
+    }
+}
+
 /// The selecting predictor over the shipped rover model with a new goal every 4 cycles:
 /// the records name the events, every cycle is solved from a candidate the predictor
 /// chose (the network where there is no plan to shift), and the choice is one of the
