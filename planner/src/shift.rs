@@ -19,25 +19,7 @@ impl<P: Ocp> Nlp<P> {
         out_lambda: &mut [f64],
         out_nu: &mut [f64],
     ) {
-        let l = self.layout();
-        for (src, dst) in [(w, &mut *out_w), (nu, &mut *out_nu)] {
-            for t in 0..l.nodes {
-                let from = (t + 1).min(l.nodes - 1);
-                dst[l.states(t)].copy_from_slice(&src[l.states(from)]);
-                if t + 1 < l.nodes {
-                    let from = (t + 1).min(l.nodes - 2);
-                    dst[l.controls(t)].copy_from_slice(&src[l.controls(from)]);
-                }
-            }
-        }
-        for b in self.blocks() {
-            let nodes = b.nodes.len();
-            for k in 0..nodes {
-                let from = (k + 1).min(nodes - 1);
-                let (dst, src) = (b.row_offset + k * b.rows, b.row_offset + from * b.rows);
-                out_lambda[dst..dst + b.rows].copy_from_slice(&lambda[src..src + b.rows]);
-            }
-        }
+        self.remap([w, lambda, nu], [out_w, out_lambda, out_nu], shifted);
     }
 
     /// Re-times the previous cycle's `(w, lambda, nu)` into the `out_*` buffers: what is
@@ -55,43 +37,60 @@ impl<P: Ocp> Nlp<P> {
         out_lambda: &mut [f64],
         out_nu: &mut [f64],
     ) {
+        self.remap([w, lambda, nu], [out_w, out_lambda, out_nu], retimed);
+    }
+
+    /// Writes each node, control interval and block row `k` of `count` of the outputs
+    /// from the item(s) of the last plan that `at(k, count)` names: `(lo, hi, a)`, the
+    /// blend `(1 - a) lo + a hi` (`a = 0`: a copy).
+    fn remap(&self, [w, lambda, nu]: [&[f64]; 3], [out_w, out_lambda, out_nu]: [&mut [f64]; 3], at: Place) {
         let l = self.layout();
-        let nodes = l.nodes;
-        for (src, dst) in [(w, &mut *out_w), (nu, &mut *out_nu)] {
-            for t in 0..nodes {
-                let (lo, hi, a) = retimed(t, nodes);
-                for ((d, x), y) in dst[l.states(t)].iter_mut().zip(&src[l.states(lo)]).zip(&src[l.states(hi)]) {
-                    *d = (1.0 - a) * x + a * y;
-                }
-                if t + 1 < nodes {
-                    let (lo, hi, a) = retimed(t, nodes - 1);
-                    for ((d, x), y) in dst[l.controls(t)].iter_mut().zip(&src[l.controls(lo)]).zip(&src[l.controls(hi)])
-                    {
-                        *d = (1.0 - a) * x + a * y;
-                    }
+        for (src, dst) in [(w, out_w), (nu, out_nu)] {
+            for t in 0..l.nodes {
+                let (lo, hi, a) = at(t, l.nodes);
+                blend(&mut dst[l.states(t)], &src[l.states(lo)], &src[l.states(hi)], a);
+                if t + 1 < l.nodes {
+                    let (lo, hi, a) = at(t, l.intervals());
+                    blend(&mut dst[l.controls(t)], &src[l.controls(lo)], &src[l.controls(hi)], a);
                 }
             }
         }
         for b in self.blocks() {
-            let count = b.nodes.len();
-            for k in 0..count {
-                let (lo, hi, a) = retimed(k, count);
-                let (dst, x, y) = (b.row_offset + k * b.rows, b.row_offset + lo * b.rows, b.row_offset + hi * b.rows);
-                for r in 0..b.rows {
-                    out_lambda[dst + r] = (1.0 - a) * lambda[x + r] + a * lambda[y + r];
-                }
+            let rows = |k: usize| b.row_offset + k * b.rows..b.row_offset + (k + 1) * b.rows;
+            for k in 0..b.nodes.len() {
+                let (lo, hi, a) = at(k, b.nodes.len());
+                blend(&mut out_lambda[rows(k)], &lambda[rows(lo)], &lambda[rows(hi)], a);
             }
         }
     }
 }
 
-/// Where item `k` of `count` (nodes, intervals or a block's rows) of the new horizon lies
-/// in the last plan when its items `1..count` are spread over `0..count`: the two items
-/// around it and the weight of the second. A single item keeps its own place.
+/// Where item `k` of `count` (nodes, intervals or a block's rows) of the new horizon is
+/// taken from in the last plan: the two items around it and the weight of the second.
+type Place = fn(usize, usize) -> (usize, usize, f64);
+
+/// `dst = (1 - a) x + a y`, an exact copy of `x` where `a` is 0.
+fn blend(dst: &mut [f64], x: &[f64], y: &[f64], a: f64) {
+    if a == 0.0 {
+        dst.copy_from_slice(x);
+    } else {
+        for ((d, x), y) in dst.iter_mut().zip(x).zip(y) {
+            *d = (1.0 - a) * x + a * y;
+        }
+    }
+}
+
+/// The shift's [`Place`]: item `k + 1`, the last item keeping its own.
+fn shifted(k: usize, count: usize) -> (usize, usize, f64) {
+    let k = (k + 1).min(count - 1);
+    (k, k, 0.0)
+}
+
+/// The re-timing's [`Place`]: items `1..count` of the last plan spread over `0..count`.
+/// Fewer than three items are shifted.
 fn retimed(k: usize, count: usize) -> (usize, usize, f64) {
     if count < 3 {
-        let k = (k + 1).min(count - 1);
-        return (k, k, 0.0);
+        return shifted(k, count);
     }
     let s = 1.0 + k as f64 * (count - 2) as f64 / (count - 1) as f64;
     let lo = (s.floor() as usize).min(count - 1);
