@@ -86,31 +86,31 @@ impl Pipeline {
         self.dir.path().join(f)
     }
 
-    fn solver(&self, ready: &str, deadline_ms: u32) -> Proc {
-        let log = self.path(&format!("{ready}.log"));
+    /// The log of the process that signals readiness in `ready`.
+    fn log_of(&self, ready: &str) -> PathBuf {
+        self.path(&format!("{ready}.log"))
+    }
+
+    /// `binary serve --prefix P --ready-file READY ARGS`, its stderr in the log of
+    /// `ready`, once it is ready.
+    fn serve(&self, binary: &str, ready: &str, args: &[&str]) -> Proc {
+        let log = self.log_of(ready);
         let mut p = Proc::start(
-            Command::new(bin("toast-solver")).args(["serve", "--problem", "rover", "--prefix", &self.prefix]).args([
-                "--warm-deadline-ms",
-                &deadline_ms.to_string(),
-                "--ready-file",
-                self.path(ready).to_str().unwrap(),
-            ]),
+            Command::new(bin(binary))
+                .args(["serve", "--prefix", &self.prefix, "--ready-file", self.path(ready).to_str().unwrap()])
+                .args(args),
             &log,
         );
         p.wait_ready(&self.path(ready), &log);
         p
     }
 
+    fn solver(&self, ready: &str, deadline_ms: u32) -> Proc {
+        self.serve("toast-solver", ready, &["--problem", "rover", "--warm-deadline-ms", &deadline_ms.to_string()])
+    }
+
     fn predictor(&self, baseline: &str, ready: &str) -> Proc {
-        let log = self.path(&format!("{ready}.log"));
-        let mut p = Proc::start(
-            Command::new(bin("toast-predictor"))
-                .args(["serve", "--baseline", baseline, "--problem", "rover", "--prefix", &self.prefix])
-                .args(["--ready-file", self.path(ready).to_str().unwrap()]),
-            &log,
-        );
-        p.wait_ready(&self.path(ready), &log);
-        p
+        self.serve("toast-predictor", ready, &["--baseline", baseline, "--problem", "rover"])
     }
 
     fn simulator(&self, cycles: u32, solver_deadline_ms: u32) -> Proc {
@@ -273,22 +273,9 @@ fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
 fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     let p = Pipeline::new("budget");
     let pf = p.prefix.as_str();
-    let log = p.path("solver.log");
-    let mut solver = Proc::start(
-        Command::new(bin("toast-solver"))
-            .args(["serve", "--problem", "pdg", "--prefix", pf, "--max-solve-ms", "10", "--warm-deadline-ms", "20"])
-            .args(["--ready-file", p.path("solver.ready").to_str().unwrap()]),
-        &log,
-    );
-    solver.wait_ready(&p.path("solver.ready"), &log);
-    let log = p.path("predictor.log");
-    let mut predictor = Proc::start(
-        Command::new(bin("toast-predictor"))
-            .args(["serve", "--baseline", "cold", "--problem", "pdg", "--prefix", pf])
-            .args(["--ready-file", p.path("predictor.ready").to_str().unwrap()]),
-        &log,
-    );
-    predictor.wait_ready(&p.path("predictor.ready"), &log);
+    let solver_args = ["--problem", "pdg", "--max-solve-ms", "10", "--warm-deadline-ms", "20"];
+    let solver = p.serve("toast-solver", "solver.ready", &solver_args);
+    let predictor = p.serve("toast-predictor", "predictor.ready", &["--baseline", "cold", "--problem", "pdg"]);
     let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
         .args(["run", "--problem", "pdg", "--prefix", pf, "--seed", "0", "--scenarios", "4", "--cycles", "4"])
         .args(["--solver-deadline-ms", "3000", "--out", p.dir.path().to_str().unwrap()])
@@ -343,26 +330,12 @@ fn a_lander_short_of_fuel_is_answered_at_once_without_ipopt() {
         // 200 kg of propellant above the 2200 kg dry mass; the minimum thrust burns 244.7.
         let start = r#"{"problem": "pdg", "theta": [400.0, -300.0, 1500.0, 10.0, -5.0, -40.0, 2400.0]}"#;
         std::fs::write(starts.join("pdg-00000.json"), start).unwrap();
-        let log = p.path("solver.log");
-        let mut args = vec!["serve", "--problem", "pdg", "--prefix", pf, "--max-solve-ms", "2000"];
+        let mut args = vec!["--problem", "pdg", "--max-solve-ms", "2000"];
         if !screen {
             args.push("--no-screen");
         }
-        let mut solver = Proc::start(
-            Command::new(bin("toast-solver"))
-                .args(&args)
-                .args(["--ready-file", p.path("solver.ready").to_str().unwrap()]),
-            &log,
-        );
-        solver.wait_ready(&p.path("solver.ready"), &log);
-        let plog = p.path("predictor.log");
-        let mut predictor = Proc::start(
-            Command::new(bin("toast-predictor"))
-                .args(["serve", "--baseline", "cold", "--problem", "pdg", "--prefix", pf])
-                .args(["--ready-file", p.path("predictor.ready").to_str().unwrap()]),
-            &plog,
-        );
-        predictor.wait_ready(&p.path("predictor.ready"), &plog);
+        let solver = p.serve("toast-solver", "solver.ready", &args);
+        let predictor = p.serve("toast-predictor", "predictor.ready", &["--baseline", "cold", "--problem", "pdg"]);
         let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
             .args(["run", "--problem", "pdg", "--prefix", pf, "--scenarios", "1", "--cycles", "2"])
             .args(["--starts", starts.to_str().unwrap(), "--solver-deadline-ms", "5000"])
@@ -375,7 +348,7 @@ fn a_lander_short_of_fuel_is_answered_at_once_without_ipopt() {
         assert!(predictor.terminate().success() && solver.terminate().success());
         let recs = records(p.dir.path());
         assert_eq!(recs.len(), 2, "{recs:?}");
-        let said = std::fs::read_to_string(&log).unwrap();
+        let said = std::fs::read_to_string(p.log_of("solver.ready")).unwrap();
         for r in &recs {
             assert!(r.answered && !r.solved && r.applied != "solver", "{r:?}");
             if screen {
@@ -399,14 +372,7 @@ fn the_selecting_predictor_answers_events_and_steady_cycles_with_its_candidates(
     let pf = p.prefix.as_str();
     let solver = p.solver("solver.ready", 5000);
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rover-ff-lagrangian-mse");
-    let log = p.path("predictor.log");
-    let mut predictor = Proc::start(
-        Command::new(bin("toast-predictor"))
-            .args(["serve", "--model", model.to_str().unwrap(), "--select", "--prefix", pf])
-            .args(["--ready-file", p.path("predictor.ready").to_str().unwrap()]),
-        &log,
-    );
-    predictor.wait_ready(&p.path("predictor.ready"), &log);
+    let predictor = p.serve("toast-predictor", "predictor.ready", &["--model", model.to_str().unwrap(), "--select"]);
     let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
         .args(["run", "--problem", "rover", "--prefix", pf, "--scenarios", "1", "--cycles", "10"])
         .args(["--events", "goal=4", "--solver-deadline-ms", "30000", "--out", p.dir.path().to_str().unwrap()])
