@@ -2,6 +2,9 @@
 //! inertia, and solves with it.
 
 use crate::analysis::{self, Analysis, AnalysisError};
+use crate::dense::DenseLblt;
+use crate::gmres::Gmres;
+use crate::norms::{at_most, below, inf_norm};
 use crate::pattern::Triplets;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::{LdltError, LdltRegularization};
@@ -17,8 +20,7 @@ use std::time::Instant;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KktSettings {
     /// Subtracted from the diagonal of the constraint rows, so that the matrix is
-    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-10). What suits a problem
-    /// differs: toast-solver chooses it per problem (1e-8 for PDG, docs/linear-solver.md).
+    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-10).
     pub static_regularization: f64,
     /// Pivots of at most this magnitude are replaced (1e-13).
     pub pivot_tolerance: f64,
@@ -28,16 +30,22 @@ pub struct KktSettings {
     pub quality_step: f64,
     /// Below this static regularization there is no more quality to give (1e-16).
     pub min_static_regularization: f64,
-    /// Iterative refinement steps at most, against the unregularized matrix, in every
-    /// solve (10): the regularization then costs accuracy only where refinement
-    /// cannot take it out, and IPOPT gets solves as accurate as a pivoting solver's.
+    /// Iterative refinement steps at most (plain: `x += M^-1 (b - A x)`), against the
+    /// unregularized matrix, in every solve (10): the regularization then costs
+    /// accuracy only where refinement cannot take it out.
     pub refinement_steps: usize,
+    /// Where plain refinement stalls or runs out of steps above the tolerance (a badly
+    /// conditioned matrix), GMRES preconditioned by the factor takes over
+    /// ([`crate::gmres`]), with at most this many further solves (20) ...
+    pub gmres_steps: usize,
+    /// ... restarting after this many (10).
+    pub gmres_restart: usize,
     /// Refinement stops at this residual, relative to `|A x| + |b|` (1e-13).
     pub refinement_tolerance: f64,
-    /// A solve whose refined residual stays above this (relative, 1e-10: IPOPT's own
-    /// `residual_ratio_max`) reports the matrix singular: the regularized factor is then
-    /// no approximation of it, which is what a pivoting solver reports as a zero pivot,
-    /// and IPOPT answers with its perturbation for singular systems.
+    /// A first solve whose refined residual stays above this (relative, 1e-10: IPOPT's
+    /// own `residual_ratio_max`) means the regularized factor is no approximation of
+    /// the matrix: it is factored again with pivoting ([`crate::dense`]), as MUMPS
+    /// would have factored it, and only a zero pivot there reports it singular.
     pub singular_residual: f64,
 }
 
@@ -50,6 +58,8 @@ impl Default for KktSettings {
             quality_step: 100.0,
             min_static_regularization: 1e-16,
             refinement_steps: 10,
+            gmres_steps: 20,
+            gmres_restart: 10,
             refinement_tolerance: 1e-13,
             singular_residual: 1e-10,
         }
@@ -63,6 +73,20 @@ pub struct Inertia {
     pub negative: usize,
     /// Pivots that were tiny and replaced.
     pub regularized: usize,
+}
+
+/// How a solve went.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Solved {
+    /// With the factor of the last [`KktSolver::factor`], whose inertia stands.
+    Done,
+    /// The first solve with a new matrix was inaccurate, the matrix was factored again
+    /// with pivoting and solved with that factor, whose negative eigenvalues differ from
+    /// what [`KktSolver::factor`] reported: IPOPT must check the inertia again.
+    InertiaChanged {
+        /// Negative eigenvalues of the matrix, by the pivoting factor.
+        negative: usize,
+    },
 }
 
 /// Why a factorization or solve failed.
@@ -89,10 +113,11 @@ pub enum FactorError {
         index: usize,
     },
     /// Refinement could not bring the residual of a solve below
-    /// [`KktSettings::singular_residual`]: numerically singular.
+    /// [`KktSettings::singular_residual`], and the pivoting factor has a zero pivot:
+    /// numerically singular.
     #[error("inaccurate solve (relative residual {relative_residual:e}): singular matrix")]
     Inaccurate {
-        /// The residual reached, relative to `|A x| + |b|`.
+        /// The residual reached with the unpivoted factor, relative to `|A x| + |b|`.
         relative_residual: f64,
     },
     /// A solve without a factorization, or a right-hand side of the wrong length.
@@ -117,19 +142,32 @@ pub struct KktSolver {
     values: Vec<f64>,
     /// The same with the static regularization: what is factored.
     regularized: Vec<f64>,
-    /// Work vectors of the refinement: residual, correction.
-    residual: Vec<f64>,
-    correction: Vec<f64>,
+    /// One right-hand side and its solution, in the analysis' order.
+    rhs_permuted: Vec<f64>,
     permuted: Vec<f64>,
+    /// Refinement's residual and correction, and the correction of the step before.
+    correction: Vec<f64>,
+    last_correction: Vec<f64>,
     l_values: Vec<f64>,
     factor_mem: MemBuffer,
     /// Scratch of one triangular solve (every right-hand side is solved on its own).
     solve_mem: MemBuffer,
     factored: bool,
-    /// The next solve is the first with a new factorization: only that one may report
-    /// [`FactorError::Inaccurate`] (IPOPT takes "singular" as an answer about a new
-    /// matrix, not about a later solve with an accepted one).
+    /// The next solve is the first with a new factorization: only that one may switch
+    /// to the pivoting factor or report [`FactorError::Inaccurate`] (IPOPT takes
+    /// "singular" and a wrong inertia as answers about a new matrix, not about a later
+    /// solve with an accepted one).
     first_solve: bool,
+    /// The pivoting fallback, made at the first matrix that needs it.
+    dense: Option<DenseLblt>,
+    /// The current matrix is solved with `dense`.
+    dense_active: bool,
+    /// Negative pivots the last factorization reported.
+    reported_negative: usize,
+    /// The first solve's right-hand sides, kept to solve them again with `dense`.
+    first_rhs: Vec<f64>,
+    /// Refinement's working memory.
+    gmres: Gmres,
 }
 
 impl Default for KktSolver {
@@ -149,14 +187,20 @@ impl KktSolver {
             ipopt_nonzeros: 0,
             values: Vec::new(),
             regularized: Vec::new(),
-            residual: Vec::new(),
-            correction: Vec::new(),
+            rhs_permuted: Vec::new(),
             permuted: Vec::new(),
+            correction: Vec::new(),
+            last_correction: Vec::new(),
             l_values: Vec::new(),
             factor_mem: MemBuffer::new(StackReq::EMPTY),
             solve_mem: MemBuffer::new(StackReq::EMPTY),
             factored: false,
             first_solve: false,
+            dense: None,
+            dense_active: false,
+            reported_negative: 0,
+            first_rhs: Vec::new(),
+            gmres: Gmres::new(0, settings.gmres_restart),
         }
     }
 
@@ -168,9 +212,11 @@ impl KktSolver {
         self.factor_mem = MemBuffer::new(req);
         self.values = vec![0.0; analysis.matrix_len()];
         self.regularized = vec![0.0; analysis.matrix_len()];
-        self.residual = vec![0.0; analysis.dim()];
+        self.rhs_permuted = vec![0.0; analysis.dim()];
         self.correction = vec![0.0; analysis.dim()];
+        self.last_correction = vec![0.0; analysis.dim()];
         self.permuted = vec![0.0; analysis.dim()];
+        self.gmres = Gmres::new(analysis.dim(), self.settings.gmres_restart);
         self.l_values = vec![0.0; analysis.factor_len()];
         self.solve_mem = MemBuffer::new(analysis.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         self.ipopt_nonzeros = structure.rows.len();
@@ -186,6 +232,7 @@ impl KktSolver {
     pub fn factor(&mut self, ipopt_values: &[f64], constraint_rows: usize) -> Result<Inertia, FactorError> {
         let started = Instant::now();
         self.factored = false;
+        self.dense_active = false;
         let analysis = self.analysis.as_ref().ok_or(FactorError::NotAnalyzed)?;
         if ipopt_values.len() != self.ipopt_nonzeros {
             return Err(FactorError::Values { expected: self.ipopt_nonzeros, got: ipopt_values.len() });
@@ -223,6 +270,7 @@ impl KktSolver {
             }
         };
         let negative = negative_pivots(&analysis.symbolic, &self.l_values);
+        self.reported_negative = negative;
         self.factored = true;
         self.first_solve = true;
         crate::stats::record_factorization(started.elapsed(), regularized);
@@ -230,68 +278,127 @@ impl KktSolver {
     }
 
     /// Solves in place for `rhs.len() / dim` right-hand sides stored one after another,
-    /// refining each against the unregularized matrix. The first solve after a
-    /// factorization fails with [`FactorError::Inaccurate`] when refinement cannot reach
-    /// [`KktSettings::singular_residual`].
-    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), FactorError> {
+    /// refining each against the unregularized matrix. When the first solve after a
+    /// factorization cannot reach [`KktSettings::singular_residual`], the matrix is
+    /// factored again with pivoting and the right-hand sides solved with that factor
+    /// (for this and every later solve with the matrix); it fails with
+    /// [`FactorError::Inaccurate`] only when that factor has a zero pivot.
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<Solved, FactorError> {
         let started = Instant::now();
-        let Some(analysis) = self.analysis.as_ref().filter(|_| self.factored) else {
+        let Some(dim) = self.analysis.as_ref().filter(|_| self.factored).map(|a| a.dim()) else {
             return Err(FactorError::Solve { dim: 0, got: rhs.len() });
         };
-        let dim = analysis.dim();
         if dim == 0 || rhs.len() % dim != 0 {
             return Err(FactorError::Solve { dim, got: rhs.len() });
         }
-        let nrhs = rhs.len() / dim;
+        let first = std::mem::take(&mut self.first_solve);
+        if first {
+            self.first_rhs.clear();
+            self.first_rhs.extend_from_slice(rhs);
+        }
+        let (worst, mut refinements) = self.refined_solves(rhs);
+        let mut outcome = Ok(Solved::Done);
+        // NaN (a NaN right-hand side) counts as inaccurate too.
+        if first && !self.dense_active && !at_most(worst, self.settings.singular_residual) {
+            outcome = self.fall_back_to_pivoting(worst);
+            if outcome.is_ok() {
+                rhs.copy_from_slice(&self.first_rhs);
+                refinements += self.refined_solves(rhs).1;
+            }
+        }
+        crate::stats::record_solve(started.elapsed(), rhs.len() / dim, refinements);
+        outcome
+    }
+
+    /// Factors the current matrix (unregularized) densely with pivoting and solves with
+    /// that factor from now on; `worst` is the unpivoted solve's residual.
+    fn fall_back_to_pivoting(&mut self, worst: f64) -> Result<Solved, FactorError> {
+        let Some(analysis) = self.analysis.as_ref() else { return Err(FactorError::NotAnalyzed) };
+        let started = Instant::now();
+        let dim = analysis.dim();
+        let dense = match &mut self.dense {
+            Some(d) if d.dim() == dim => d,
+            slot => slot.insert(DenseLblt::new(dim)),
+        };
+        let p = &analysis.pattern;
+        let result = dense.factor(&p.col_ptr, &p.row_idx, &self.values);
+        crate::stats::record_pivoting_factorization(started.elapsed());
+        let negative = result.map_err(|_| FactorError::Inaccurate { relative_residual: worst })?;
+        self.dense_active = true;
+        Ok(if negative == self.reported_negative {
+            Solved::Done
+        } else {
+            self.reported_negative = negative;
+            Solved::InertiaChanged { negative }
+        })
+    }
+
+    /// Solves every right-hand side with the current factor (the unpivoted one, or the
+    /// pivoting one when active) and refines it against the unregularized matrix;
+    /// returns the worst relative residual reached and the refinement steps taken.
+    fn refined_solves(&mut self, rhs: &mut [f64]) -> (f64, usize) {
+        let Some(analysis) = self.analysis.as_ref() else { return (f64::INFINITY, 0) };
+        let dim = analysis.dim();
         let ldlt = LdltRef::new(&analysis.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
+        let dense = self.dense.as_mut().filter(|_| self.dense_active);
+        let mut factor = Factor { ldlt, stack, dense, dim };
         let (a, values, st) = (&analysis.pattern, &self.values, &self.settings);
-        let (r, dx, x) = (&mut self.residual, &mut self.correction, &mut self.permuted);
+        let (b_perm, x) = (&mut self.rhs_permuted, &mut self.permuted);
+        let (dx, prev) = (&mut self.correction, &mut self.last_correction);
         let (perm, inv) = (&analysis.perm, &analysis.inv);
-        let mut solve = |v: &mut [f64]| {
-            let m = MatMut::from_column_major_slice_mut(v, dim, 1);
-            ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, &mut *stack);
-        };
         let mut refinements = 0;
         let mut worst = 0.0f64;
         for b in rhs.chunks_exact_mut(dim) {
             // In the permuted order: x = A_reg^-1 b, then x += A_reg^-1 (b - A x) while
-            // the residual falls.
+            // the residual falls, then GMRES if that did not reach the tolerance.
             for (new, &old) in perm.iter().enumerate() {
-                r[new] = b[old];
+                b_perm[new] = b[old];
             }
-            let b_norm = inf_norm(r);
-            x.copy_from_slice(r);
-            solve(x);
+            x.copy_from_slice(b_perm);
+            factor.solve(x);
+            let b_norm = inf_norm(b_perm);
+            let mut relative = f64::INFINITY;
             let mut last = f64::INFINITY;
             for step in 0..=st.refinement_steps {
-                let ax_norm = residual(a, values, x, r, dx);
+                let ax_norm = residual(a, values, x, b_perm, dx);
                 let r_norm = inf_norm(dx);
-                let relative = r_norm / (ax_norm + b_norm).max(f64::MIN_POSITIVE);
-                let improved = r_norm < last;
-                if !improved || relative <= st.refinement_tolerance || step == st.refinement_steps {
-                    worst =
-                        worst.max(if improved { relative } else { last / (ax_norm + b_norm).max(f64::MIN_POSITIVE) });
+                if step > 0 && !below(r_norm, last) {
+                    // Worse than the step before (or NaN): take that step back.
+                    x.iter_mut().zip(&*prev).for_each(|(xi, d)| *xi -= d);
+                    break;
+                }
+                relative = r_norm / (ax_norm + b_norm).max(f64::MIN_POSITIVE);
+                if relative <= st.refinement_tolerance || step == st.refinement_steps {
                     break;
                 }
                 last = r_norm;
                 refinements += 1;
-                solve(dx);
-                for (xi, d) in x.iter_mut().zip(dx.iter()) {
-                    *xi += d;
-                }
+                factor.solve(dx);
+                x.iter_mut().zip(&*dx).for_each(|(xi, d)| *xi += d);
+                prev.copy_from_slice(dx);
+            }
+            if !at_most(relative, st.refinement_tolerance) && st.gmres_steps > 0 {
+                let refined = self.gmres.solve(
+                    b_perm,
+                    x,
+                    st.refinement_tolerance,
+                    st.gmres_steps,
+                    |x, b, out| residual(a, values, x, b, out),
+                    |v| factor.solve(v),
+                );
+                refinements += refined.steps;
+                relative = refined.relative_residual;
+            }
+            // NaN stays NaN here (max would drop it): the caller reads it as inaccurate.
+            if !at_most(relative, worst) {
+                worst = relative;
             }
             for (old, &new) in inv.iter().enumerate() {
                 b[old] = x[new];
             }
         }
-        crate::stats::record_solve(started.elapsed(), nrhs, refinements);
-        // NaN (a NaN right-hand side) counts as inaccurate too.
-        let accurate = worst <= st.singular_residual;
-        if std::mem::take(&mut self.first_solve) && !accurate {
-            return Err(FactorError::Inaccurate { relative_residual: worst });
-        }
-        Ok(())
+        (worst, refinements)
     }
 
     /// Lowers both regularizations by the quality step for the factorizations to come;
@@ -322,8 +429,24 @@ impl KktSolver {
     }
 }
 
-fn inf_norm(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m, x| m.max(x.abs()))
+/// The factor a solve uses: the unpivoted sparse one, or the pivoting dense one.
+struct Factor<'a> {
+    ldlt: LdltRef<'a, usize, f64>,
+    stack: &'a mut MemStack,
+    dense: Option<&'a mut DenseLblt>,
+    dim: usize,
+}
+
+impl Factor<'_> {
+    fn solve(&mut self, v: &mut [f64]) {
+        match &mut self.dense {
+            Some(dense) => dense.solve(v),
+            None => {
+                let m = MatMut::from_column_major_slice_mut(v, self.dim, 1);
+                self.ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, &mut *self.stack);
+            }
+        }
+    }
 }
 
 /// `out = b - A x` for the symmetric `A` stored as one triangle; returns
