@@ -32,7 +32,7 @@ IPOPT_SHA256=ff4a33d4a8b113005a04cefac6fa133a0c74a45bc29a19517d8b2bb2592eae1d
 MUMPS_VERSION=5.7.3
 MUMPS_URL=http://deb.debian.org/debian/pool/main/m/mumps/mumps_5.7.3.orig.tar.gz
 MUMPS_SHA256=84a47f7c4231b9efdf4d4f631a2cae2bdd9adeaabc088261d15af040143ed112
-STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r5
+STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r4
 
 say() { echo "build-ipopt: $*" >&2; }
 die() { say "error: $*"; exit 1; }
@@ -136,9 +136,8 @@ includedir=\${prefix}/include
 Name: IPOPT
 Description: IPOPT $IPOPT_VERSION with sequential MUMPS $MUMPS_VERSION (static, built by toast-rt)
 Version: $IPOPT_VERSION
-# Read by toast-solver's build script: this IPOPT has the faer linear solver hook,
-# version 2 of its function table (solve reports a pivoting factor's inertia).
-toast_linear_solver=2
+# Read by toast-solver's build script: this IPOPT has the faer linear solver hook.
+toast_linear_solver=1
 Libs: -L\${libdir} -lipopt
 Cflags: -I\${includedir}
 PC

@@ -1,7 +1,7 @@
 //! Records the git commit the binary was built from (for dataset provenance), and sets
 //! `cfg(ipopt_toast_shim)` when the IPOPT that ipopt-sys links is the one
 //! scripts/build-ipopt.sh builds, with the `linear_solver faer` hook: its ipopt.pc says
-//! `toast_linear_solver=2` (the version of its function table). Debian's IPOPT has no hook; `faer` is then refused.
+//! `toast_linear_solver=1`. Debian's IPOPT has no hook; `faer` is then refused.
 use std::path::PathBuf;
 use std::process::Command;
 
@@ -32,15 +32,8 @@ fn main() {
         let pc: PathBuf = dir.join("ipopt.pc");
         if let Ok(text) = std::fs::read_to_string(&pc) {
             println!("cargo::rerun-if-changed={}", pc.display());
-            // The hook's table version: an IPOPT built with an older table would
-            // misread the Rust side's, so it is treated as having no hook.
-            if text.lines().any(|l| l.trim() == "toast_linear_solver=2") {
+            if text.lines().any(|l| l.trim() == "toast_linear_solver=1") {
                 println!("cargo::rustc-cfg=ipopt_toast_shim");
-            } else if text.lines().any(|l| l.trim().starts_with("toast_linear_solver=")) {
-                println!(
-                    "cargo::warning=the IPOPT in {} has an older faer hook: run scripts/build-ipopt.sh again; until then only MUMPS is available",
-                    pc.display()
-                );
             }
             return;
         }

@@ -2,7 +2,6 @@
 //! inertia, and solves with it.
 
 use crate::analysis::{self, Analysis, AnalysisError};
-use crate::dense::DenseLblt;
 use crate::gmres::Gmres;
 use crate::norms::{at_most, below, inf_norm};
 use crate::pattern::Triplets;
@@ -42,10 +41,10 @@ pub struct KktSettings {
     pub gmres_restart: usize,
     /// Refinement stops at this residual, relative to `|A x| + |b|` (1e-13).
     pub refinement_tolerance: f64,
-    /// A first solve whose refined residual stays above this (relative, 1e-10: IPOPT's
-    /// own `residual_ratio_max`) means the regularized factor is no approximation of
-    /// the matrix: it is factored again with pivoting ([`crate::dense`]), as MUMPS
-    /// would have factored it, and only a zero pivot there reports it singular.
+    /// A solve whose refined residual stays above this (relative, 1e-10: IPOPT's own
+    /// `residual_ratio_max`) reports the matrix singular: the regularized factor is then
+    /// no approximation of it, which is what a pivoting solver reports as a zero pivot,
+    /// and IPOPT answers with its perturbation for singular systems.
     pub singular_residual: f64,
 }
 
@@ -75,20 +74,6 @@ pub struct Inertia {
     pub regularized: usize,
 }
 
-/// How a solve went.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Solved {
-    /// With the factor of the last [`KktSolver::factor`], whose inertia stands.
-    Done,
-    /// The first solve with a new matrix was inaccurate, the matrix was factored again
-    /// with pivoting and solved with that factor, whose negative eigenvalues differ from
-    /// what [`KktSolver::factor`] reported: IPOPT must check the inertia again.
-    InertiaChanged {
-        /// Negative eigenvalues of the matrix, by the pivoting factor.
-        negative: usize,
-    },
-}
-
 /// Why a factorization or solve failed.
 #[derive(Debug, thiserror::Error)]
 pub enum FactorError {
@@ -113,11 +98,10 @@ pub enum FactorError {
         index: usize,
     },
     /// Refinement could not bring the residual of a solve below
-    /// [`KktSettings::singular_residual`], and the pivoting factor has a zero pivot:
-    /// numerically singular.
+    /// [`KktSettings::singular_residual`]: numerically singular.
     #[error("inaccurate solve (relative residual {relative_residual:e}): singular matrix")]
     Inaccurate {
-        /// The residual reached with the unpivoted factor, relative to `|A x| + |b|`.
+        /// The residual reached, relative to `|A x| + |b|`.
         relative_residual: f64,
     },
     /// A solve without a factorization, or a right-hand side of the wrong length.
@@ -153,19 +137,10 @@ pub struct KktSolver {
     /// Scratch of one triangular solve (every right-hand side is solved on its own).
     solve_mem: MemBuffer,
     factored: bool,
-    /// The next solve is the first with a new factorization: only that one may switch
-    /// to the pivoting factor or report [`FactorError::Inaccurate`] (IPOPT takes
-    /// "singular" and a wrong inertia as answers about a new matrix, not about a later
-    /// solve with an accepted one).
+    /// The next solve is the first with a new factorization: only that one may report
+    /// [`FactorError::Inaccurate`] (IPOPT takes "singular" as an answer about a new
+    /// matrix, not about a later solve with an accepted one).
     first_solve: bool,
-    /// The pivoting fallback, made at the first matrix that needs it.
-    dense: Option<DenseLblt>,
-    /// The current matrix is solved with `dense`.
-    dense_active: bool,
-    /// Negative pivots the last factorization reported.
-    reported_negative: usize,
-    /// The first solve's right-hand sides, kept to solve them again with `dense`.
-    first_rhs: Vec<f64>,
     /// Refinement's working memory.
     gmres: Gmres,
 }
@@ -196,10 +171,6 @@ impl KktSolver {
             solve_mem: MemBuffer::new(StackReq::EMPTY),
             factored: false,
             first_solve: false,
-            dense: None,
-            dense_active: false,
-            reported_negative: 0,
-            first_rhs: Vec::new(),
             gmres: Gmres::new(0, settings.gmres_restart),
         }
     }
@@ -232,7 +203,6 @@ impl KktSolver {
     pub fn factor(&mut self, ipopt_values: &[f64], constraint_rows: usize) -> Result<Inertia, FactorError> {
         let started = Instant::now();
         self.factored = false;
-        self.dense_active = false;
         let analysis = self.analysis.as_ref().ok_or(FactorError::NotAnalyzed)?;
         if ipopt_values.len() != self.ipopt_nonzeros {
             return Err(FactorError::Values { expected: self.ipopt_nonzeros, got: ipopt_values.len() });
@@ -270,7 +240,6 @@ impl KktSolver {
             }
         };
         let negative = negative_pivots(&analysis.symbolic, &self.l_values);
-        self.reported_negative = negative;
         self.factored = true;
         self.first_solve = true;
         crate::stats::record_factorization(started.elapsed(), regularized);
@@ -278,12 +247,10 @@ impl KktSolver {
     }
 
     /// Solves in place for `rhs.len() / dim` right-hand sides stored one after another,
-    /// refining each against the unregularized matrix. When the first solve after a
-    /// factorization cannot reach [`KktSettings::singular_residual`], the matrix is
-    /// factored again with pivoting and the right-hand sides solved with that factor
-    /// (for this and every later solve with the matrix); it fails with
-    /// [`FactorError::Inaccurate`] only when that factor has a zero pivot.
-    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<Solved, FactorError> {
+    /// refining each against the unregularized matrix. The first solve after a
+    /// factorization fails with [`FactorError::Inaccurate`] when refinement cannot reach
+    /// [`KktSettings::singular_residual`].
+    pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), FactorError> {
         let started = Instant::now();
         let Some(dim) = self.analysis.as_ref().filter(|_| self.factored).map(|a| a.dim()) else {
             return Err(FactorError::Solve { dim: 0, got: rhs.len() });
@@ -291,58 +258,27 @@ impl KktSolver {
         if dim == 0 || rhs.len() % dim != 0 {
             return Err(FactorError::Solve { dim, got: rhs.len() });
         }
-        let first = std::mem::take(&mut self.first_solve);
-        if first {
-            self.first_rhs.clear();
-            self.first_rhs.extend_from_slice(rhs);
-        }
-        let (worst, mut refinements) = self.refined_solves(rhs);
-        let mut outcome = Ok(Solved::Done);
-        // NaN (a NaN right-hand side) counts as inaccurate too.
-        if first && !self.dense_active && !at_most(worst, self.settings.singular_residual) {
-            outcome = self.fall_back_to_pivoting(worst);
-            if outcome.is_ok() {
-                rhs.copy_from_slice(&self.first_rhs);
-                refinements += self.refined_solves(rhs).1;
-            }
-        }
+        let (worst, refinements) = self.refined_solves(rhs);
         crate::stats::record_solve(started.elapsed(), rhs.len() / dim, refinements);
-        outcome
+        // NaN (a NaN right-hand side) counts as inaccurate too.
+        if std::mem::take(&mut self.first_solve) && !at_most(worst, self.settings.singular_residual) {
+            return Err(FactorError::Inaccurate { relative_residual: worst });
+        }
+        Ok(())
     }
 
-    /// Factors the current matrix (unregularized) densely with pivoting and solves with
-    /// that factor from now on; `worst` is the unpivoted solve's residual.
-    fn fall_back_to_pivoting(&mut self, worst: f64) -> Result<Solved, FactorError> {
-        let Some(analysis) = self.analysis.as_ref() else { return Err(FactorError::NotAnalyzed) };
-        let started = Instant::now();
-        let dim = analysis.dim();
-        let dense = match &mut self.dense {
-            Some(d) if d.dim() == dim => d,
-            slot => slot.insert(DenseLblt::new(dim)),
-        };
-        let p = &analysis.pattern;
-        let result = dense.factor(&p.col_ptr, &p.row_idx, &self.values);
-        crate::stats::record_pivoting_factorization(started.elapsed());
-        let negative = result.map_err(|_| FactorError::Inaccurate { relative_residual: worst })?;
-        self.dense_active = true;
-        Ok(if negative == self.reported_negative {
-            Solved::Done
-        } else {
-            self.reported_negative = negative;
-            Solved::InertiaChanged { negative }
-        })
-    }
-
-    /// Solves every right-hand side with the current factor (the unpivoted one, or the
-    /// pivoting one when active) and refines it against the unregularized matrix;
-    /// returns the worst relative residual reached and the refinement steps taken.
+    /// Solves every right-hand side with the factor and refines it against the
+    /// unregularized matrix; returns the worst relative residual reached and the
+    /// refinement steps taken.
     fn refined_solves(&mut self, rhs: &mut [f64]) -> (f64, usize) {
         let Some(analysis) = self.analysis.as_ref() else { return (f64::INFINITY, 0) };
         let dim = analysis.dim();
         let ldlt = LdltRef::new(&analysis.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
-        let dense = self.dense.as_mut().filter(|_| self.dense_active);
-        let mut factor = Factor { ldlt, stack, dense, dim };
+        let mut solve = |v: &mut [f64]| {
+            let m = MatMut::from_column_major_slice_mut(v, dim, 1);
+            ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, &mut *stack);
+        };
         let (a, values, st) = (&analysis.pattern, &self.values, &self.settings);
         let (b_perm, x) = (&mut self.rhs_permuted, &mut self.permuted);
         let (dx, prev) = (&mut self.correction, &mut self.last_correction);
@@ -356,7 +292,7 @@ impl KktSolver {
                 b_perm[new] = b[old];
             }
             x.copy_from_slice(b_perm);
-            factor.solve(x);
+            solve(x);
             let b_norm = inf_norm(b_perm);
             let mut relative = f64::INFINITY;
             let mut last = f64::INFINITY;
@@ -374,7 +310,7 @@ impl KktSolver {
                 }
                 last = r_norm;
                 refinements += 1;
-                factor.solve(dx);
+                solve(dx);
                 x.iter_mut().zip(&*dx).for_each(|(xi, d)| *xi += d);
                 prev.copy_from_slice(dx);
             }
@@ -385,7 +321,7 @@ impl KktSolver {
                     st.refinement_tolerance,
                     st.gmres_steps,
                     |x, b, out| residual(a, values, x, b, out),
-                    |v| factor.solve(v),
+                    &mut solve,
                 );
                 refinements += refined.steps;
                 relative = refined.relative_residual;
@@ -426,26 +362,6 @@ impl KktSolver {
     /// The static regularization in use.
     pub fn static_regularization(&self) -> f64 {
         self.static_reg
-    }
-}
-
-/// The factor a solve uses: the unpivoted sparse one, or the pivoting dense one.
-struct Factor<'a> {
-    ldlt: LdltRef<'a, usize, f64>,
-    stack: &'a mut MemStack,
-    dense: Option<&'a mut DenseLblt>,
-    dim: usize,
-}
-
-impl Factor<'_> {
-    fn solve(&mut self, v: &mut [f64]) {
-        match &mut self.dense {
-            Some(dense) => dense.solve(v),
-            None => {
-                let m = MatMut::from_column_major_slice_mut(v, self.dim, 1);
-                self.ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, &mut *self.stack);
-            }
-        }
     }
 }
 

@@ -13,23 +13,21 @@
 //! regularization (`-epsilon` on their diagonal), and tiny pivots are replaced by a
 //! small one of the same sign. The inertia (negative pivots, by Sylvester's law of
 //! inertia) is then that of the regularized matrix; iterative refinement on the
-//! unregularized system removes the regularization's error. Where it cannot (a badly
-//! conditioned matrix, whose unpivoted factor is no approximation of it), the matrix is
-//! factored again densely with Bunch-Kaufman pivoting, as MUMPS would have pivoted, and
-//! solved with that factor and its inertia ([`dense`]).
+//! unregularized system removes the regularization's error (plain refinement, then
+//! GMRES where plain refinement stalls), and when it cannot, the matrix is reported
+//! singular and IPOPT perturbs it.
 //!
 //! The layout IPOPT's augmented system has, relied on to place the static
 //! regularization: primal and slack rows first, then the constraint rows, as many as
 //! the negative eigenvalues IPOPT expects (`StdAugSystemSolver`'s `[x, s, c, d]`).
 
 pub mod analysis;
-mod dense;
 mod gmres;
 pub mod ldlt;
 mod norms;
 mod pattern;
 pub mod stats;
 
-pub use ldlt::{FactorError, Inertia, KktSettings, KktSolver, Solved};
+pub use ldlt::{FactorError, Inertia, KktSettings, KktSolver};
 pub use pattern::{PatternError, Triplets};
 pub use stats::Counters;

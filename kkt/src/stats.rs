@@ -13,8 +13,6 @@ static REGULARIZED_PIVOTS: AtomicU64 = AtomicU64::new(0);
 static SOLVES: AtomicU64 = AtomicU64::new(0);
 static SOLVE_NS: AtomicU64 = AtomicU64::new(0);
 static REFINEMENTS: AtomicU64 = AtomicU64::new(0);
-static PIVOTING: AtomicU64 = AtomicU64::new(0);
-static PIVOTING_NS: AtomicU64 = AtomicU64::new(0);
 
 /// Totals since the process started.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -37,10 +35,6 @@ pub struct Counters {
     pub solve_ns: u64,
     /// Iterative refinement steps in them.
     pub refinements: u64,
-    /// Matrices factored again with pivoting (the dense fallback).
-    pub pivoting_factorizations: u64,
-    /// Time in those factorizations, ns (also counted in `solve_ns`).
-    pub pivoting_ns: u64,
 }
 
 impl Counters {
@@ -57,8 +51,6 @@ impl Counters {
             solves: r(&SOLVES),
             solve_ns: r(&SOLVE_NS),
             refinements: r(&REFINEMENTS),
-            pivoting_factorizations: r(&PIVOTING),
-            pivoting_ns: r(&PIVOTING_NS),
         }
     }
 
@@ -74,8 +66,6 @@ impl Counters {
             solves: self.solves - earlier.solves,
             solve_ns: self.solve_ns - earlier.solve_ns,
             refinements: self.refinements - earlier.refinements,
-            pivoting_factorizations: self.pivoting_factorizations - earlier.pivoting_factorizations,
-            pivoting_ns: self.pivoting_ns - earlier.pivoting_ns,
         }
     }
 }
@@ -99,9 +89,4 @@ pub(crate) fn record_solve(took: Duration, rhs: usize, refinements: usize) {
     SOLVES.fetch_add(rhs as u64, Ordering::Relaxed);
     REFINEMENTS.fetch_add(refinements as u64, Ordering::Relaxed);
     SOLVE_NS.fetch_add(ns(took), Ordering::Relaxed);
-}
-
-pub(crate) fn record_pivoting_factorization(took: Duration) {
-    PIVOTING.fetch_add(1, Ordering::Relaxed);
-    PIVOTING_NS.fetch_add(ns(took), Ordering::Relaxed);
 }

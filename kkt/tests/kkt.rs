@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
-use toast_kkt::{Counters, FactorError, KktSettings, KktSolver, Solved, Triplets};
+use toast_kkt::{Counters, FactorError, KktSettings, KktSolver, Triplets};
 
 fn uniform(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
@@ -162,57 +162,33 @@ fn bad_input_is_an_error_not_a_panic() {
     assert_eq!(rhs, [1.0, -0.5]);
 }
 
-/// `[a b 0; b c 0; 0 0 1]` with `a` below the pivot tolerance: the unpivoted factor
-/// replaces it by 1e-8, and then sees no negative eigenvalue where the matrix has one
-/// (its determinant `ac - b^2` is negative). With refinement off, the first solve is
-/// inaccurate, the matrix is factored again with pivoting, and the solve answers with
-/// that factor's inertia and an accurate solution.
+/// `[a b 0; b c 0; 0 0 1]` with `a` below the pivot tolerance: the factor replaces it by
+/// 1e-8, six orders of magnitude off, and plain refinement with that factor stalls far
+/// from the solution. GMRES, preconditioned by the same factor, takes the error out.
 #[test]
-fn a_matrix_the_unpivoted_factor_gets_wrong_is_factored_again_with_pivoting() {
-    let a = DMatrix::from_row_slice(3, 3, &[1e-14, 1e-8, 0.0, 1e-8, 1e-7, 0.0, 0.0, 0.0, 1.0]);
-    assert_eq!(negative_eigenvalues(&a), 1);
-    let (rows, cols, values) = triplets(&a);
-    let no_refinement = KktSettings { refinement_steps: 0, gmres_steps: 0, ..KktSettings::default() };
-    let mut solver = KktSolver::new(no_refinement);
-    solver.analyze(structure(3, &rows, &cols)).unwrap();
-    let before = Counters::now();
-    assert_eq!(solver.factor(&values, 0).unwrap().negative, 0, "the unpivoted factor's inertia");
-    let want = DVector::from_vec(vec![1.0, -2.0, 3.0]);
-    let b = &a * &want;
-    let mut x: Vec<f64> = b.iter().copied().collect();
-    assert_eq!(solver.solve(&mut x).unwrap(), Solved::InertiaChanged { negative: 1 });
-    let x = DVector::from_vec(x);
-    assert!((&a * &x - &b).amax() <= 1e-14 * b.amax(), "residual {:e}", (&a * &x - &b).amax());
-    // Later solves with the same matrix use the pivoting factor too.
-    let mut y: Vec<f64> = b.iter().copied().collect();
-    assert_eq!(solver.solve(&mut y).unwrap(), Solved::Done);
-    assert!((DVector::from_vec(y) - &x).amax() < 1e-12);
-    assert!(Counters::now().since(&before).pivoting_factorizations >= 1);
-    // A new factorization starts from the unpivoted factor again.
-    assert_eq!(solver.factor(&values, 0).unwrap().negative, 0);
-}
-
-/// With refinement, the same matrix is solved accurately from the unpivoted factor
-/// alone: GMRES takes the replaced pivot's error out, and no pivoting is needed.
-#[test]
-fn refinement_makes_the_unpivoted_solve_accurate_where_it_can() {
+fn gmres_makes_the_solve_accurate_where_plain_refinement_stalls() {
     let a = DMatrix::from_row_slice(3, 3, &[1e-14, 1e-8, 0.0, 1e-8, 1e-7, 0.0, 0.0, 0.0, 1.0]);
     let (rows, cols, values) = triplets(&a);
-    let mut solver = KktSolver::default();
-    solver.analyze(structure(3, &rows, &cols)).unwrap();
-    solver.factor(&values, 0).unwrap();
     let b = &a * DVector::from_vec(vec![1.0, -2.0, 3.0]);
-    let mut x: Vec<f64> = b.iter().copied().collect();
-    assert_eq!(solver.solve(&mut x).unwrap(), Solved::Done);
-    let r = (&a * DVector::from_vec(x) - &b).amax() / b.amax();
-    assert!(r <= 1e-13, "relative residual {r:e}");
+    let relative_residual = |settings: KktSettings| {
+        let mut solver = KktSolver::new(settings);
+        solver.analyze(structure(3, &rows, &cols)).unwrap();
+        solver.factor(&values, 0).unwrap();
+        let mut x: Vec<f64> = b.iter().copied().collect();
+        let accurate = solver.solve(&mut x).is_ok();
+        ((&a * DVector::from_vec(x) - &b).amax() / b.amax(), accurate)
+    };
+    let (plain, plain_ok) = relative_residual(KktSettings { gmres_steps: 0, ..KktSettings::default() });
+    assert!(plain > 1e-10 && !plain_ok, "plain refinement alone: {plain:e}");
+    let (with_gmres, ok) = relative_residual(KktSettings::default());
+    assert!(with_gmres <= 1e-13 && ok, "with GMRES: {with_gmres:e}");
 }
 
-/// An exactly singular matrix with an inconsistent right-hand side: refinement cannot
-/// reach the tolerance, the pivoting factor has a zero pivot, and the solve reports it
-/// singular (what IPOPT answers with its perturbation for singular systems).
+/// An exactly singular matrix with an inconsistent right-hand side: neither refinement
+/// reaches the tolerance, and the first solve reports the matrix singular (what IPOPT
+/// answers with its perturbation for singular systems).
 #[test]
-fn a_singular_matrix_is_reported_after_pivoting() {
+fn a_singular_matrix_is_reported_by_its_first_solve() {
     let a = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, -2.0]);
     let (rows, cols, values) = triplets(&a);
     let mut solver = KktSolver::default();

@@ -119,8 +119,7 @@ ESymSolverStatus ToastSolverInterface::MultiSolve(bool new_matrix, const Index* 
    {
       IpData().TimingStats().LinearSystemBackSolve().Start();
    }
-   int neg = -1;
-   int status = toast_table.solve(handle_, nrhs, rhs_vals, &neg);
+   int status = toast_table.solve(handle_, nrhs, rhs_vals);
    if( HaveIpData() )
    {
       IpData().TimingStats().LinearSystemBackSolve().End();
@@ -128,16 +127,6 @@ ESymSolverStatus ToastSolverInterface::MultiSolve(bool new_matrix, const Index* 
    if( status == 1 )
    {
       return SYMSOLVER_SINGULAR;
-   }
-   if( status == 3 )
-   {
-      // The matrix was factored again with pivoting: its inertia is that factor's.
-      negevals_ = neg;
-      if( new_matrix && check_NegEVals && numberOfNegEVals != negevals_ )
-      {
-         return SYMSOLVER_WRONG_INERTIA;
-      }
-      return SYMSOLVER_SUCCESS;
    }
    return status == 0 ? SYMSOLVER_SUCCESS : SYMSOLVER_FATAL_ERROR;
 }

@@ -28,11 +28,9 @@ typedef struct ToastLinearSolverVTable
    /// of negative pivots. 0 success, 1 singular, 2 fatal.
    int (*factor)(void* handle, const double* values, int expected_neg, int* neg);
    /// Solves for `nrhs` right-hand sides of length dim, stored one after the other,
-   /// in place. 0 success, 1 singular (too inaccurate, and a zero pivot when factored
-   /// again with pivoting), 2 fatal, 3 success with a factor made again with pivoting
-   /// (the first solve with a new matrix only), whose negative eigenvalues, written to
-   /// `neg`, differ from what `factor` reported.
-   int (*solve)(void* handle, int nrhs, double* rhs, int* neg);
+   /// in place. 0 success, 1 too inaccurate (the matrix is numerically singular),
+   /// 2 fatal.
+   int (*solve)(void* handle, int nrhs, double* rhs);
    /// Makes the next factorization more accurate; 1 if it could.
    int (*increase_quality)(void* handle);
 } ToastLinearSolverVTable;

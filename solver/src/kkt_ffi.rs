@@ -10,16 +10,15 @@
 //!    only live reference.
 //! 2. Array arguments have the lengths the header documents: `rows` and `cols`
 //!    nonzeros (`analyze`), `values` the nonzeros of the analyzed structure (`factor`),
-//!    `rhs` nrhs x dim and `neg` one int (`solve`). Each function checks pointers and
-//!    lengths against the solver's own sizes before building a slice, and fails on a
-//!    mismatch.
+//!    `rhs` nrhs x dim (`solve`). Each function checks pointers and lengths against the
+//!    solver's own sizes before building a slice, and fails on a mismatch.
 //! 3. No panic unwinds into C++: each function runs inside `catch_unwind` and reports
 //!    a panic as failure.
 
 use std::cell::Cell;
 use std::ffi::{c_int, c_void};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-use toast_kkt::{FactorError, KktSettings, KktSolver, Solved, Triplets};
+use toast_kkt::{FactorError, KktSettings, KktSolver, Triplets};
 
 /// `ToastLinearSolverVTable` of IpToastSolverInterface.hpp, field for field.
 #[repr(C)]
@@ -28,7 +27,7 @@ struct VTable {
     destroy: unsafe extern "C" fn(*mut c_void),
     analyze: unsafe extern "C" fn(*mut c_void, c_int, c_int, *const c_int, *const c_int) -> c_int,
     factor: unsafe extern "C" fn(*mut c_void, *const f64, c_int, *mut c_int) -> c_int,
-    solve: unsafe extern "C" fn(*mut c_void, c_int, *mut f64, *mut c_int) -> c_int,
+    solve: unsafe extern "C" fn(*mut c_void, c_int, *mut f64) -> c_int,
     increase_quality: unsafe extern "C" fn(*mut c_void) -> c_int,
 }
 
@@ -151,13 +150,10 @@ unsafe extern "C" fn factor(handle: *mut c_void, values: *const f64, expected_ne
     }
 }
 
-unsafe extern "C" fn solve(handle: *mut c_void, nrhs: c_int, rhs: *mut f64, neg: *mut c_int) -> c_int {
+unsafe extern "C" fn solve(handle: *mut c_void, nrhs: c_int, rhs: *mut f64) -> c_int {
     let Ok(nrhs) = usize::try_from(nrhs) else { return 2 };
-    if neg.is_null() {
-        return 2;
-    }
-    // SAFETY: the handle per invariant 1; `rhs` holds nrhs x dim writable values and
-    // `neg` one writable int (invariant 2), with dim the solver's own.
+    // SAFETY: the handle per invariant 1; `rhs` holds nrhs x dim writable values
+    // (invariant 2) with dim the solver's own.
     unsafe {
         with_solver(handle, 2, |s| {
             let len = nrhs * s.dim();
@@ -169,11 +165,7 @@ unsafe extern "C" fn solve(handle: *mut c_void, nrhs: c_int, rhs: *mut f64, neg:
             }
             let rhs = std::slice::from_raw_parts_mut(rhs, len);
             match s.solve(rhs) {
-                Ok(Solved::Done) => 0,
-                Ok(Solved::InertiaChanged { negative }) => {
-                    *neg = c_int::try_from(negative).unwrap_or(c_int::MAX);
-                    3
-                }
+                Ok(()) => 0,
                 Err(FactorError::Inaccurate { .. }) => 1,
                 Err(_) => 2,
             }

@@ -27,6 +27,9 @@ pub mod serving;
 mod solver;
 pub mod stats;
 
-pub use options::{DEFAULT_LINEAR_SOLVER, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions};
+pub use options::{
+    DEFAULT_LINEAR_SOLVER, KKT_STATIC_REGULARIZATION, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions,
+    default_kkt_static_regularization,
+};
 pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart};
 pub use toast_planner::{SolveStatus, UnknownStatus};

@@ -164,10 +164,11 @@ impl<P: Ocp> Solver<P> {
     pub fn new(problem: P, options: SolverOptions) -> Result<Self, SolverError> {
         options.validate()?;
         let nlp = Nlp::new(problem)?;
-        let defaults = KktSettings::default();
         let kkt = KktSettings {
-            static_regularization: options.kkt_static_regularization.unwrap_or(defaults.static_regularization),
-            ..defaults
+            static_regularization: options
+                .kkt_static_regularization
+                .unwrap_or_else(|| crate::options::default_kkt_static_regularization(nlp.problem().name())),
+            ..KktSettings::default()
         };
         let (n, m) = (nlp.n_w(), nlp.n_g());
         let mut solver = Self {

@@ -76,10 +76,6 @@ struct Breakdown {
     /// Iterative refinement steps inside the solves.
     refinements: f64,
     solve_ms: f64,
-    /// Matrices factored again with pivoting (the dense fallback), and their time
-    /// (part of `solve_ms`).
-    pivoting_factorizations: f64,
-    pivoting_ms: f64,
     /// IPOPT's own work (and MUMPS's, with MUMPS).
     rest_ms: f64,
 }
@@ -108,8 +104,6 @@ impl Breakdown {
             solves: mean(&|s| s.1.kkt.solves as f64),
             refinements: mean(&|s| s.1.kkt.refinements as f64),
             solve_ms,
-            pivoting_factorizations: mean(&|s| s.1.kkt.pivoting_factorizations as f64),
-            pivoting_ms: mean(&|s| ms(s.1.kkt.pivoting_ns)),
             rest_ms: total_ms - evaluations_ms - analysis_ms - factorization_ms - solve_ms,
         })
     }
@@ -258,13 +252,13 @@ fn print_table(r: &Report) {
 fn print_breakdown(r: &Report) {
     println!("\nwhere a mean solve's time went, ms; n: count per solve");
     println!(
-        "{:<18} {:>7} {:>6} | {:>4} {:>6} | {:>5} {:>7} | {:>5} {:>6} {:>7} | {:>5} {:>7} | {:>7}",
-        "start", "total", "evals", "n", "anal.", "n", "factor", "n", "refine", "solve", "n", "pivot", "rest"
+        "{:<18} {:>7} {:>6} | {:>4} {:>6} | {:>5} {:>7} | {:>5} {:>6} {:>7} | {:>7}",
+        "start", "total", "evals", "n", "anal.", "n", "factor", "n", "refine", "solve", "rest"
     );
     let row = |name: &str, b: &Option<Breakdown>| {
         if let Some(b) = b {
             println!(
-                "{:<18} {:>7.3} {:>6.3} | {:>4.2} {:>6.3} | {:>5.1} {:>7.3} | {:>5.1} {:>6.1} {:>7.3} | {:>5.1} {:>7.3} | {:>7.3}",
+                "{:<18} {:>7.3} {:>6.3} | {:>4.2} {:>6.3} | {:>5.1} {:>7.3} | {:>5.1} {:>6.1} {:>7.3} | {:>7.3}",
                 name,
                 b.total_ms,
                 b.evaluations_ms,
@@ -275,8 +269,6 @@ fn print_breakdown(r: &Report) {
                 b.solves,
                 b.refinements,
                 b.solve_ms,
-                b.pivoting_factorizations,
-                b.pivoting_ms,
                 b.rest_ms
             );
         }
