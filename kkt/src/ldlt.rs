@@ -2,8 +2,6 @@
 //! inertia, and solves with it.
 
 use crate::analysis::{self, Analysis, AnalysisError};
-use crate::gmres::Gmres;
-use crate::norms::{at_most, below, inf_norm};
 use crate::pattern::Triplets;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::{LdltError, LdltRegularization};
@@ -19,7 +17,8 @@ use std::time::Instant;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct KktSettings {
     /// Subtracted from the diagonal of the constraint rows, so that the matrix is
-    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-10).
+    /// quasi-definite where IPOPT's `delta_c` is 0 (1e-10). What suits a problem
+    /// differs: toast-solver chooses it per problem (1e-8 for PDG, docs/linear-solver.md).
     pub static_regularization: f64,
     /// Pivots of at most this magnitude are replaced (1e-13).
     pub pivot_tolerance: f64,
@@ -29,16 +28,10 @@ pub struct KktSettings {
     pub quality_step: f64,
     /// Below this static regularization there is no more quality to give (1e-16).
     pub min_static_regularization: f64,
-    /// Iterative refinement steps at most (plain: `x += M^-1 (b - A x)`), against the
-    /// unregularized matrix, in every solve (10): the regularization then costs
-    /// accuracy only where refinement cannot take it out.
+    /// Iterative refinement steps at most, against the unregularized matrix, in every
+    /// solve (10): the regularization then costs accuracy only where refinement
+    /// cannot take it out, and IPOPT gets solves as accurate as a pivoting solver's.
     pub refinement_steps: usize,
-    /// Where plain refinement stalls or runs out of steps above the tolerance (a badly
-    /// conditioned matrix), GMRES preconditioned by the factor takes over
-    /// ([`crate::gmres`]), with at most this many further solves (20) ...
-    pub gmres_steps: usize,
-    /// ... restarting after this many (10).
-    pub gmres_restart: usize,
     /// Refinement stops at this residual, relative to `|A x| + |b|` (1e-13).
     pub refinement_tolerance: f64,
     /// A solve whose refined residual stays above this (relative, 1e-10: IPOPT's own
@@ -57,8 +50,6 @@ impl Default for KktSettings {
             quality_step: 100.0,
             min_static_regularization: 1e-16,
             refinement_steps: 10,
-            gmres_steps: 20,
-            gmres_restart: 10,
             refinement_tolerance: 1e-13,
             singular_residual: 1e-10,
         }
@@ -126,12 +117,10 @@ pub struct KktSolver {
     values: Vec<f64>,
     /// The same with the static regularization: what is factored.
     regularized: Vec<f64>,
-    /// One right-hand side and its solution, in the analysis' order.
-    rhs_permuted: Vec<f64>,
-    permuted: Vec<f64>,
-    /// Refinement's residual and correction, and the correction of the step before.
+    /// Work vectors of the refinement: residual, correction.
+    residual: Vec<f64>,
     correction: Vec<f64>,
-    last_correction: Vec<f64>,
+    permuted: Vec<f64>,
     l_values: Vec<f64>,
     factor_mem: MemBuffer,
     /// Scratch of one triangular solve (every right-hand side is solved on its own).
@@ -141,8 +130,6 @@ pub struct KktSolver {
     /// [`FactorError::Inaccurate`] (IPOPT takes "singular" as an answer about a new
     /// matrix, not about a later solve with an accepted one).
     first_solve: bool,
-    /// Refinement's working memory.
-    gmres: Gmres,
 }
 
 impl Default for KktSolver {
@@ -162,16 +149,14 @@ impl KktSolver {
             ipopt_nonzeros: 0,
             values: Vec::new(),
             regularized: Vec::new(),
-            rhs_permuted: Vec::new(),
-            permuted: Vec::new(),
+            residual: Vec::new(),
             correction: Vec::new(),
-            last_correction: Vec::new(),
+            permuted: Vec::new(),
             l_values: Vec::new(),
             factor_mem: MemBuffer::new(StackReq::EMPTY),
             solve_mem: MemBuffer::new(StackReq::EMPTY),
             factored: false,
             first_solve: false,
-            gmres: Gmres::new(0, settings.gmres_restart),
         }
     }
 
@@ -183,11 +168,9 @@ impl KktSolver {
         self.factor_mem = MemBuffer::new(req);
         self.values = vec![0.0; analysis.matrix_len()];
         self.regularized = vec![0.0; analysis.matrix_len()];
-        self.rhs_permuted = vec![0.0; analysis.dim()];
+        self.residual = vec![0.0; analysis.dim()];
         self.correction = vec![0.0; analysis.dim()];
-        self.last_correction = vec![0.0; analysis.dim()];
         self.permuted = vec![0.0; analysis.dim()];
-        self.gmres = Gmres::new(analysis.dim(), self.settings.gmres_restart);
         self.l_values = vec![0.0; analysis.factor_len()];
         self.solve_mem = MemBuffer::new(analysis.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         self.ipopt_nonzeros = structure.rows.len();
@@ -252,89 +235,63 @@ impl KktSolver {
     /// [`KktSettings::singular_residual`].
     pub fn solve(&mut self, rhs: &mut [f64]) -> Result<(), FactorError> {
         let started = Instant::now();
-        let Some(dim) = self.analysis.as_ref().filter(|_| self.factored).map(|a| a.dim()) else {
+        let Some(analysis) = self.analysis.as_ref().filter(|_| self.factored) else {
             return Err(FactorError::Solve { dim: 0, got: rhs.len() });
         };
+        let dim = analysis.dim();
         if dim == 0 || rhs.len() % dim != 0 {
             return Err(FactorError::Solve { dim, got: rhs.len() });
         }
-        let (worst, refinements) = self.refined_solves(rhs);
-        crate::stats::record_solve(started.elapsed(), rhs.len() / dim, refinements);
-        // NaN (a NaN right-hand side) counts as inaccurate too.
-        if std::mem::take(&mut self.first_solve) && !at_most(worst, self.settings.singular_residual) {
-            return Err(FactorError::Inaccurate { relative_residual: worst });
-        }
-        Ok(())
-    }
-
-    /// Solves every right-hand side with the factor and refines it against the
-    /// unregularized matrix; returns the worst relative residual reached and the
-    /// refinement steps taken.
-    fn refined_solves(&mut self, rhs: &mut [f64]) -> (f64, usize) {
-        let Some(analysis) = self.analysis.as_ref() else { return (f64::INFINITY, 0) };
-        let dim = analysis.dim();
+        let nrhs = rhs.len() / dim;
         let ldlt = LdltRef::new(&analysis.symbolic, &self.l_values);
         let stack = MemStack::new(&mut self.solve_mem);
+        let (a, values, st) = (&analysis.pattern, &self.values, &self.settings);
+        let (r, dx, x) = (&mut self.residual, &mut self.correction, &mut self.permuted);
+        let (perm, inv) = (&analysis.perm, &analysis.inv);
         let mut solve = |v: &mut [f64]| {
             let m = MatMut::from_column_major_slice_mut(v, dim, 1);
             ldlt.solve_in_place_with_conj(Conj::No, m, Par::Seq, &mut *stack);
         };
-        let (a, values, st) = (&analysis.pattern, &self.values, &self.settings);
-        let (b_perm, x) = (&mut self.rhs_permuted, &mut self.permuted);
-        let (dx, prev) = (&mut self.correction, &mut self.last_correction);
-        let (perm, inv) = (&analysis.perm, &analysis.inv);
         let mut refinements = 0;
         let mut worst = 0.0f64;
         for b in rhs.chunks_exact_mut(dim) {
             // In the permuted order: x = A_reg^-1 b, then x += A_reg^-1 (b - A x) while
-            // the residual falls, then GMRES if that did not reach the tolerance.
+            // the residual falls.
             for (new, &old) in perm.iter().enumerate() {
-                b_perm[new] = b[old];
+                r[new] = b[old];
             }
-            x.copy_from_slice(b_perm);
+            let b_norm = inf_norm(r);
+            x.copy_from_slice(r);
             solve(x);
-            let b_norm = inf_norm(b_perm);
-            let mut relative = f64::INFINITY;
             let mut last = f64::INFINITY;
             for step in 0..=st.refinement_steps {
-                let ax_norm = residual(a, values, x, b_perm, dx);
+                let ax_norm = residual(a, values, x, r, dx);
                 let r_norm = inf_norm(dx);
-                if step > 0 && !below(r_norm, last) {
-                    // Worse than the step before (or NaN): take that step back.
-                    x.iter_mut().zip(&*prev).for_each(|(xi, d)| *xi -= d);
-                    break;
-                }
-                relative = r_norm / (ax_norm + b_norm).max(f64::MIN_POSITIVE);
-                if relative <= st.refinement_tolerance || step == st.refinement_steps {
+                let relative = r_norm / (ax_norm + b_norm).max(f64::MIN_POSITIVE);
+                let improved = r_norm < last;
+                if !improved || relative <= st.refinement_tolerance || step == st.refinement_steps {
+                    worst =
+                        worst.max(if improved { relative } else { last / (ax_norm + b_norm).max(f64::MIN_POSITIVE) });
                     break;
                 }
                 last = r_norm;
                 refinements += 1;
                 solve(dx);
-                x.iter_mut().zip(&*dx).for_each(|(xi, d)| *xi += d);
-                prev.copy_from_slice(dx);
-            }
-            if !at_most(relative, st.refinement_tolerance) && st.gmres_steps > 0 {
-                let refined = self.gmres.solve(
-                    b_perm,
-                    x,
-                    st.refinement_tolerance,
-                    st.gmres_steps,
-                    |x, b, out| residual(a, values, x, b, out),
-                    &mut solve,
-                );
-                refinements += refined.steps;
-                relative = refined.relative_residual;
-            }
-            // NaN stays NaN here (max would drop it): the caller reads it as inaccurate.
-            if !at_most(relative, worst) {
-                worst = relative;
+                for (xi, d) in x.iter_mut().zip(dx.iter()) {
+                    *xi += d;
+                }
             }
             for (old, &new) in inv.iter().enumerate() {
                 b[old] = x[new];
             }
         }
-        (worst, refinements)
+        crate::stats::record_solve(started.elapsed(), nrhs, refinements);
+        // NaN (a NaN right-hand side) counts as inaccurate too.
+        let accurate = worst <= st.singular_residual;
+        if std::mem::take(&mut self.first_solve) && !accurate {
+            return Err(FactorError::Inaccurate { relative_residual: worst });
+        }
+        Ok(())
     }
 
     /// Lowers both regularizations by the quality step for the factorizations to come;
@@ -363,6 +320,10 @@ impl KktSolver {
     pub fn static_regularization(&self) -> f64 {
         self.static_reg
     }
+}
+
+fn inf_norm(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// `out = b - A x` for the symmetric `A` stored as one triangle; returns

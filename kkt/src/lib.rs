@@ -12,19 +12,16 @@
 //! ordering of a quasi-definite matrix, so the constraint rows get a small static
 //! regularization (`-epsilon` on their diagonal), and tiny pivots are replaced by a
 //! small one of the same sign. The inertia (negative pivots, by Sylvester's law of
-//! inertia) is then that of the regularized matrix; iterative refinement on the
-//! unregularized system removes the regularization's error (plain refinement, then
-//! GMRES where plain refinement stalls), and when it cannot, the matrix is reported
-//! singular and IPOPT perturbs it.
+//! inertia) is then that of the regularized matrix; IPOPT's own iterative refinement
+//! on the unregularized system removes the regularization's error, and when it cannot,
+//! IPOPT asks for more quality ([`KktSolver::increase_quality`]: less regularization).
 //!
 //! The layout IPOPT's augmented system has, relied on to place the static
 //! regularization: primal and slack rows first, then the constraint rows, as many as
 //! the negative eigenvalues IPOPT expects (`StdAugSystemSolver`'s `[x, s, c, d]`).
 
 pub mod analysis;
-mod gmres;
 pub mod ldlt;
-mod norms;
 mod pattern;
 pub mod stats;
 

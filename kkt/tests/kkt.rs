@@ -4,7 +4,7 @@
 use nalgebra::{DMatrix, DVector};
 use rand_chacha::ChaCha8Rng;
 use rand_core::{Rng, SeedableRng};
-use toast_kkt::{Counters, FactorError, KktSettings, KktSolver, Triplets};
+use toast_kkt::{Counters, FactorError, KktSolver, Triplets};
 
 fn uniform(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
@@ -162,31 +162,10 @@ fn bad_input_is_an_error_not_a_panic() {
     assert_eq!(rhs, [1.0, -0.5]);
 }
 
-/// `[a b 0; b c 0; 0 0 1]` with `a` below the pivot tolerance: the factor replaces it by
-/// 1e-8, six orders of magnitude off, and plain refinement with that factor stalls far
-/// from the solution. GMRES, preconditioned by the same factor, takes the error out.
-#[test]
-fn gmres_makes_the_solve_accurate_where_plain_refinement_stalls() {
-    let a = DMatrix::from_row_slice(3, 3, &[1e-14, 1e-8, 0.0, 1e-8, 1e-7, 0.0, 0.0, 0.0, 1.0]);
-    let (rows, cols, values) = triplets(&a);
-    let b = &a * DVector::from_vec(vec![1.0, -2.0, 3.0]);
-    let relative_residual = |settings: KktSettings| {
-        let mut solver = KktSolver::new(settings);
-        solver.analyze(structure(3, &rows, &cols)).unwrap();
-        solver.factor(&values, 0).unwrap();
-        let mut x: Vec<f64> = b.iter().copied().collect();
-        let accurate = solver.solve(&mut x).is_ok();
-        ((&a * DVector::from_vec(x) - &b).amax() / b.amax(), accurate)
-    };
-    let (plain, plain_ok) = relative_residual(KktSettings { gmres_steps: 0, ..KktSettings::default() });
-    assert!(plain > 1e-10 && !plain_ok, "plain refinement alone: {plain:e}");
-    let (with_gmres, ok) = relative_residual(KktSettings::default());
-    assert!(with_gmres <= 1e-13 && ok, "with GMRES: {with_gmres:e}");
-}
-
-/// An exactly singular matrix with an inconsistent right-hand side: neither refinement
-/// reaches the tolerance, and the first solve reports the matrix singular (what IPOPT
-/// answers with its perturbation for singular systems).
+/// An exactly singular matrix with an inconsistent right-hand side: refinement cannot
+/// reach the tolerance, and the first solve reports the matrix singular (what IPOPT
+/// answers with its perturbation for singular systems, as it does for MUMPS's zero
+/// pivot).
 #[test]
 fn a_singular_matrix_is_reported_by_its_first_solve() {
     let a = DMatrix::from_row_slice(3, 3, &[1.0, 1.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, -2.0]);
@@ -196,4 +175,7 @@ fn a_singular_matrix_is_reported_by_its_first_solve() {
     solver.factor(&values, 0).unwrap();
     let mut rhs = [1.0, 0.0, 1.0];
     assert!(matches!(solver.solve(&mut rhs), Err(FactorError::Inaccurate { .. })));
+    // A later solve with the same factor is not asked about the matrix again.
+    let mut rhs = [1.0, 0.0, 1.0];
+    assert!(solver.solve(&mut rhs).is_ok());
 }

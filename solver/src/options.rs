@@ -13,10 +13,9 @@ pub const DEFAULT_LINEAR_SOLVER: &str = if crate::kkt_ffi::AVAILABLE { "faer" } 
 
 /// The static regularization of `faer`'s KKT factorizations by problem, chosen on
 /// validation draws against MUMPS (docs/linear-solver.md): the rover needs it small
-/// (larger values send closed-loop cold starts into long solves); on PDG, 1e-8 gives
-/// the closed-loop solves MUMPS gives. (With the pivoting fallback 1e-10 is as robust
-/// in its statuses on PDG, but it solves cycles that MUMPS does not solve and makes the
-/// plans' warm solves longer.) Other problems get the first value.
+/// (larger values send closed-loop cold starts into long solves), PDG needs it large
+/// (smaller values let IPOPT cycle to `max_iter` on infeasible draws that MUMPS
+/// declares infeasible). Other problems get the first value.
 pub const KKT_STATIC_REGULARIZATION: [(&str, f64); 2] = [("rover", 1e-10), ("pdg", 1e-8)];
 
 /// [`KKT_STATIC_REGULARIZATION`] of the problem named `problem`.
