@@ -113,6 +113,20 @@ impl Pipeline {
         self.serve("toast-predictor", ready, &["--baseline", baseline, "--problem", "rover"])
     }
 
+    /// Runs `toast-simulator run` on this pipeline's prefix and directory with `args`
+    /// to its end, its log in `simulator.log`; asserts that it succeeded.
+    fn run_simulator(&self, args: &[&str]) {
+        let log = self.path("simulator.log");
+        let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
+            .args(["run", "--prefix", &self.prefix, "--out", self.dir.path().to_str().unwrap()])
+            .args(args)
+            .stderr(std::fs::File::create(&log).unwrap())
+            .stdout(Stdio::null())
+            .status()
+            .unwrap();
+        assert!(status.success(), "{}", std::fs::read_to_string(&log).unwrap_or_default());
+    }
+
     fn simulator(&self, cycles: u32, solver_deadline_ms: u32) -> Proc {
         let log = self.path("simulator.log");
         Proc::start(
@@ -272,18 +286,21 @@ fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
 #[test]
 fn no_solve_outlives_its_budget_on_an_infeasible_start() {
     let p = Pipeline::new("budget");
-    let pf = p.prefix.as_str();
     let solver_args = ["--problem", "pdg", "--max-solve-ms", "10", "--warm-deadline-ms", "20"];
     let solver = p.serve("toast-solver", "solver.ready", &solver_args);
     let predictor = p.serve("toast-predictor", "predictor.ready", &["--baseline", "cold", "--problem", "pdg"]);
-    let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
-        .args(["run", "--problem", "pdg", "--prefix", pf, "--seed", "0", "--scenarios", "4", "--cycles", "4"])
-        .args(["--solver-deadline-ms", "3000", "--out", p.dir.path().to_str().unwrap()])
-        .stderr(std::fs::File::create(p.path("simulator.log")).unwrap())
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(status.success(), "{}", std::fs::read_to_string(p.path("simulator.log")).unwrap_or_default());
+    p.run_simulator(&[
+        "--problem",
+        "pdg",
+        "--seed",
+        "0",
+        "--scenarios",
+        "4",
+        "--cycles",
+        "4",
+        "--solver-deadline-ms",
+        "3000",
+    ]);
     drop(predictor);
     drop(solver);
     let recs = records(p.dir.path());
@@ -324,7 +341,6 @@ fn no_solve_outlives_its_budget_on_an_infeasible_start() {
 fn a_lander_short_of_fuel_is_answered_at_once_without_ipopt() {
     for screen in [true, false] {
         let p = Pipeline::new(if screen { "screen" } else { "no-screen" });
-        let pf = p.prefix.as_str();
         let starts = p.path("starts");
         std::fs::create_dir(&starts).unwrap();
         // 200 kg of propellant above the 2200 kg dry mass; the minimum thrust burns 244.7.
@@ -336,15 +352,19 @@ fn a_lander_short_of_fuel_is_answered_at_once_without_ipopt() {
         }
         let solver = p.serve("toast-solver", "solver.ready", &args);
         let predictor = p.serve("toast-predictor", "predictor.ready", &["--baseline", "cold", "--problem", "pdg"]);
-        let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
-            .args(["run", "--problem", "pdg", "--prefix", pf, "--scenarios", "1", "--cycles", "2"])
-            .args(["--starts", starts.to_str().unwrap(), "--solver-deadline-ms", "5000"])
-            .args(["--out", p.dir.path().to_str().unwrap()])
-            .stderr(std::fs::File::create(p.path("simulator.log")).unwrap())
-            .stdout(Stdio::null())
-            .status()
-            .unwrap();
-        assert!(status.success(), "{}", std::fs::read_to_string(p.path("simulator.log")).unwrap_or_default());
+        let starts = starts.to_str().unwrap();
+        p.run_simulator(&[
+            "--problem",
+            "pdg",
+            "--scenarios",
+            "1",
+            "--cycles",
+            "2",
+            "--starts",
+            starts,
+            "--solver-deadline-ms",
+            "5000",
+        ]);
         assert!(predictor.terminate().success() && solver.terminate().success());
         let recs = records(p.dir.path());
         assert_eq!(recs.len(), 2, "{recs:?}");
@@ -369,18 +389,21 @@ fn a_lander_short_of_fuel_is_answered_at_once_without_ipopt() {
 #[test]
 fn the_selecting_predictor_answers_events_and_steady_cycles_with_its_candidates() {
     let p = Pipeline::new("select");
-    let pf = p.prefix.as_str();
     let solver = p.solver("solver.ready", 5000);
     let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rover-ff-lagrangian-mse");
     let predictor = p.serve("toast-predictor", "predictor.ready", &["--model", model.to_str().unwrap(), "--select"]);
-    let status = Command::new(env!("CARGO_BIN_EXE_toast-simulator"))
-        .args(["run", "--problem", "rover", "--prefix", pf, "--scenarios", "1", "--cycles", "10"])
-        .args(["--events", "goal=4", "--solver-deadline-ms", "30000", "--out", p.dir.path().to_str().unwrap()])
-        .stderr(std::fs::File::create(p.path("simulator.log")).unwrap())
-        .stdout(Stdio::null())
-        .status()
-        .unwrap();
-    assert!(status.success(), "{}", std::fs::read_to_string(p.path("simulator.log")).unwrap_or_default());
+    p.run_simulator(&[
+        "--problem",
+        "rover",
+        "--scenarios",
+        "1",
+        "--cycles",
+        "10",
+        "--events",
+        "goal=4",
+        "--solver-deadline-ms",
+        "30000",
+    ]);
     assert!(predictor.terminate().success() && solver.terminate().success());
     let recs = records(p.dir.path());
     assert_eq!(recs.len(), 10);
