@@ -116,7 +116,11 @@ mod tests {
     use candle_core::Device;
 
     fn network(inputs: usize, steps: usize, layers: usize) -> (Lstm, Params) {
-        let shape = NetShape { arch: super::super::Arch::Lstm, inputs, steps, width: 3, hidden: 8, layers, heads: 1 };
+        network_of(inputs, steps, layers, 8)
+    }
+
+    fn network_of(inputs: usize, steps: usize, layers: usize, hidden: usize) -> (Lstm, Params) {
+        let shape = NetShape { arch: super::super::Arch::Lstm, inputs, steps, width: 3, hidden, layers, heads: 1 };
         let mut params = Params::new(&Device::Cpu, 11);
         let net = Lstm::new(shape, &mut params).unwrap();
         (net, params)
@@ -153,19 +157,27 @@ mod tests {
     #[test]
     fn fused_layers_match_the_composed_ones() {
         let mut worst = (0.0f32, 0.0f32);
-        for (steps, layers) in [(4, 2), (1, 1), (6, 3)] {
-            let (net, params) = network(5, steps, layers);
+        // Hidden 8 is less than one block of the cell kernels, 20 one whole block and
+        // a partial one.
+        for (steps, layers, hidden) in [(4, 2, 8), (1, 1, 8), (6, 3, 8), (5, 2, 20)] {
+            let (net, params) = network_of(5, steps, layers, hidden);
             // Batch sizes that shrink and grow the reused workspaces.
             for batch in [3, 2, 4] {
                 let x = theta(batch, 5, steps as f32);
                 let (fused, composed) = (net.forward_fused(&x).unwrap(), net.forward_composed(&x).unwrap());
                 assert_eq!(fused.dims(), composed.dims());
                 let e = relative(&flat(&fused), &flat(&composed));
-                assert!(e < 1e-5, "steps {steps} layers {layers} batch {batch}: outputs differ by {e:e}");
+                assert!(
+                    e < 1e-5,
+                    "steps {steps} layers {layers} hidden {hidden} batch {batch}: outputs differ by {e:e}"
+                );
                 worst.0 = worst.0.max(e);
                 for ((name, gf), (_, gc)) in gradients(&params, &fused).iter().zip(gradients(&params, &composed)) {
                     let e = relative(gf, &gc);
-                    assert!(e < 1e-5, "steps {steps} layers {layers} batch {batch}: {name} differs by {e:e}");
+                    assert!(
+                        e < 1e-5,
+                        "steps {steps} layers {layers} hidden {hidden} batch {batch}: {name} differs by {e:e}"
+                    );
                     worst.1 = worst.1.max(e);
                 }
             }
@@ -184,6 +196,16 @@ mod tests {
         for ((name, gf), (_, gc)) in gradients(&params, &first).iter().zip(gradients(&params, &composed)) {
             assert!(relative(gf, &gc) < 1e-5, "{name}");
         }
+    }
+
+    #[test]
+    fn a_second_backward_pass_is_an_error() {
+        // The backward pass overwrites the activations it reads with gradients.
+        let (net, _params) = network(5, 4, 2);
+        let out = net.forward_fused(&theta(3, 5, 0.0)).unwrap();
+        assert!(loss(&out).backward().is_ok());
+        let again = loss(&out).backward();
+        assert!(again.is_err_and(|e| e.to_string().contains("second backward pass")));
     }
 
     #[test]

@@ -24,24 +24,26 @@ use std::sync::{Arc, Mutex, MutexGuard, PoisonError};
 /// scratch; reused from batch to batch.
 #[derive(Default)]
 struct Cache {
-    /// Activated gates `[steps, batch, 4H]`, in the order i, f, g, o.
+    /// Activated gates `[steps, batch, 4H]`, in the order i, f, g, o; the backward pass
+    /// overwrites each step's with the gradients of its pre-activations (which halves
+    /// the layer's working memory, most of it in the last-level cache).
     gates: Vec<f32>,
+    /// Whether `gates` holds gradients: a second backward pass over one forward pass is
+    /// an error, not a wrong gradient.
+    consumed: bool,
     /// Cell states `[steps, batch, H]`.
     cells: Vec<f32>,
     /// `tanh` of the cell states `[steps, batch, H]`.
     tanh_cells: Vec<f32>,
     /// The initial cell state, zeros `[batch, H]`.
     zeros: Vec<f32>,
-    /// `[W_ih | W_hh]^T` `[in + H, 4H]`, contiguous, copied once per batch: the forward
-    /// products then read their right operand row by row, which the `gemm` crate did
-    /// faster than through a transposed view at the per-step shape (docs/results.md; not
-    /// measured again with faer).
-    w_t: Vec<f32>,
+    /// `W_hh^T` `[H, 4H]`, contiguous, copied once per batch: faer's per-step product
+    /// reads it 1.15x faster than through a transposed view (docs/results.md). The
+    /// input projection, one large product, is as fast through the view.
+    w_hh_t: Vec<f32>,
     /// The input projection shared by all steps `[batch, 4H]` (input constant in time).
     proj: Vec<f32>,
-    /// Gradients of the pre-activation gates `[steps, batch, 4H]`.
-    d_gates: Vec<f32>,
-    /// Their sum over the steps `[batch, 4H]` (input constant in time).
+    /// The gates' gradients summed over the steps `[batch, 4H]` (input constant in time).
     d_proj: Vec<f32>,
     /// Gradient of this step's hidden state `[batch, H]`.
     d_h: Vec<f32>,
@@ -181,6 +183,7 @@ impl CustomOp3 for FusedLayer {
         let d = self.dims(l1.dims(), l2.dims(), l3.dims())?;
         let (x, w, bias) = (cpu_f32(s1, l1)?, cpu_f32(s2, l2)?, cpu_f32(s3, l3)?);
         let mut cache = self.workspaces.lock().pop().unwrap_or_default();
+        cache.consumed = false;
         let (b, h) = (d.batch, d.hidden);
         let (bh, bg) = (b * h, b * 4 * h);
         fit(&mut cache.gates, d.steps * bg);
@@ -188,11 +191,10 @@ impl CustomOp3 for FusedLayer {
         fit(&mut cache.tanh_cells, d.steps * bh);
         fit_zeroed(&mut cache.zeros, bh);
         let cols = d.inputs + h;
-        fit(&mut cache.w_t, cols * 4 * h);
-        for (r, row) in w.chunks_exact(cols).enumerate() {
-            for (c, &x) in row.iter().enumerate() {
-                cache.w_t[c * 4 * h + r] = x;
-            }
+        fit(&mut cache.w_hh_t, h * 4 * h);
+        // Row by row of the destination: strided reads cost less than strided writes.
+        for (c, dst) in cache.w_hh_t.chunks_exact_mut(4 * h).enumerate() {
+            dst.iter_mut().zip(w[d.inputs + c..].iter().step_by(cols)).for_each(|(y, &x)| *y = x);
         }
         fit(&mut cache.proj, if d.in_steps == 1 { bg } else { 0 });
         // Input projections of all steps plus bias, in one product.
@@ -200,24 +202,27 @@ impl CustomOp3 for FusedLayer {
         proj.chunks_exact_mut(4 * h).for_each(|row| row.copy_from_slice(bias));
         let rows = d.in_steps * b;
         let (p, xs) = (View::row_major(rows, 4 * h), View::row_major(rows, d.inputs));
-        let (w_ih_t, w_hh_t) = cache.w_t.split_at(d.inputs * 4 * h);
-        gemm::matmul(proj, p, true, x, xs, w_ih_t, View::row_major(d.inputs, 4 * h))?;
+        gemm::matmul(proj, p, true, x, xs, w, d.w_ih_t())?;
+        let w_hh_t = &cache.w_hh_t;
         let mut out = vec![0.0f32; d.steps * bh];
         for t in 0..d.steps {
             let gates = &mut cache.gates[t * bg..(t + 1) * bg];
-            if d.in_steps == 1 {
+            // A shared input projection is added by the cell kernel, not copied first.
+            let shared = d.in_steps == 1 && t > 0;
+            if d.in_steps == 1 && t == 0 {
                 gates.copy_from_slice(&cache.proj);
             }
             let (done, rest) = out.split_at_mut(t * bh);
             if t > 0 {
                 let (g, hp) = (View::row_major(b, 4 * h), View::row_major(b, h));
                 let w = View::row_major(h, 4 * h);
-                gemm::matmul(gates, g, true, &done[(t - 1) * bh..], hp, w_hh_t, w)?;
+                gemm::matmul(gates, g, !shared, &done[(t - 1) * bh..], hp, w_hh_t, w)?;
             }
             let (cells_done, cells) = cache.cells.split_at_mut(t * bh);
             let c_prev = if t > 0 { &cells_done[(t - 1) * bh..] } else { &cache.zeros[..] };
             self.arch.dispatch(ForwardCells {
                 hidden: h,
+                add: if shared { Some(&cache.proj) } else { None },
                 gates,
                 c_prev,
                 c: &mut cells[..bh],
@@ -252,25 +257,31 @@ impl CustomOp3 for FusedLayer {
         let w_hh = &w[n_in..];
         let mut guard = self.lock_cache();
         let cache = guard.as_mut().ok_or_else(|| Error::Msg("fused LSTM: backward before forward".into()))?;
-        fit(&mut cache.d_gates, steps * bg);
+        if std::mem::replace(&mut cache.consumed, true) {
+            return Err(Error::Msg("fused LSTM: a second backward pass over one forward pass".into()));
+        }
         fit(&mut cache.d_h, bh);
         fit_zeroed(&mut cache.d_c, bh);
         for t in (0..steps).rev() {
-            cache.d_h.copy_from_slice(&d_out[t * bh..(t + 1) * bh]);
-            let (before, after) = cache.d_gates.split_at_mut((t + 1) * bg);
-            if t + 1 < steps {
+            // `dL/dh_t` is the output's gradient plus, before the last step, what flows
+            // back from step t + 1; the cell kernel adds the two.
+            let d_out_t = &d_out[t * bh..(t + 1) * bh];
+            // Steps after t already hold gradients, step t its activated gates.
+            let (before, after) = cache.gates.split_at_mut((t + 1) * bg);
+            let recurrent = t + 1 < steps;
+            if recurrent {
                 let (g, dh) = (View::row_major(b, 4 * h), View::row_major(b, h));
-                gemm::matmul(&mut cache.d_h, dh, true, &after[..bg], g, w_hh, d.w_hh())?;
+                gemm::matmul(&mut cache.d_h, dh, false, &after[..bg], g, w_hh, d.w_hh())?;
             }
             let c_prev = if t > 0 { &cache.cells[(t - 1) * bh..t * bh] } else { &cache.zeros[..] };
             self.arch.dispatch(BackwardCells {
                 hidden: h,
-                gates: &cache.gates[t * bg..(t + 1) * bg],
+                gates: &mut before[t * bg..],
                 c_prev,
                 tanh_c: &cache.tanh_cells[t * bh..(t + 1) * bh],
-                d_h: &cache.d_h,
+                d_out: d_out_t,
+                d_h: if recurrent { Some(&cache.d_h) } else { None },
                 d_c: &mut cache.d_c,
-                d_gates: &mut before[t * bg..],
             });
         }
         let mut d_w = vec![0.0f32; 4 * h * (n_in + h)];
@@ -279,17 +290,18 @@ impl CustomOp3 for FusedLayer {
             let rows = (steps - 1) * b;
             let (dg, hp) = (View::row_major(rows, 4 * h).t(), View::row_major(rows, h));
             let dst = &mut d_w[n_in..];
-            gemm::matmul(dst, d.w_hh(), false, &cache.d_gates[bg..], dg, &out[..rows * h], hp)?;
+            gemm::matmul(dst, d.w_hh(), false, &cache.gates[bg..], dg, &out[..rows * h], hp)?;
         }
         // The gradient of the input projections: summed over the steps that share one.
+        let d_gates = &cache.gates;
         let d_proj = if d.in_steps == 1 {
             fit_zeroed(&mut cache.d_proj, bg);
-            for step in cache.d_gates.chunks_exact(bg) {
+            for step in d_gates.chunks_exact(bg) {
                 cache.d_proj.iter_mut().zip(step).for_each(|(s, x)| *s += x);
             }
             &cache.d_proj
         } else {
-            &cache.d_gates
+            d_gates
         };
         let rows = d.in_steps * b;
         let (dp, xs) = (View::row_major(rows, 4 * h), View::row_major(rows, n_in));
@@ -317,15 +329,33 @@ const BLOCK: usize = 16;
 /// blocks so that the compiler, seeing no aliasing, vectorizes them.
 #[inline(always)]
 fn load(src: &[f32]) -> [f32; BLOCK] {
+    // A whole block is a fixed-size copy, which compiles to vector moves; a slice copy
+    // of run-time length is a call to `memcpy` (6% of a training thread).
+    if let Ok(&a) = <&[f32; BLOCK]>::try_from(src) {
+        return a;
+    }
     let mut a = [0.0; BLOCK];
     a[..src.len()].copy_from_slice(src);
     a
+}
+
+/// The first `dst.len()` (at most [`BLOCK`]) elements of a block into `dst`, a whole
+/// block as one fixed-size copy (see [`load`]).
+#[inline(always)]
+fn store(dst: &mut [f32], block: &[f32; BLOCK]) {
+    match <&mut [f32; BLOCK]>::try_from(&mut *dst) {
+        Ok(d) => *d = *block,
+        Err(_) => dst.copy_from_slice(&block[..dst.len()]),
+    }
 }
 
 /// One step's gate activations and cell update, rows of the batch one after another:
 /// `gates` holds the pre-activations on entry and the activations on exit.
 struct ForwardCells<'a> {
     hidden: usize,
+    /// Added to the pre-activations first (`[batch, 4H]`, the input projection shared
+    /// by all steps), if any.
+    add: Option<&'a [f32]>,
     gates: &'a mut [f32],
     c_prev: &'a [f32],
     c: &'a mut [f32],
@@ -342,12 +372,19 @@ impl WithSimd for ForwardCells<'_> {
         let n = self.hidden;
         let rows = self.gates.chunks_exact_mut(4 * n).zip(self.c_prev.chunks_exact(n));
         let states = self.c.chunks_exact_mut(n).zip(self.tanh_c.chunks_exact_mut(n)).zip(self.h.chunks_exact_mut(n));
-        for ((gates, c_prev), ((c, tanh_c), h)) in rows.zip(states) {
+        for (row, ((gates, c_prev), ((c, tanh_c), h))) in rows.zip(states).enumerate() {
+            let add = self.add.and_then(|a| a.get(row * 4 * n..(row + 1) * 4 * n));
             for j in (0..n).step_by(BLOCK) {
                 let r = j..(j + BLOCK).min(n);
                 let m = r.len();
                 let (mut i, mut f) = (load(&gates[r.clone()]), load(&gates[n + j..n + j + m]));
                 let (mut g, mut o) = (load(&gates[2 * n + j..2 * n + j + m]), load(&gates[3 * n + j..3 * n + j + m]));
+                if let Some(add) = add {
+                    for (q, block) in [&mut i, &mut f, &mut g, &mut o].into_iter().enumerate() {
+                        let a = load(&add[q * n + j..q * n + j + m]);
+                        (0..BLOCK).for_each(|k| block[k] += a[k]);
+                    }
+                }
                 let cp = load(&c_prev[r.clone()]);
                 let (mut cb, mut tb, mut hb) = ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
                 for k in 0..BLOCK {
@@ -357,11 +394,11 @@ impl WithSimd for ForwardCells<'_> {
                     hb[k] = o[k] * tb[k];
                 }
                 for (q, block) in [i, f, g, o].iter().enumerate() {
-                    gates[q * n + j..q * n + j + m].copy_from_slice(&block[..m]);
+                    store(&mut gates[q * n + j..q * n + j + m], block);
                 }
-                c[r.clone()].copy_from_slice(&cb[..m]);
-                tanh_c[r.clone()].copy_from_slice(&tb[..m]);
-                h[r].copy_from_slice(&hb[..m]);
+                store(&mut c[r.clone()], &cb);
+                store(&mut tanh_c[r.clone()], &tb);
+                store(&mut h[r], &hb);
             }
         }
     }
@@ -369,15 +406,18 @@ impl WithSimd for ForwardCells<'_> {
 
 /// One step of the backward pass through the cell: from `dL/dh_t` (`d_h`) and `dL/dc_t`
 /// carried from the step after (`d_c`, left holding `dL/dc_{t-1}`) to the gradients of
-/// the pre-activation gates.
+/// the pre-activation gates, written over the activated gates they come from.
 struct BackwardCells<'a> {
     hidden: usize,
-    gates: &'a [f32],
+    /// The activated gates on entry, the gradients of the pre-activations on exit.
+    gates: &'a mut [f32],
     c_prev: &'a [f32],
     tanh_c: &'a [f32],
-    d_h: &'a [f32],
+    /// `dL/dh_t` from the layer's output.
+    d_out: &'a [f32],
+    /// `dL/dh_t` from step t + 1, if there is one.
+    d_h: Option<&'a [f32]>,
     d_c: &'a mut [f32],
-    d_gates: &'a mut [f32],
 }
 
 impl WithSimd for BackwardCells<'_> {
@@ -386,17 +426,26 @@ impl WithSimd for BackwardCells<'_> {
     #[inline(always)]
     fn with_simd<S: Simd>(self, _: S) {
         let n = self.hidden;
-        let rows = self.gates.chunks_exact(4 * n).zip(self.d_gates.chunks_exact_mut(4 * n));
+        let rows = self.gates.chunks_exact_mut(4 * n);
         let cells = self.c_prev.chunks_exact(n).zip(self.tanh_c.chunks_exact(n));
-        let grads = self.d_h.chunks_exact(n).zip(self.d_c.chunks_exact_mut(n));
-        for (((gates, d_gates), (c_prev, tanh_c)), (d_h, d_c)) in rows.zip(cells).zip(grads) {
+        let grads = self.d_out.chunks_exact(n).zip(self.d_c.chunks_exact_mut(n));
+        for (row, ((gates, (c_prev, tanh_c)), (d_out, d_c))) in rows.zip(cells).zip(grads).enumerate() {
+            let d_h = self.d_h.and_then(|d| d.get(row * n..(row + 1) * n));
             for j in (0..n).step_by(BLOCK) {
                 let r = j..(j + BLOCK).min(n);
                 let m = r.len();
                 let (i, f) = (load(&gates[r.clone()]), load(&gates[n + j..n + j + m]));
                 let (g, o) = (load(&gates[2 * n + j..2 * n + j + m]), load(&gates[3 * n + j..3 * n + j + m]));
-                let (cp, tc, dh, mut dc) =
-                    (load(&c_prev[r.clone()]), load(&tanh_c[r.clone()]), load(&d_h[r.clone()]), load(&d_c[r.clone()]));
+                let (cp, tc, mut dh, mut dc) = (
+                    load(&c_prev[r.clone()]),
+                    load(&tanh_c[r.clone()]),
+                    load(&d_out[r.clone()]),
+                    load(&d_c[r.clone()]),
+                );
+                if let Some(d_h) = d_h {
+                    let from_next = load(&d_h[r.clone()]);
+                    (0..BLOCK).for_each(|k| dh[k] += from_next[k]);
+                }
                 let mut dg = [[0.0; BLOCK]; 4];
                 for k in 0..BLOCK {
                     let dck = dc[k] + dh[k] * o[k] * (1.0 - tc[k] * tc[k]);
@@ -407,9 +456,9 @@ impl WithSimd for BackwardCells<'_> {
                     dc[k] = dck * f[k];
                 }
                 for (q, block) in dg.iter().enumerate() {
-                    d_gates[q * n + j..q * n + j + m].copy_from_slice(&block[..m]);
+                    store(&mut gates[q * n + j..q * n + j + m], block);
                 }
-                d_c[r].copy_from_slice(&dc[..m]);
+                store(&mut d_c[r], &dc);
             }
         }
     }
