@@ -14,7 +14,7 @@
 #   --data DIR           where the datasets go (default data/)
 #   --rover-samples N    rover dataset size (default 7200, the paper's)
 #   --pdg-samples N      PDG dataset size (default 7168, the paper's; about 48% solve)
-#   --lstm-epochs E      epochs of the rover LSTMs (default 100: 6-18 s an epoch on 2 cores,
+#   --lstm-epochs E      epochs of the rover LSTMs (default 100: 6-20 s an epoch on 2 cores,
 #                        by machine load; 17-18 min for 100 epochs on a loaded day)
 #   --lstm-patience P    stop an LSTM once P epochs after its Lagrangian ramp have not
 #                        lowered its validation loss (default 8; 0: run all epochs)
