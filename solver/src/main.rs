@@ -7,6 +7,11 @@
 
 mod commands;
 
+/// mimalloc for Rust's allocations too; IPOPT's C++ and Fortran ones get it through the
+/// crate's `override` feature (solver/Cargo.toml).
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
