@@ -7,6 +7,11 @@
 
 mod commands;
 
+/// mimalloc, IPOPT's C++ and Fortran allocations included (the `override` feature), as in
+/// toast-solver: the lab's solves then take the time the solver's do.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
