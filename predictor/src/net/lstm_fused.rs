@@ -404,9 +404,10 @@ impl WithSimd for ForwardCells<'_> {
     }
 }
 
-/// One step of the backward pass through the cell: from `dL/dh_t` (`d_h`) and `dL/dc_t`
-/// carried from the step after (`d_c`, left holding `dL/dc_{t-1}`) to the gradients of
-/// the pre-activation gates, written over the activated gates they come from.
+/// One step of the backward pass through the cell: from `dL/dh_t` (`d_out` plus `d_h`)
+/// and `dL/dc_t` carried from the step after (`d_c`, left holding `dL/dc_{t-1}`) to the
+/// gradients of the pre-activation gates, written over the activated gates they come
+/// from.
 struct BackwardCells<'a> {
     hidden: usize,
     /// The activated gates on entry, the gradients of the pre-activations on exit.
