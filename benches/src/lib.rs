@@ -100,6 +100,8 @@ pub fn untrained_model<P: Ocp + Clone>(
             best_epoch: 0,
             patience: None,
             stopped: None,
+            clip_grad: None,
+            clipped_batches: None,
             history: vec![],
             samples_per_second: 0.0,
             threads: 1,

@@ -21,6 +21,8 @@
 #![deny(unsafe_code)]
 
 pub mod cli;
+#[cfg(feature = "train")]
+pub mod grad_clip;
 pub mod infer;
 pub mod losses;
 pub mod model_file;

@@ -61,6 +61,12 @@ pub struct TrainingRecord {
     /// of `epochs`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stopped: Option<usize>,
+    /// The gradient clip's factor over the running mean norm, if one was set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clip_grad: Option<f64>,
+    /// Batches whose gradient the clip scaled down.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub clipped_batches: Option<usize>,
     /// Per-epoch losses.
     pub history: Vec<EpochRecord>,
     /// Training throughput, samples per second (forward, loss, backward, update).

@@ -1,6 +1,7 @@
 //! Training: the network forward in candle, the TOAST loss and its exact gradient from
 //! the planner, Adam, the best checkpoint by validation loss.
 
+use crate::grad_clip::GradClip;
 use crate::losses::{LossSettings, LossWorkspace, Target};
 use crate::model_file::{DatasetRef, EpochRecord, MODEL_FORMAT, ModelFile, TrainingRecord, fingerprint};
 use crate::net::{Arch, NetShape, Network, Params};
@@ -72,6 +73,9 @@ pub struct TrainOptions {
     /// Stop once this many epochs after the Lagrangian ramp have not lowered the best
     /// validation loss (`None`: run all epochs).
     pub patience: Option<usize>,
+    /// Scale a batch's gradient down to at most this many times the running mean of the
+    /// earlier batches' gradient norms ([`GradClip`]; `None`: no clipping).
+    pub clip_grad: Option<f64>,
 }
 
 /// Why training cannot run.
@@ -303,6 +307,7 @@ pub fn train<P: Ocp + Clone>(
     let mut params = Params::new(&dev, o.seed);
     let net = Network::new(shape, &mut params)?;
     let mut opt = AdamW::new(params.vars(), ParamsAdamW { lr: o.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+    let mut clip = o.clip_grad.map(|factor| GradClip::new(params.vars(), factor));
     let slots = Tensor::from_vec(map.slot.iter().map(|&s| s as u32).collect::<Vec<_>>(), map.n_pred(), &dev)?;
     let to_t = |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &dev);
     // prediction = mean + scale y / 2 (see Normalization::prediction).
@@ -388,7 +393,10 @@ pub fn train<P: Ocp + Clone>(
                     None => merged = Some(grads),
                 }
             }
-            if let Some(grads) = merged {
+            if let Some(mut grads) = merged {
+                if let Some(clip) = clip.as_mut() {
+                    clip.apply(&mut grads)?;
+                }
                 opt.step(&grads)?;
             }
             seen += chunk.len();
@@ -446,6 +454,8 @@ pub fn train<P: Ocp + Clone>(
             best_epoch,
             patience: o.patience,
             stopped,
+            clip_grad: o.clip_grad,
+            clipped_batches: clip.as_ref().map(GradClip::clipped),
             history,
             samples_per_second: seen as f64 / elapsed.max(1e-9),
             threads,

@@ -124,6 +124,12 @@ pub struct Args {
     /// learning-rate schedule. Recorded in the model with the epoch it stopped after.
     #[arg(long)]
     patience: Option<usize>,
+    /// Scale a batch's gradient down to at most F times the running mean of the earlier
+    /// batches' gradient norms (F at least 1; off by default). For the Lagrangian losses,
+    /// whose training can jump back to its initial plateau once their weight is full
+    /// (docs/results.md). Recorded in the model with the number of batches clipped.
+    #[arg(long, value_name = "F")]
+    clip_grad: Option<f64>,
 }
 
 struct Run<'a> {
@@ -161,6 +167,7 @@ impl ProblemTask for Run<'_> {
             repair: a.repair,
             floor_duals: a.floor_duals,
             patience: a.patience,
+            clip_grad: a.clip_grad,
         };
         let name = a.out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
         let tty = std::io::stderr().is_terminal();
@@ -227,6 +234,9 @@ pub fn run(args: Args) -> Outcome {
         return Err(Failure::input(
             "--epochs, --batch, --lr, --lr-final, --hidden, --layers and --patience must be positive",
         ));
+    }
+    if args.clip_grad.is_some_and(|f| !(f.is_finite() && f >= 1.0)) {
+        return Err(Failure::input("--clip-grad must be a finite factor of at least 1"));
     }
     if args.arch == Arch::Transformer && (args.heads == 0 || args.hidden % args.heads != 0) {
         return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));
