@@ -7,32 +7,34 @@
 # networks differ by their seeds as much as by their losses (docs/results.md).
 #
 #   scripts/cv-seeds.sh [--data DIR] [--seeds "0 1 2"] [--epochs E] [--max-samples N]
-#                       [--out DIR] [A B]
+#                       [--clip-grad F] [--out DIR] [A B]
 #
 # A and B default to mse and lagrangian-mse; lagrangian-mse gets the shipped rover
 # weight (--beta-l 1e-4, ramped over the first half). --data: the relabeled rover set
 # (default data/rover-relabel-3). --max-samples: a quick run on fewer training samples.
+# --clip-grad: train both losses with the trainer's relative gradient clip.
 # Outputs (models, their .eval folders, compare.txt) in --out (default out/cv-seeds).
 # Seed 0 at 100 epochs is the shipped models' recipe (both ran all 100 epochs under its
 # patience). About 10 minutes a model on 2 cores.
 set -euo pipefail
-USAGE="scripts/cv-seeds.sh [--data DIR] [--seeds \"0 1 2\"] [--epochs E] [--max-samples N] [--out DIR] [A B]"
+USAGE="scripts/cv-seeds.sh [--data DIR] [--seeds \"0 1 2\"] [--epochs E] [--max-samples N] [--clip-grad F] [--out DIR] [A B]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 
 DATA=$ROOT/data/rover-relabel-3
 SEEDS="0 1 2"
 EPOCHS=100
-CAP=()
+TRAIN_FLAGS=()
 OUT=$ROOT/out/cv-seeds
 LOSSES=()
 while (($#)); do
   case "$1" in
-    -h | --help) sed -n '2,17p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --data) need "$@"; DATA=$2; shift 2 ;;
     --seeds) need "$@"; SEEDS=$2; shift 2 ;;
     --epochs) need "$@"; EPOCHS=$2; shift 2 ;;
-    --max-samples) need "$@"; CAP=(--max-samples "$2"); shift 2 ;;
+    --max-samples) need "$@"; TRAIN_FLAGS+=(--max-samples "$2"); shift 2 ;;
+    --clip-grad) need "$@"; TRAIN_FLAGS+=(--clip-grad "$2"); shift 2 ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) LOSSES+=("$1"); shift ;;
@@ -71,7 +73,7 @@ for seed in "${SEED_LIST[@]}"; do
     echo "cv-seeds: training $loss, seed $seed ($EPOCHS epochs)" >&2
     # shellcheck disable=SC2046 # the flags are words
     "$PREDICTOR" train --data "$DATA" --arch lstm --loss "$loss" --epochs "$EPOCHS" --lr-final 1e-4 --floor-duals \
-      --seed "$seed" "${CAP[@]}" $(flags "$loss") --out "$stem"
+      --seed "$seed" "${TRAIN_FLAGS[@]}" $(flags "$loss") --out "$stem"
     "$LAB" eval --model "$stem" --data "$DATA" --out "$stem.eval" >/dev/null
     REPORTS[$loss]+="$stem.eval "
   done
