@@ -19,6 +19,7 @@
 set -euo pipefail
 USAGE="scripts/cv-seeds.sh [--data DIR] [--seeds \"0 1 2\"] [--epochs E] [--max-samples N] [--clip-grad F] [--out DIR] [A B]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
+source "$(dirname "${BASH_SOURCE[0]}")/lib-recipe.sh"
 ROOT=$CLI_ROOT
 
 DATA=$ROOT/data/rover-relabel-3
@@ -59,23 +60,18 @@ LAB=$ROOT/target/release/toast-lab
 (cd "$ROOT" && cargo build --release --locked -q -p toast-predictor -p toast-lab)
 fresh_out "$OUT"
 
-flags() { # LOSS: the shipped recipe's loss options (reproduce-models.sh)
-  case "$1" in
-    lagrangian-mse) echo "--beta-l 1e-4 --beta-warmup $((EPOCHS / 2))" ;;
-    lagrangian | lagrangian-grad) echo "--beta-warmup $((EPOCHS / 2))" ;;
-    *) echo "" ;;
-  esac
-}
-declare -A REPORTS
+# Each loss's reports, one per seed.
+REPORTS_A=()
+REPORTS_B=()
 for seed in "${SEED_LIST[@]}"; do
   for loss in "${LOSSES[@]}"; do
     stem=$OUT/rover-lstm-$loss-s$seed
     echo "cv-seeds: training $loss, seed $seed ($EPOCHS epochs)" >&2
     # shellcheck disable=SC2046 # the flags are words
     "$PREDICTOR" train --data "$DATA" --arch lstm --loss "$loss" --epochs "$EPOCHS" --lr-final 1e-4 --floor-duals \
-      --seed "$seed" "${TRAIN_FLAGS[@]}" $(flags "$loss") --out "$stem"
+      --seed "$seed" "${TRAIN_FLAGS[@]}" $(loss_flags rover "$loss" "$EPOCHS") --out "$stem"
     "$LAB" eval --model "$stem" --data "$DATA" --out "$stem.eval" >/dev/null
-    REPORTS[$loss]+="$stem.eval "
+    if [[ $loss == "${LOSSES[0]}" ]]; then REPORTS_A+=("$stem.eval"); else REPORTS_B+=("$stem.eval"); fi
   done
 done
 {
@@ -85,7 +81,6 @@ done
   done
   if ((${#SEED_LIST[@]} > 1)); then
     echo "## all seeds"
-    # shellcheck disable=SC2086 # the report lists are words
-    python3 "$ROOT/scripts/compare-cv.py" --a ${REPORTS[${LOSSES[0]}]} --b ${REPORTS[${LOSSES[1]}]}
+    python3 "$ROOT/scripts/compare-cv.py" --a "${REPORTS_A[@]}" --b "${REPORTS_B[@]}"
   fi
 } | tee "$OUT/compare.txt"

@@ -29,6 +29,8 @@
 set -euo pipefail
 USAGE="scripts/reproduce-models.sh [--quick] [--data DIR] [--models DIR] [--rover-samples N] [--pdg-samples N] [--lstm-epochs E] [--lstm-patience P] [--lstm-samples N] [--ff-epochs E] [--tf-epochs E] [--relabel K] [--eval-samples N]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
+# loss_flags: the shipped loss weights and their ramp.
+source "$(dirname "${BASH_SOURCE[0]}")/lib-recipe.sh"
 ROOT=$CLI_ROOT
 cd "$ROOT"
 
@@ -93,22 +95,6 @@ train() {
     return
   fi
   $PREDICTOR train --data "$data" --arch "$arch" --loss "$loss" --epochs "$epochs" --out "$MODELS/$name" "$@"
-}
-# The Lagrangian weights ramp up over the first half of training (--beta-warmup): the
-# Lagrangian of an untrained network is orders of magnitude above its MSE. lagrangian-mse
-# uses a beta_L far below the SPEC's 0.1: at 0.1 the Lagrangian term outweighs the MSE a
-# hundredfold and the warm starts get worse than the cold start's (docs/results.md has
-# the sweep). The term is in raw cost units, so the weight depends on the problem: PDG's
-# costs are 1e5 times the rover's. lagrangian and lagrangian-grad keep the SPEC weights.
-# loss_flags PROBLEM LOSS EPOCHS: the options of that loss.
-loss_flags() {
-  local beta=1e-4
-  [ "$1" = pdg ] && beta=1e-11
-  case "$2" in
-    lagrangian-mse) echo "--beta-l $beta --beta-warmup $(($3 / 2))" ;;
-    lagrangian | lagrangian-grad) echo "--beta-warmup $(($3 / 2))" ;;
-    *) echo "" ;;
-  esac
 }
 lstm_cap=()
 [ -n "$LSTM_SAMPLES" ] && lstm_cap=(--max-samples "$LSTM_SAMPLES")
