@@ -2,8 +2,8 @@
 # A/B-compare predictors on the same seeded scenarios, swapping only the predictor
 # process while the simulator and the solver keep running.
 #
-#   scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S]
-#                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS]
+#   scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S]
+#                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE]
 #                 [--events goal=10,obstacle=0,...] [--interleave] A B [C ...]
 #
 # Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse)
@@ -23,7 +23,7 @@
 # (default out/ab-<problem>). LINEAR_SOLVER=mumps in the environment runs the solver
 # with IPOPT's MUMPS instead of the default faer.
 set -euo pipefail
-USAGE="scripts/ab.sh [--problem rover|pdg] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] [--interleave] A B [C ...]"
+USAGE="scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [--interleave] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTORS=()
@@ -70,7 +70,7 @@ while read -r R k first _ stem; do
   if ((R == 0)); then
     taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
       --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
-      --events "$EVENTS" --starts "$OUT/starts" $INTERLEAVE \
+      --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $INTERLEAVE \
       2>"$OUT/simulator.log" >/dev/null </dev/null &
     SIM=$!
     PIDS+=("$SIM")

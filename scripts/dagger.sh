@@ -55,7 +55,7 @@ set -euo pipefail
 USAGE="scripts/dagger.sh --data DIR --model STEM [--visit SEEDS@EVENTS]... [--previous DIR]... [--scenarios N] [--cycles N] [--predictor P] [--name NAME] [--deadline-ms MS] [--until STEP] [--out DIR] [-- train flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
-BIN="$ROOT/target/release"
+BIN="${TOAST_BIN:-$ROOT/target/release}"   # TOAST_BIN: another build
 
 DATA="" MODEL="" SCENARIOS=12 CYCLES="" PREDICTOR="" NAME="" OUT="" UNTIL=train DEADLINE=""
 VISITS=() TRAIN=() PREVIOUS=()

@@ -3,7 +3,9 @@
 
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
-BIN="$ROOT/target/release"
+# TOAST_BIN: the binaries (default target/release of this checkout; the Slurm and
+# Kubernetes jobs point it at a build on shared storage or in the image).
+BIN="${TOAST_BIN:-$ROOT/target/release}"
 for b in toast-simulator toast-predictor toast-solver; do
   if [[ ! -x "$BIN/$b" ]]; then
     echo "$BIN/$b is missing: run scripts/setup.sh first" >&2
@@ -70,9 +72,11 @@ trap 'exit 143' TERM
 # Options both scripts take, with their defaults. common_option parses one (from "$@")
 # and sets TAKEN to the number of words it used (0: not a common option).
 PROBLEM=rover SCENARIOS=3 CYCLES="" SEED=0 OUT="" CORES=0,1 SPIN="" DEADLINE=50 EVENTS=none
+SETS=()
 common_option() {
   TAKEN=2
   case "$1" in
+    --set) need "$@"; SETS+=(--set "$2") ;;
     --problem) need "$@"; PROBLEM=$2 ;;
     --scenarios) need "$@"; SCENARIOS=$2 ;;
     --cycles) need "$@"; CYCLES=$2 ;;
@@ -91,14 +95,14 @@ common_option() {
 # cycles measures nothing), so every phase and both scripts start from the same.
 make_starts() {
   taskset -c "$CORES" "$BIN/toast-solver" sample --problem "$PROBLEM" --feasible --count "$SCENARIOS" \
-    --seed "$SEED" --out "$OUT/starts" 2>"$OUT/starts.log" || { cat "$OUT/starts.log" >&2; return 1; }
+    --seed "$SEED" --out "$OUT/starts" "${SETS[@]}" 2>"$OUT/starts.log" || { cat "$OUT/starts.log" >&2; return 1; }
 }
 
 # Starts the solver for $PROBLEM under $PREFIX, logging to OUT/solver.log, and waits
 # until its ports are open; sets SOLVER to its pid. LINEAR_SOLVER=mumps in the
 # environment picks IPOPT's MUMPS instead of the default faer.
 start_solver() {
-  start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" \
+  start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" "${SETS[@]}" \
     --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN \
     ${LINEAR_SOLVER:+--linear-solver "$LINEAR_SOLVER"}
   SOLVER=$LAST_PID
@@ -112,7 +116,7 @@ start_predictor() {
   local which=(--model "$1")
   [[ $1 == cold || $1 == shift ]] && which=(--baseline "$1")
   [[ $1 == select:* ]] && which=(--model "${1#select:}" --select)
-  start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" \
+  start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" "${SETS[@]}" \
     --out "$2" --ready-file "${3%.log}.ready" $SPIN
   PRED=$LAST_PID
   wait_for_file "${3%.log}.ready" "$PRED"

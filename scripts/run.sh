@@ -2,9 +2,9 @@
 # Launch the toast-rt pipeline (solver, predictor, simulator as separate processes over
 # iceoryx2), pinned to at most two cores, run seeded scenarios, print one summary.
 #
-#   scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM|select:STEM]
+#   scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM]
 #                  [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1]
-#                  [--spin] [--warm-deadline-ms MS] [--events goal=10,...]
+#                  [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events goal=10,...]
 #                  [-- more toast-simulator run flags]
 #
 # --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg 20).
@@ -12,7 +12,7 @@
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
 set -euo pipefail
-USAGE="scripts/run.sh [--problem rover|pdg] [--predictor shift|cold|MODEL_STEM|select:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--events LIST] [-- toast-simulator run flags]"
+USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTOR=shift
@@ -40,7 +40,7 @@ start_solver
 start_predictor "$PREDICTOR" "$OUT" "$OUT/predictor.log"
 
 taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --scenarios "$SCENARIOS" \
-  ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
+  ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
 SIM=$!
 PIDS+=("$SIM")
 wait "$SIM"

@@ -68,7 +68,8 @@ pub fn untrained_model<P: Ocp + Clone>(
         format: MODEL_FORMAT.into(),
         name: "untrained".into(),
         problem: nlp.problem().name().into(),
-        r_dist: None,
+        problem_settings: Default::default(),
+        legacy_r_dist: None,
         net: shape,
         loss: toast_predictor::losses::LossSettings {
             kind: toast_predictor::losses::LossKind::Mse,

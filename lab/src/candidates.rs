@@ -9,8 +9,9 @@ use std::time::Instant;
 use toast_planner::{EventSchedule, Merit, Nlp, Ocp};
 use toast_predictor::infer::Predictor;
 use toast_predictor::serving::{Source, WarmStarter};
+use toast_shared::msg::Owned;
 use toast_shared::stats::{quantile, sorted};
-use toast_shared::{ProblemMsg, TrajectoryMsg, WarmUsed};
+use toast_shared::{ProblemHeader, TrajectoryHeader, WarmUsed};
 use toast_simulator::ClosedLoop;
 use toast_simulator::plant::Plant;
 use toast_simulator::record::CycleClass;
@@ -161,32 +162,33 @@ pub struct StudyReport {
 /// Runs the study of `model` on `problem`; `progress` is called after each cycle.
 pub fn study<P: Ocp + Clone>(
     problem: P,
+    settings: &toast_planner::ProblemSettings,
     model: Predictor<P>,
     solver_options: SolverOptions,
     opts: &StudyOptions,
     mut progress: impl FnMut(u32),
 ) -> Result<(Vec<Cycle>, StudyReport), String> {
-    let mut lp = ClosedLoop::new(problem.clone(), opts.seed, Plant { noise: opts.noise })
+    let mut lp = ClosedLoop::new(problem.clone(), settings, opts.seed, Plant { noise: opts.noise })
         .and_then(|lp| lp.with_events(opts.events.clone()))
         .and_then(|lp| lp.with_starts(opts.starts.clone()))
         .map_err(|e| e.to_string())?;
-    let mut starter = WarmStarter::new(problem.clone(), Source::Select(Box::new(model)), "study")?;
+    let mut starter = WarmStarter::new(problem.clone(), settings, Source::Select(Box::new(model)), "study")?;
     let mut solver = Solver::new(problem.clone(), solver_options).map_err(|e| e.to_string())?;
     let mut timing = Nlp::new(problem).map_err(|e| e.to_string())?;
     let (mut scratch, mut work) = (timing.scratch(), timing.merit_work());
     let (mut cold_w, zero_w, zero_g) = (vec![0.0; timing.n_w()], vec![0.0; timing.n_w()], vec![0.0; timing.n_g()]);
     let dims = *lp.dims();
-    let mut msg: Box<ProblemMsg> = bytemuck::zeroed_box();
-    let mut traj: Box<TrajectoryMsg> = bytemuck::zeroed_box();
+    let mut msg: Owned<ProblemHeader> = Owned::default();
+    let mut traj: Owned<TrajectoryHeader> = Owned::default();
     let (mut cycles, mut merit_us) = (Vec::new(), Vec::new());
     let mut seq = 0u64;
     for scenario in 0..opts.scenarios {
         lp.start(0, scenario);
         while lp.step() < opts.cycles && !lp.reached() {
             seq += 1;
-            lp.problem(seq, &mut msg);
-            let theta = msg.theta[..dims.n_theta].to_vec();
-            let candidates = starter.candidates(seq, msg.mpc_step, &theta).map_err(|e| e.to_string())?.to_vec();
+            lp.problem(seq, msg.view_mut(&dims));
+            let theta = msg.numbers.clone();
+            let candidates = starter.candidates(seq, msg.header.mpc_step, &theta).map_err(|e| e.to_string())?.to_vec();
             timing.set_theta(&theta).map_err(|e| e.to_string())?;
             for c in &candidates {
                 let t0 = Instant::now();
@@ -207,26 +209,27 @@ pub fn study<P: Ocp + Clone>(
                 };
                 if followed {
                     followed_index = k;
-                    traj.seq = seq;
-                    traj.problem = dims.problem;
-                    (traj.n_w, traj.n_g) = (dims.n_w as u32, dims.n_g as u32);
-                    traj.status = s.status.code();
-                    traj.iterations = s.iterations as u32;
-                    traj.cost = s.cost;
-                    traj.ipopt_ns = s.solve_time.as_nanos() as u64;
-                    traj.warm = WarmUsed::Predictor as u32;
-                    traj.warm_source = c.source as u32;
-                    traj.w[..dims.n_w].copy_from_slice(&s.w);
-                    traj.lambda[..dims.n_g].copy_from_slice(&s.lambda);
-                    traj.nu[..dims.n_w].copy_from_slice(&s.nu);
+                    let t = traj.view_mut(&dims);
+                    let h = t.header;
+                    h.seq = seq;
+                    h.status = s.status.code();
+                    h.iterations = s.iterations as u32;
+                    h.cost = s.cost;
+                    h.ipopt_ns = s.solve_time.as_nanos() as u64;
+                    h.warm = WarmUsed::Predictor as u32;
+                    h.warm_source = c.source as u32;
+                    t.w.copy_from_slice(&s.w);
+                    t.lambda.copy_from_slice(&s.lambda);
+                    t.nu.copy_from_slice(&s.nu);
                 }
             }
             let cold_iterations = solver.solve_cold(&theta).map_err(|e| e.to_string())?.iterations;
             timing.cold_start(&mut cold_w);
             let as_warm = WarmStart { w: &cold_w, lambda: &zero_g, nu: &zero_w };
             let cold_phase_iterations = solver.solve_warm(&theta, as_warm).map_err(|e| e.to_string())?.iterations;
-            starter.observe(&traj);
-            let rec = lp.apply(seq, Some(&traj)).map_err(|e| e.to_string())?;
+            starter.observe(&traj.header, &traj.numbers);
+            let view = traj.view(&dims).map_err(|e| e.to_string())?;
+            let rec = lp.apply(seq, Some(&view)).map_err(|e| e.to_string())?;
             cycles.push(Cycle {
                 scenario,
                 step: rec.step,

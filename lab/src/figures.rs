@@ -1,121 +1,61 @@
-//! The paper's figures as PNG (plotters): rover trajectories (Fig. 5), cost difference
-//! against constraint satisfaction (Figs. 6, 9, 12), solve-time distributions (Figs. 7,
-//! 10, 13), powered-descent trajectories (Fig. 8) and loss sensitivity (Fig. 3).
+//! The paper's figures as PNG (plotters), for any problem: trajectories in the problem's
+//! plane (Figs. 5 and 8), cost difference against constraint satisfaction (Figs. 6, 9,
+//! 12), solve-time distributions (Figs. 7, 10, 13) and loss sensitivity (Fig. 3).
 
 use crate::eval::report::Example;
 use plotters::prelude::*;
 use std::path::Path;
 use toast_figures::{GREY, PALETTE, canvas, err, legend_box, line_key, span};
-use toast_planner::Layout;
+use toast_planner::{Layout, PlanView};
 
-fn node_xy(layout: &Layout, w: &[f64], i: usize, j: usize) -> Vec<(f64, f64)> {
-    (0..layout.nodes).map(|t| (w[layout.state(t) + i], w[layout.state(t) + j])).collect()
-}
-
-/// Paper Fig. 5: for each example, the predicted warm start (dashed grey), the optimum
-/// IPOPT converged to from it (blue), the obstacles (red circles of radius `r_dist`)
-/// and the heading (green arrows).
-pub fn rover_trajectories(
-    examples: &[Example],
-    layout: &Layout,
-    r_dist: f64,
-    title: &str,
-    path: &Path,
-) -> Result<(), String> {
-    let e = err(path);
-    let n = examples.len().max(1);
-    let root = canvas(path, (520 * n as u32, 560))?;
-    let root = root.titled(title, ("sans-serif", 22)).map_err(|x| e(&x))?;
-    for (panel, ex) in root.split_evenly((1, n)).iter().zip(examples) {
-        let converged = ex.converged.as_ref().unwrap_or(&ex.optimum);
-        let pred = node_xy(layout, &ex.predicted, 0, 1);
-        let conv = node_xy(layout, converged, 0, 1);
-        let obstacles: Vec<(f64, f64)> =
-            (0..(ex.theta.len() - 9) / 2).map(|i| (ex.theta[9 + 2 * i], ex.theta[10 + 2 * i])).collect();
-        let all = pred.iter().chain(&conv).chain(&obstacles);
-        let (x0, x1) = span(all.clone().map(|p| p.0));
-        let (y0, y1) = span(all.map(|p| p.1));
-        // Equal scales on both axes: a circle stays a circle.
-        let half = 0.5 * (x1 - x0).max(y1 - y0);
-        let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
-        let mut chart = ChartBuilder::on(panel)
-            .caption(format!("test sample {}", ex.index), ("sans-serif", 16))
-            .margin(10)
-            .x_label_area_size(35)
-            .y_label_area_size(45)
-            .build_cartesian_2d(cx - half..cx + half, cy - half..cy + half)
-            .map_err(|x| e(&x))?;
-        chart.configure_mesh().x_desc("x (m)").y_desc("y (m)").draw().map_err(|x| e(&x))?;
-        for &(ox, oy) in &obstacles {
-            let ring = (0..=48).map(|k| {
-                let a = k as f64 / 48.0 * std::f64::consts::TAU;
-                (ox + r_dist * a.cos(), oy + r_dist * a.sin())
-            });
-            chart
-                .draw_series(std::iter::once(Polygon::new(ring.collect::<Vec<_>>(), RED.mix(0.7).filled())))
-                .map_err(|x| e(&x))?;
-        }
-        chart
-            .draw_series(DashedLineSeries::new(pred, 8, 5, GREY.stroke_width(2)))
-            .map_err(|x| e(&x))?
-            .label("predicted warm start")
-            .legend(line_key(GREY.stroke_width(2)));
-        chart
-            .draw_series(LineSeries::new(conv.clone(), BLUE.stroke_width(2)))
-            .map_err(|x| e(&x))?
-            .label(if ex.converged.is_some() { "converged from it" } else { "dataset optimum" })
-            .legend(line_key(BLUE.stroke_width(2)));
-        let arrow = 0.06 * half;
-        let green = RGBColor(0, 150, 0);
-        for t in (0..layout.nodes).step_by(5) {
-            let s = layout.state(t);
-            let (x, y, xi) = (converged[s], converged[s + 1], converged[s + 2]);
-            let tip = (x + arrow * xi.cos(), y + arrow * xi.sin());
-            let wing = |d: f64| (tip.0 - 0.4 * arrow * (xi + d).cos(), tip.1 - 0.4 * arrow * (xi + d).sin());
-            chart
-                .draw_series(std::iter::once(PathElement::new(
-                    vec![(x, y), tip, wing(0.5), tip, wing(-0.5)],
-                    green.stroke_width(2),
-                )))
-                .map_err(|x| e(&x))?;
-        }
-        legend_box(&mut chart, SeriesLabelPosition::UpperRight, path)?;
-    }
-    root.present().map_err(|x| e(&x))
-}
-
-/// Paper Fig. 8: altitude against horizontal distance to the landing site for the
-/// straight-line guess (grey dashed), each model's prediction (dashed) and what IPOPT
-/// converged to from it (solid), one panel per example. `series[m][k]` is model `m`'s
-/// example `k`.
-pub fn pdg_trajectories(
+/// Paper Figs. 5 and 8, for any problem with a [`PlanView`]: one panel per example, in
+/// the problem's plane, with the instance's keep-out regions (red), the cold start (grey
+/// dashed), each model's prediction (dashed) and what IPOPT converged to from it (solid,
+/// or the dataset's optimum without a solve). `series[m][k]` is model `m`'s example `k`,
+/// `views[k]` the plane of example `k`.
+pub fn trajectories(
     series: &[(String, Vec<Example>)],
+    views: &[PlanView],
     layout: &Layout,
     title: &str,
     path: &Path,
 ) -> Result<(), String> {
     let e = err(path);
-    let n = series.iter().map(|s| s.1.len()).min().unwrap_or(0).max(1);
-    let root = canvas(path, (520 * n as u32, 520))?;
+    let n = series.iter().map(|s| s.1.len()).min().unwrap_or(0).min(views.len()).max(1);
+    let root = canvas(path, (520 * n as u32, 540))?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(|x| e(&x))?;
-    let profile = |w: &[f64]| -> Vec<(f64, f64)> {
-        (0..layout.nodes)
-            .map(|t| {
-                let s = layout.state(t);
-                (w[s].hypot(w[s + 1]), w[s + 2])
-            })
-            .collect()
-    };
     for (k, panel) in root.split_evenly((1, n)).iter().enumerate() {
-        let Some(first) = series.first().and_then(|s| s.1.get(k)) else { break };
-        let cold = profile(&first.cold);
+        let (Some(first), Some(view)) = (series.first().and_then(|s| s.1.get(k)), views.get(k)) else { break };
+        let line = |w: &[f64]| -> Vec<(f64, f64)> {
+            (0..layout.nodes)
+                .filter_map(|t| w.get(layout.states(t)))
+                .map(|z| {
+                    let [x, y] = (view.point)(z);
+                    (x, y)
+                })
+                .collect()
+        };
+        let cold = line(&first.cold);
         let mut lines = vec![cold.clone()];
         for (_, exs) in series {
-            lines.push(profile(&exs[k].predicted));
-            lines.push(profile(exs[k].converged.as_ref().unwrap_or(&exs[k].optimum)));
+            lines.push(line(&exs[k].predicted));
+            lines.push(line(exs[k].converged.as_ref().unwrap_or(&exs[k].optimum)));
         }
-        let (x0, x1) = span(lines.iter().flatten().map(|p| p.0));
-        let (y0, y1) = span(lines.iter().flatten().map(|p| p.1));
+        let extent = view.regions.iter().flat_map(|r| {
+            [
+                (r.center[0] - r.semi_axes[0], r.center[1] - r.semi_axes[1]),
+                (r.center[0] + r.semi_axes[0], r.center[1] + r.semi_axes[1]),
+            ]
+        });
+        let all: Vec<(f64, f64)> = lines.iter().flatten().copied().chain(extent).collect();
+        let (mut x0, mut x1) = span(all.iter().map(|p| p.0));
+        let (mut y0, mut y1) = span(all.iter().map(|p| p.1));
+        if view.equal_axes {
+            // Equal scales on both axes: a circle stays a circle.
+            let half = 0.5 * (x1 - x0).max(y1 - y0);
+            let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+            (x0, x1, y0, y1) = (cx - half, cx + half, cy - half, cy + half);
+        }
         let mut chart = ChartBuilder::on(panel)
             .caption(format!("test sample {}", first.index), ("sans-serif", 16))
             .margin(10)
@@ -123,29 +63,36 @@ pub fn pdg_trajectories(
             .y_label_area_size(55)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|x| e(&x))?;
-        chart
-            .configure_mesh()
-            .x_desc("horizontal distance to the site (m)")
-            .y_desc("altitude (m)")
-            .draw()
-            .map_err(|x| e(&x))?;
+        chart.configure_mesh().x_desc(view.x_label).y_desc(view.y_label).draw().map_err(|x| e(&x))?;
+        for r in &view.regions {
+            let ring = (0..=48).map(|j| {
+                let a = j as f64 / 48.0 * std::f64::consts::TAU;
+                (r.center[0] + r.semi_axes[0] * a.cos(), r.center[1] + r.semi_axes[1] * a.sin())
+            });
+            chart
+                .draw_series(std::iter::once(Polygon::new(ring.collect::<Vec<_>>(), RED.mix(0.5).filled())))
+                .map_err(|x| e(&x))?;
+        }
         chart
             .draw_series(DashedLineSeries::new(cold, 8, 5, GREY.stroke_width(2)))
             .map_err(|x| e(&x))?
-            .label("straight line")
+            .label("cold start")
             .legend(line_key(GREY.stroke_width(2)));
         for (m, (name, exs)) in series.iter().enumerate() {
             let c = PALETTE[m % PALETTE.len()];
             chart
-                .draw_series(DashedLineSeries::new(profile(&exs[k].predicted), 6, 4, c.stroke_width(2)))
+                .draw_series(DashedLineSeries::new(line(&exs[k].predicted), 6, 4, c.stroke_width(2)))
                 .map_err(|x| e(&x))?
                 .label(format!("{name} prediction"))
                 .legend(line_key(c.stroke_width(2)));
-            let conv = profile(exs[k].converged.as_ref().unwrap_or(&exs[k].optimum));
+            let converged = exs[k].converged.is_some();
             chart
-                .draw_series(LineSeries::new(conv, c.stroke_width(3)))
+                .draw_series(LineSeries::new(
+                    line(exs[k].converged.as_ref().unwrap_or(&exs[k].optimum)),
+                    c.stroke_width(3),
+                ))
                 .map_err(|x| e(&x))?
-                .label(format!("{name} converged"))
+                .label(if converged { format!("{name} converged") } else { "dataset optimum".to_string() })
                 .legend(line_key(c.stroke_width(3)));
         }
         legend_box(&mut chart, SeriesLabelPosition::UpperRight, path)?;

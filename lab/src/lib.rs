@@ -9,9 +9,11 @@
 //!   candidate, in an in-process closed loop with scenario events.
 //! * [`relabel`]: better dataset labels from a model's warm starts.
 //! * [`figures`]: the paper's figures as PNG.
+//! * [`cli`]: the `toast-lab` command line for any registry of problems.
 #![forbid(unsafe_code)]
 
 pub mod candidates;
+pub mod cli;
 pub mod eval;
 pub mod figures;
 pub mod relabel;

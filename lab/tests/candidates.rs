@@ -17,7 +17,15 @@ fn run(follow: Follow) -> Vec<toast_lab::candidates::Cycle> {
         starts: Vec::new(),
         follow,
     };
-    let (cycles, report) = study(Rover::default(), model, SolverOptions::default(), &opts, |_| {}).unwrap();
+    let (cycles, report) = study(
+        Rover::default(),
+        &toast_planner::ProblemSettings::parse(&["r_dist=0.075"]).unwrap(),
+        model,
+        SolverOptions::default(),
+        &opts,
+        |_| {},
+    )
+    .unwrap();
     assert_eq!(report.all.cycles, cycles.len());
     cycles
 }

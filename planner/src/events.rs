@@ -1,50 +1,21 @@
-//! Scenario events: the sudden changes of a closed loop's problem that make the last
-//! plan stale (a new goal, a new obstacle, a slip; a divert, a velocity kick). Each
-//! problem says which it has and how one changes its instance ([`Ocp::apply_event`]);
-//! a schedule says when they happen.
-//!
-//! [`Ocp::apply_event`]: crate::Ocp::apply_event
+//! Scenario events: the sudden changes of a closed loop's problem that make its last plan
+//! stale (the rover's new goal, new obstacle or slip; the lander's divert or velocity
+//! kick). Each problem declares the events it has and how one changes its instance
+//! ([`Mission::events`](crate::Mission::events),
+//! [`Mission::apply_event`](crate::Mission::apply_event)); a schedule says when they
+//! happen, by name, and the closed loop checks its names against the problem's.
 
 use std::fmt;
 use std::str::FromStr;
 
-/// A change of the problem a closed loop is solving.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub enum Event {
-    /// Rover: a new goal pose, drawn relative to the current pose as the sampler draws
-    /// goals.
-    Goal,
-    /// Rover: an obstacle appears on or near the plan being followed.
-    Obstacle,
-    /// Rover: the wheels slip (a jump of position and heading).
-    Slip,
-    /// Lander: the landing site is re-designated (hazard detection), up to a few
-    /// hundred metres away.
-    Divert,
-    /// Lander: a sudden velocity change (a gust, an engine transient).
-    Kick,
-}
-
-impl Event {
-    /// Every event, in schedule order.
-    pub const ALL: [Event; 5] = [Event::Goal, Event::Obstacle, Event::Slip, Event::Divert, Event::Kick];
-
-    /// The name used in options and records.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Goal => "goal",
-            Self::Obstacle => "obstacle",
-            Self::Slip => "slip",
-            Self::Divert => "divert",
-            Self::Kick => "kick",
-        }
-    }
-}
-
-impl fmt::Display for Event {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
-    }
+/// An event a problem declares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EventSpec {
+    /// Name in schedules and records (`goal`, `kick`): lower-case letters, digits, `-`
+    /// and `_`.
+    pub name: &'static str,
+    /// What it does, for `--help`-like listings.
+    pub about: &'static str,
 }
 
 /// A malformed event schedule.
@@ -53,10 +24,16 @@ impl fmt::Display for Event {
 pub struct ScheduleError(String);
 
 /// When events happen: event `e` at every step that is a positive multiple of its
-/// period (0: never). Parsed from `goal=10,obstacle=15,slip=0`.
+/// period (0: never). Parsed from `goal=10,obstacle=15,slip=0`; the names are the
+/// problem's ([`EventSpec::name`]), checked when a closed loop takes the schedule.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct EventSchedule {
-    every: Vec<(Event, u32)>,
+    /// By name.
+    every: Vec<(String, u32)>,
+}
+
+fn is_event_name(s: &str) -> bool {
+    !s.is_empty() && s.bytes().all(|b| b.is_ascii_lowercase() || b.is_ascii_digit() || b == b'-' || b == b'_')
 }
 
 impl EventSchedule {
@@ -65,15 +42,21 @@ impl EventSchedule {
         Self::default()
     }
 
-    /// The events due at MPC step `step` of a scenario, in [`Event::ALL`] order (none at
-    /// step 0: the first problem of a scenario is its start).
-    pub fn due(&self, step: u32) -> impl Iterator<Item = Event> + '_ {
-        self.every.iter().filter(move |(_, k)| *k > 0 && step > 0 && step % k == 0).map(|(e, _)| *e)
+    /// The period of `name` (0: never, or not in the schedule).
+    pub fn period(&self, name: &str) -> u32 {
+        self.every.iter().find(|(e, _)| e == name).map_or(0, |(_, k)| *k)
     }
 
-    /// The events that ever happen.
-    pub fn events(&self) -> impl Iterator<Item = Event> + '_ {
-        self.every.iter().filter(|(_, k)| *k > 0).map(|(e, _)| *e)
+    /// Whether `name` is due at MPC step `step` of a scenario (never at step 0: the first
+    /// problem of a scenario is its start).
+    pub fn is_due(&self, name: &str, step: u32) -> bool {
+        let k = self.period(name);
+        k > 0 && step > 0 && step.is_multiple_of(k)
+    }
+
+    /// The names of the events that ever happen, by name.
+    pub fn events(&self) -> impl Iterator<Item = &str> + '_ {
+        self.every.iter().filter(|(_, k)| *k > 0).map(|(e, _)| e.as_str())
     }
 
     /// Whether no event ever happens.
@@ -86,23 +69,25 @@ impl FromStr for EventSchedule {
     type Err = ScheduleError;
 
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let mut every = Vec::new();
+        let mut every: Vec<(String, u32)> = Vec::new();
         for part in s.split(',').map(str::trim).filter(|p| !p.is_empty() && *p != "none") {
             let (name, k) = part
                 .split_once('=')
                 .ok_or_else(|| ScheduleError(format!("`{part}` is not NAME=CYCLES (e.g. goal=10)")))?;
-            let event = Event::ALL.into_iter().find(|e| e.name() == name.trim()).ok_or_else(|| {
-                let names: Vec<&str> = Event::ALL.iter().map(|e| e.name()).collect();
-                ScheduleError(format!("unknown event `{}` (one of {})", name.trim(), names.join(", ")))
-            })?;
+            let name = name.trim();
+            if !is_event_name(name) {
+                return Err(ScheduleError(format!(
+                    "`{name}` is not an event name (lower-case letters, digits, - and _)"
+                )));
+            }
             let k: u32 = k
                 .trim()
                 .parse()
                 .map_err(|_| ScheduleError(format!("`{part}`: the period must be a whole number of cycles")))?;
-            if every.iter().any(|(e, _)| *e == event) {
+            if every.iter().any(|(e, _)| e == name) {
                 return Err(ScheduleError(format!("`{name}` is given twice")));
             }
-            every.push((event, k));
+            every.push((name.to_string(), k));
         }
         every.sort();
         Ok(Self { every })
@@ -124,14 +109,13 @@ mod tests {
     fn a_schedule_parses_fires_on_positive_multiples_and_refuses_nonsense() {
         let s: EventSchedule = "slip=0, goal=10,obstacle=15".parse().unwrap();
         assert_eq!(s.to_string(), "goal=10,obstacle=15,slip=0");
-        assert_eq!(s.due(0).count(), 0);
-        assert_eq!(s.due(10).collect::<Vec<_>>(), [Event::Goal]);
-        assert_eq!(s.due(30).collect::<Vec<_>>(), [Event::Goal, Event::Obstacle]);
-        assert_eq!(s.due(7).count(), 0);
-        assert_eq!(s.events().collect::<Vec<_>>(), [Event::Goal, Event::Obstacle]);
+        assert!(!s.is_due("goal", 0) && s.is_due("goal", 10) && s.is_due("goal", 30));
+        assert!(s.is_due("obstacle", 30) && !s.is_due("obstacle", 10));
+        assert!(!s.is_due("slip", 7) && !s.is_due("kick", 10));
+        assert_eq!(s.events().collect::<Vec<_>>(), ["goal", "obstacle"]);
         assert!("none".parse::<EventSchedule>().unwrap().is_empty());
         assert!("".parse::<EventSchedule>().unwrap().is_empty());
-        for bad in ["goal", "goal=x", "goal=-1", "teleport=3", "goal=1,goal=2"] {
+        for bad in ["goal", "goal=x", "goal=-1", "Goal=3", "go al=3", "goal=1,goal=2", "=4"] {
             assert!(bad.parse::<EventSchedule>().is_err(), "{bad}");
         }
     }

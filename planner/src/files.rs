@@ -1,19 +1,22 @@
 //! Instance and solution files (`SPEC.md` section 5): the interface between this
 //! implementation and any other.
 
+use crate::ProblemSettings;
 use serde::{Deserialize, Serialize, de::DeserializeOwned};
 use std::path::{Path, PathBuf};
 
-/// One problem instance: `{"problem": "rover", "theta": [...], "r_dist": 0.075}`.
+/// One problem instance: `{"problem": "rover", "theta": [...], "r_dist": 0.075}`: the
+/// problem's name, its parameters, and its settings ([`ProblemSettings`]) as numbers
+/// beside them (absent ones take their defaults).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct InstanceFile {
-    /// `"rover"` or `"pdg"`.
+    /// The problem's name (`"rover"`, `"pdg"`, ...).
     pub problem: String,
     /// The parameters.
     pub theta: Vec<f64>,
-    /// Rover clearance radius (absent: the SPEC default).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub r_dist: Option<f64>,
+    /// The problem's settings, by name.
+    #[serde(flatten)]
+    pub settings: ProblemSettings,
 }
 
 /// A primal-dual point and how it was obtained; also the format of warm starts.
@@ -136,9 +139,17 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("toast-files-rt-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("i.json");
-        let inst = InstanceFile { problem: "rover".into(), theta: vec![0.1, -2.5e-17, 1.0 / 3.0], r_dist: Some(0.075) };
+        let settings = ProblemSettings::parse(&["r_dist=0.075"]).unwrap();
+        let inst = InstanceFile { problem: "rover".into(), theta: vec![0.1, -2.5e-17, 1.0 / 3.0], settings };
         write_json(&path, &inst).unwrap();
+        assert_eq!(
+            std::fs::read_to_string(&path).unwrap(),
+            format!("{}\n", r#"{"problem":"rover","theta":[0.1,-2.5e-17,0.3333333333333333],"r_dist":0.075}"#)
+        );
         assert_eq!(read_instance(&path).unwrap(), inst);
+        // A setting that is no number is refused.
+        std::fs::write(&path, r#"{"problem": "rover", "theta": [1], "r_dist": "big"}"#).unwrap();
+        assert!(matches!(read_instance(&path).unwrap_err(), FileError::Parse { .. }));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

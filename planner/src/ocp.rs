@@ -1,7 +1,7 @@
 //! The parametric optimal control problem, described stage by stage.
 
 use crate::frame::{Frame, PointMut};
-use crate::{Event, Layout, Sampler, Scalar};
+use crate::{Layout, Mission, PlanView, Sampler, Scalar};
 use std::ops::Range;
 
 /// The variables one stage function sees: `z_t`, `u_t` and `z_{t+1}`.
@@ -48,7 +48,16 @@ pub struct BlockSpec {
     pub upper: Vec<f64>,
 }
 
-/// A parametric optimal control problem with forward-Euler dynamics.
+/// A parametric optimal control problem with forward-Euler dynamics: one type holds
+/// every fact of a problem, and every part of toast-rt asks it (docs/your-problem.md).
+///
+/// Required, the NLP: its name, layout, horizon, names, dynamics, stage cost, parameter
+/// sampler and cold start. With defaults (none): constraint blocks and simple bounds.
+/// Optional, each with a documented default: symmetries ([`frame`](Ocp::frame)), what the
+/// problem knows without solving ([`infeasibility`](Ocp::infeasibility)), the selecting
+/// predictor's re-timed plan, the KKT regularization, and the closed-loop part
+/// ([`mission`](Ocp::mission)). A registry builds it from its settings
+/// ([`crate::Problem`]).
 ///
 /// The transcription ([`crate::Nlp`]) adds what every problem shares: the stacking of
 /// `w`, the initial-state rows `z_0 - z_init(theta) = 0` and the dynamics rows
@@ -59,7 +68,7 @@ pub struct BlockSpec {
 /// the sparsity of the derivatives is detected from them at random points, and their
 /// derivatives come from evaluating them with dual numbers.
 pub trait Ocp: Send + Sync {
-    /// Name used in instance files (`"rover"`, `"pdg"`).
+    /// Name on the command line and in files (`"rover"`, `"pdg"`): unique in a registry.
     fn name(&self) -> &'static str;
 
     /// States, controls and nodes.
@@ -84,17 +93,27 @@ pub trait Ocp: Send + Sync {
     fn stage_cost<D: Scalar>(&self, stage: &Stage<'_, D>, theta: &[f64]) -> D;
 
     /// The problem's constraint blocks, in row order, after the initial-state and
-    /// dynamics rows.
-    fn blocks(&self) -> Vec<BlockSpec>;
+    /// dynamics rows. Default: none.
+    fn blocks(&self) -> Vec<BlockSpec> {
+        Vec::new()
+    }
 
     /// Rows of block `block` (an index into [`blocks`](Ocp::blocks)) at `stage.t`.
-    fn constraint<D: Scalar>(&self, block: usize, stage: &Stage<'_, D>, theta: &[f64], out: &mut [D]);
+    /// Default: nothing (there are no blocks).
+    fn constraint<D: Scalar>(&self, _block: usize, _stage: &Stage<'_, D>, _theta: &[f64], _out: &mut [D]) {}
 
-    /// Simple bounds of the states at node `t` (infinite where there is none).
-    fn state_bounds(&self, t: usize, lower: &mut [f64], upper: &mut [f64]);
+    /// Simple bounds of the states at node `t` (infinite where there is none). Default:
+    /// none.
+    fn state_bounds(&self, _t: usize, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(f64::NEG_INFINITY);
+        upper.fill(f64::INFINITY);
+    }
 
-    /// Simple bounds of the controls (the same at every interval).
-    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]);
+    /// Simple bounds of the controls (the same at every interval). Default: none.
+    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
+        lower.fill(f64::NEG_INFINITY);
+        upper.fill(f64::INFINITY);
+    }
 
     /// The initial state `z_init(theta)`: the first `nx` parameters.
     fn initial_state<'a>(&self, theta: &'a [f64]) -> &'a [f64] {
@@ -125,22 +144,6 @@ pub trait Ocp: Send + Sync {
         self.theta_names().len()
     }
 
-    /// Distance from the state `z` to the goal of instance `theta` (rover: metres to the
-    /// goal position; lander: metres to the landing site). What a closed loop reports.
-    fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64;
-
-    /// Whether a closed-loop run of instance `theta` is over at state `z`.
-    fn arrived(&self, theta: &[f64], z: &[f64]) -> bool;
-
-    /// The command a plant applies at state `z` when it has no plan left, before it is
-    /// clipped to the control bounds (rover: brake, holding the steering; lander: hold
-    /// its weight).
-    fn safe_control(&self, theta: &[f64], z: &[f64], u: &mut [f64]);
-
-    /// Typical magnitude of each state: the unit of process noise in a closed loop
-    /// (zero for a state that no disturbance moves, such as the lander's mass).
-    fn state_scale(&self) -> &'static [f64];
-
     /// Why instance `theta` has no feasible point, where a necessary condition of
     /// feasibility that the problem knows fails by more than IPOPT's tolerances could
     /// hide; `None` otherwise (which proves nothing). Lets a real-time solver skip a
@@ -161,24 +164,25 @@ pub trait Ocp: Send + Sync {
         false
     }
 
-    /// The scenario events this problem has ([`apply_event`](Ocp::apply_event)).
-    fn events(&self) -> &'static [Event] {
-        &[]
+    /// The closed-loop part of this problem ([`Mission`]: goal distance, arrival, safe
+    /// command, noise scale, scenario events), if it has one. Default: none; the closed
+    /// loop then runs with [`Mission`]'s documented defaults.
+    fn mission(&self) -> Option<&dyn Mission> {
+        None
     }
 
-    /// Applies scenario event `event` to a closed loop: changes the instance `theta`
-    /// (goal, obstacles) and the true state `z` as the event does, drawing from `rng`.
-    /// `plan` holds the states of the plan being followed, from the current node on
-    /// (`nx` numbers a node; empty without a plan). Returns `false`, changing nothing,
-    /// where the problem has no such event.
-    fn apply_event(
-        &self,
-        _event: Event,
-        _rng: &mut Sampler,
-        _plan: &[f64],
-        _theta: &mut [f64],
-        _z: &mut [f64],
-    ) -> bool {
-        false
+    /// The plane this problem's trajectories are drawn in, and the regions instance
+    /// `theta` keeps out of ([`PlanView`]). Default: none (figures of trajectories are
+    /// left out).
+    fn plan_view(&self, _theta: &[f64]) -> Option<PlanView> {
+        None
+    }
+
+    /// The static regularization of the constraint rows in the `faer` KKT factorizations
+    /// of this problem's NLP (toast-kkt): a numerical fact of the problem, found by
+    /// measurement against MUMPS (docs/linear-solver.md). Default `1e-10` (the rover's);
+    /// the lander needs `1e-8`.
+    fn kkt_static_regularization(&self) -> f64 {
+        1e-10
     }
 }

@@ -17,9 +17,13 @@
 //!
 //! Depends on the planner and the wire only: evaluation against IPOPT, relabeling and
 //! the paper's figures are the offline lab's (`toast-lab`).
+//! * [`cli`]: the `toast-predictor` command line (`train`, `predict`, `serve`) for any
+//!   registry of problems: `cli::main::<R>()`.
 // Denied, not forbidden: `candle_threads` allows it for its one `std::env::set_var`.
 #![deny(unsafe_code)]
 
+#[cfg(feature = "train")]
+mod candle_threads;
 pub mod cli;
 #[cfg(feature = "train")]
 pub mod grad_clip;

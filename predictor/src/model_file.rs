@@ -8,6 +8,7 @@ use crate::normalize::Normalization;
 use crate::outputs::OutputMap;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
+use toast_planner::ProblemSettings;
 use toast_planner::dataset::{DatasetMeta, LayoutInfo};
 
 /// Format tag of model descriptions.
@@ -95,10 +96,15 @@ pub struct ModelFile {
     pub format: String,
     /// The model's name (`<problem>-<arch>-<loss>` by convention).
     pub name: String,
-    /// `"rover"` or `"pdg"`.
+    /// The problem's name.
     pub problem: String,
-    /// Rover clearance radius the data used.
-    pub r_dist: Option<f64>,
+    /// The problem's settings the data used.
+    #[serde(default, skip_serializing_if = "ProblemSettings::is_empty")]
+    pub problem_settings: ProblemSettings,
+    /// Older models wrote the rover's clearance radius as its own field; [`ModelFile::read`]
+    /// moves it into `problem_settings`.
+    #[serde(default, rename = "r_dist", skip_serializing)]
+    pub legacy_r_dist: Option<f64>,
     /// Network sizes.
     pub net: NetShape,
     /// The training loss.
@@ -177,16 +183,22 @@ pub fn model_paths(stem: &Path) -> (PathBuf, PathBuf) {
 }
 
 impl ModelFile {
-    /// Whether `dataset` holds instances of this model's problem, in its layout.
+    /// Whether `dataset` holds instances of this model's problem, with its settings, in
+    /// its layout.
     pub fn fits(&self, dataset: &DatasetMeta) -> bool {
-        dataset.settings.problem == self.problem && dataset.layout == self.layout
+        dataset.settings.problem == self.problem
+            && dataset.settings.problem_settings == self.problem_settings
+            && dataset.layout == self.layout
     }
 
     /// Reads `NAME.json`.
     pub fn read(path: &Path) -> Result<Self, ModelError> {
         let text = std::fs::read_to_string(path).map_err(|source| ModelError::Read { path: path.into(), source })?;
-        let m: ModelFile =
+        let mut m: ModelFile =
             serde_json::from_str(&text).map_err(|e| ModelError::Parse { path: path.into(), message: e.to_string() })?;
+        m.problem_settings = std::mem::take(&mut m.problem_settings)
+            .with_legacy_r_dist(m.legacy_r_dist.take())
+            .map_err(|e| ModelError::Parse { path: path.into(), message: e.to_string() })?;
         if m.format != MODEL_FORMAT {
             return Err(ModelError::Parse {
                 path: path.into(),

@@ -3,9 +3,9 @@
 //! solver's trajectories. The `serve` command only carries the messages.
 
 use crate::infer::Predictor;
-use toast_planner::{Merit, MeritWork, Nlp, Ocp, Scratch, SolveStatus, ThetaError};
-use toast_shared::msg::{Dims, Malformed};
-use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmStartMsg, write_name};
+use toast_planner::{Merit, MeritWork, Nlp, Ocp, ProblemSettings, Scratch, SolveStatus, ThetaError};
+use toast_shared::msg::{Dims, Malformed, ProblemRef, TrajectoryRef, WarmStartMut};
+use toast_shared::{TrajectoryHeader, WarmSource, write_name};
 
 /// What produces the warm starts.
 pub enum Source<P: Ocp> {
@@ -116,11 +116,11 @@ pub struct WarmStarter<P: Ocp> {
 }
 
 impl<P: Ocp + Clone> WarmStarter<P> {
-    /// The warm starter of `problem` from `source`, sending `name` with every warm start.
-    pub fn new(problem: P, source: Source<P>, name: &str) -> Result<Self, String> {
+    /// The warm starter of `problem` (built with `settings`) from `source`, sending
+    /// `name` with every warm start.
+    pub fn new(problem: P, settings: &ProblemSettings, source: Source<P>, name: &str) -> Result<Self, String> {
         let nlp = Nlp::new(problem).map_err(|e| e.to_string())?;
-        let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
-            .ok_or_else(|| format!("{} has no wire code", nlp.problem().name()))?;
+        let dims = Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g());
         let last = LastPlan { seq: None, w: vec![0.0; dims.n_w], lambda: vec![0.0; dims.n_g], nu: vec![0.0; dims.n_w] };
         let candidate = Candidate {
             source: WarmSource::Cold,
@@ -164,18 +164,18 @@ impl<P: Ocp> WarmStarter<P> {
         matches!(self.source, Source::Shift | Source::Select(_))
     }
 
-    /// Takes note of a trajectory the solver sent: a well-formed, converged one becomes
-    /// the plan the next cycle's shift starts from; anything else is ignored, so a
-    /// failed or cut-short solve never seeds a warm start.
-    pub fn observe(&mut self, t: &TrajectoryMsg) {
-        if t.check(&self.dims).is_err() || !SolveStatus::code_is_success(t.status) {
+    /// Takes note of a trajectory the solver sent (`header` and `numbers`): a
+    /// well-formed, converged one becomes the plan the next cycle's shift starts from;
+    /// anything else is ignored, so a failed or cut-short solve never seeds a warm start.
+    pub fn observe(&mut self, header: &TrajectoryHeader, numbers: &[f64]) {
+        let Ok(t) = TrajectoryRef::new(header, numbers, &self.dims) else { return };
+        if !SolveStatus::code_is_success(header.status) {
             return;
         }
-        let n = self.dims;
-        self.last.w.copy_from_slice(&t.w[..n.n_w]);
-        self.last.lambda.copy_from_slice(&t.lambda[..n.n_g]);
-        self.last.nu.copy_from_slice(&t.nu[..n.n_w]);
-        self.last.seq = Some(t.seq);
+        self.last.w.copy_from_slice(t.w);
+        self.last.lambda.copy_from_slice(t.lambda);
+        self.last.nu.copy_from_slice(t.nu);
+        self.last.seq = Some(header.seq);
     }
 
     /// The candidate warm starts of problem `seq` (step `mpc_step` of its scenario) with
@@ -233,27 +233,23 @@ impl<P: Ocp> WarmStarter<P> {
         Ok(&self.candidates[..count])
     }
 
-    /// Writes the warm start of problem `p` into `m`: everything but the process's clock
-    /// readings (`received_ns`, `sent_ns`, `compute_ns`). Returns its source: for
-    /// [`Source::Select`], the candidate [`selected`] picks.
-    pub fn answer(&mut self, p: &ProblemMsg, m: &mut WarmStartMsg) -> Result<WarmSource, Refusal> {
-        p.check(&self.dims)?;
-        let n = self.dims;
-        self.candidates(p.seq, p.mpc_step, &p.theta[..n.n_theta])?;
+    /// Writes the warm start of problem `p` (checked: [`ProblemRef::new`]) into `m`:
+    /// everything but the process's clock readings (`received_ns`, `sent_ns`,
+    /// `compute_ns`). Returns its source: for [`Source::Select`], the candidate
+    /// [`selected`] picks.
+    pub fn answer(&mut self, p: &ProblemRef<'_>, m: WarmStartMut<'_>) -> Result<WarmSource, Refusal> {
+        let h = p.header;
+        self.candidates(h.seq, h.mpc_step, p.theta)?;
         // The other sources give one candidate, which `selected` returns.
         let best = selected(&self.candidates[..self.count]);
         let c = &self.candidates[best];
-        m.seq = p.seq;
-        m.problem_sent_ns = p.sent_ns;
-        m.problem = n.problem;
-        m.n_theta = p.n_theta;
-        (m.n_w, m.n_g) = (n.n_w as u32, n.n_g as u32);
-        m.theta = p.theta;
-        write_name(&mut m.predictor, &self.name);
-        m.w[..n.n_w].copy_from_slice(&c.w);
-        m.lambda[..n.n_g].copy_from_slice(&c.lambda);
-        m.nu[..n.n_w].copy_from_slice(&c.nu);
-        m.source = c.source as u32;
+        (m.header.run, m.header.seq, m.header.problem_sent_ns) = (h.run, h.seq, h.sent_ns);
+        m.theta.copy_from_slice(p.theta);
+        write_name(&mut m.header.predictor, &self.name);
+        m.w.copy_from_slice(&c.w);
+        m.lambda.copy_from_slice(&c.lambda);
+        m.nu.copy_from_slice(&c.nu);
+        m.header.source = c.source as u32;
         Ok(c.source)
     }
 }
@@ -268,48 +264,73 @@ fn copy_prediction<P: Ocp>(pred: &Predictor<P>, c: &mut Candidate) {
 mod tests {
     use super::*;
     use toast_planner::{Pdg, Rover, Sampler};
+    use toast_shared::msg::Owned;
+    use toast_shared::{ProblemHeader, WarmStartHeader};
 
-    fn problem(dims: &Dims, seq: u64, step: u32) -> Box<ProblemMsg> {
+    fn problem(dims: &Dims, seq: u64, step: u32) -> Owned<ProblemHeader> {
         let theta = Rover::default().sample_theta(&mut Sampler::for_sample(4, seq));
-        let mut p: Box<ProblemMsg> = bytemuck::zeroed_box();
-        (p.seq, p.mpc_step, p.problem, p.n_theta) = (seq, step, dims.problem, dims.n_theta as u32);
-        p.theta[..theta.len()].copy_from_slice(&theta);
+        let mut p: Owned<ProblemHeader> = Owned::default();
+        let v = p.view_mut(dims);
+        (v.header.seq, v.header.mpc_step) = (seq, step);
+        v.theta.copy_from_slice(&theta[..dims.n_theta]);
         p
     }
 
-    fn trajectory(dims: &Dims, seq: u64, status: i32, fill: f64) -> Box<TrajectoryMsg> {
-        let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
-        (t.seq, t.status, t.problem) = (seq, status, dims.problem);
-        (t.n_w, t.n_g) = (dims.n_w as u32, dims.n_g as u32);
-        t.warm = toast_shared::WarmUsed::Predictor as u32;
-        t.w[..dims.n_w].fill(fill);
+    fn trajectory(dims: &Dims, seq: u64, status: i32, fill: f64) -> Owned<TrajectoryHeader> {
+        let mut t: Owned<TrajectoryHeader> = Owned::default();
+        let v = t.view_mut(dims);
+        (v.header.seq, v.header.status) = (seq, status);
+        v.header.warm = toast_shared::WarmUsed::Predictor as u32;
+        v.w.fill(fill);
         t
+    }
+
+    fn answer<P: Ocp + Clone>(
+        s: &mut WarmStarter<P>,
+        p: &Owned<ProblemHeader>,
+        m: &mut Owned<WarmStartHeader>,
+    ) -> Result<WarmSource, Refusal> {
+        let d = *s.dims();
+        let pv = p.view(&d)?;
+        s.answer(&pv, m.view_mut(&d))
+    }
+
+    fn observe<P: Ocp>(s: &mut WarmStarter<P>, t: &Owned<TrajectoryHeader>) {
+        s.observe(&t.header, &t.numbers);
+    }
+
+    fn w_of(m: &Owned<WarmStartHeader>, d: &Dims) -> Vec<f64> {
+        m.numbers[d.n_theta..d.n_theta + d.n_w].to_vec()
+    }
+
+    fn settings() -> ProblemSettings {
+        ProblemSettings::parse(&["r_dist=0.075"]).unwrap()
     }
 
     #[test]
     fn shift_starts_from_the_last_converged_plan_of_the_cycle_before() {
-        let mut s = WarmStarter::new(Rover::default(), Source::Shift, "shift").unwrap();
+        let mut s = WarmStarter::new(Rover::default(), &settings(), Source::Shift, "shift").unwrap();
         let d = *s.dims();
         assert!(s.wants_trajectories());
-        let mut m: Box<WarmStartMsg> = bytemuck::zeroed_box();
+        let mut m = Owned::default();
         // First cycle of a scenario: the cold start.
-        assert_eq!(s.answer(&problem(&d, 1, 0), &mut m).unwrap(), WarmSource::Cold);
-        assert_eq!(toast_shared::read_name(&m.predictor), "shift");
+        assert_eq!(answer(&mut s, &problem(&d, 1, 0), &mut m).unwrap(), WarmSource::Cold);
+        assert_eq!(toast_shared::read_name(&m.header.predictor), "shift");
         // A converged plan of cycle 1 is shifted into cycle 2.
-        s.observe(&trajectory(&d, 1, 0, 0.5));
-        assert_eq!(s.answer(&problem(&d, 2, 1), &mut m).unwrap(), WarmSource::Shift);
-        assert_eq!(m.w[0], 0.5);
+        observe(&mut s, &trajectory(&d, 1, 0, 0.5));
+        assert_eq!(answer(&mut s, &problem(&d, 2, 1), &mut m).unwrap(), WarmSource::Shift);
+        assert_eq!(w_of(&m, &d)[0], 0.5);
         // A failed solve of cycle 2 is not shifted into cycle 3, nor is a plan two cycles old.
-        s.observe(&trajectory(&d, 2, -1, 9.0));
-        assert_eq!(s.answer(&problem(&d, 3, 2), &mut m).unwrap(), WarmSource::Cold);
+        observe(&mut s, &trajectory(&d, 2, -1, 9.0));
+        assert_eq!(answer(&mut s, &problem(&d, 3, 2), &mut m).unwrap(), WarmSource::Cold);
         // A garbage trajectory is ignored.
         let mut bad = trajectory(&d, 3, 0, 1.0);
-        bad.n_w = 7;
-        s.observe(&bad);
-        assert_eq!(s.answer(&problem(&d, 4, 3), &mut m).unwrap(), WarmSource::Cold);
+        bad.header.n_w = 7;
+        observe(&mut s, &bad);
+        assert_eq!(answer(&mut s, &problem(&d, 4, 3), &mut m).unwrap(), WarmSource::Cold);
         // A new scenario starts cold even after a converged plan.
-        s.observe(&trajectory(&d, 4, 1, 2.0));
-        assert_eq!(s.answer(&problem(&d, 5, 0), &mut m).unwrap(), WarmSource::Cold);
+        observe(&mut s, &trajectory(&d, 4, 1, 2.0));
+        assert_eq!(answer(&mut s, &problem(&d, 5, 0), &mut m).unwrap(), WarmSource::Cold);
     }
 
     fn shipped(problem: Rover) -> Box<Predictor<Rover>> {
@@ -319,34 +340,35 @@ mod tests {
 
     #[test]
     fn select_sends_the_candidate_of_least_merit_and_keeps_a_good_shift() {
-        let mut s = WarmStarter::new(Rover::default(), Source::Select(shipped(Rover::default())), "sel").unwrap();
+        let source = Source::Select(shipped(Rover::default()));
+        let mut s = WarmStarter::new(Rover::default(), &settings(), source, "sel").unwrap();
         let d = *s.dims();
         assert!(s.wants_trajectories());
-        let mut m: Box<WarmStartMsg> = bytemuck::zeroed_box();
+        let mut m = Owned::default();
         // No plan yet: the network alone.
         let p1 = problem(&d, 1, 0);
-        assert_eq!(s.answer(&p1, &mut m).unwrap(), WarmSource::Network);
-        assert_eq!(s.candidates(1, 0, &p1.theta[..d.n_theta]).unwrap().len(), 1);
+        assert_eq!(answer(&mut s, &p1, &mut m).unwrap(), WarmSource::Network);
+        assert_eq!(s.candidates(1, 0, &p1.numbers).unwrap().len(), 1);
         // The cycle before "converged" (here: to the network's prediction): the next
         // cycle has three candidates.
         let mut t = trajectory(&d, 1, 0, 0.0);
-        t.w[..d.n_w].copy_from_slice(&m.w[..d.n_w]);
-        s.observe(&t);
+        t.view_mut(&d).w.copy_from_slice(&w_of(&m, &d));
+        observe(&mut s, &t);
         let p2 = problem(&d, 2, 1);
-        let cands = s.candidates(2, 1, &p2.theta[..d.n_theta]).unwrap().to_vec();
+        let cands = s.candidates(2, 1, &p2.numbers).unwrap().to_vec();
         let sources: Vec<WarmSource> = cands.iter().map(|c| c.source).collect();
         assert_eq!(sources, [WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Network]);
         // The plan of least primal part, unless the network's merit is below a fifth of its merit.
         let plan = if cands[1].merit.primal < cands[0].merit.primal { &cands[1] } else { &cands[0] };
         let net = &cands[2];
-        let sent = s.answer(&p2, &mut m).unwrap();
+        let sent = answer(&mut s, &p2, &mut m).unwrap();
         let chosen = cands.iter().find(|c| c.source == sent).unwrap();
         let expected = if net.merit.value() < NETWORK_MERIT_SHARE * plan.merit.value() { net } else { plan };
         assert_eq!(chosen.source, expected.source);
-        assert_eq!(&m.w[..d.n_w], &chosen.w[..]);
+        assert_eq!(w_of(&m, &d), chosen.w);
         // The rollout meets the new initial state, which the plain shift does not.
         let rollout = &cands[1];
-        assert_eq!(&rollout.w[..6], &p2.theta[..6]);
+        assert_eq!(&rollout.w[..6], &p2.numbers[..6]);
         assert!(cands.iter().all(|c| c.merit.value().is_finite()));
     }
 
@@ -354,30 +376,30 @@ mod tests {
     fn the_lander_is_also_offered_its_last_plan_re_timed() {
         let stem = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/pdg-transformer-lagrangian-mse");
         let model = Box::new(Predictor::load(&stem, Pdg::default()).unwrap());
-        let mut s = WarmStarter::new(Pdg::default(), Source::Select(model), "sel").unwrap();
+        let mut s = WarmStarter::new(Pdg::default(), &ProblemSettings::new(), Source::Select(model), "sel").unwrap();
         let d = *s.dims();
-        let mut m: Box<WarmStartMsg> = bytemuck::zeroed_box();
+        let mut m = Owned::default();
         let lander = |seq: u64, step: u32| {
             let mut p = problem(&d, seq, step);
-            let theta = Pdg::default().sample_theta(&mut Sampler::for_sample(4, seq));
-            p.theta[..theta.len()].copy_from_slice(&theta);
+            p.numbers = Pdg::default().sample_theta(&mut Sampler::for_sample(4, seq));
             p
         };
         let p1 = lander(1, 0);
-        s.answer(&p1, &mut m).unwrap();
+        answer(&mut s, &p1, &mut m).unwrap();
+        let first = w_of(&m, &d);
         let mut t = trajectory(&d, 1, 0, 0.0);
-        t.w[..d.n_w].copy_from_slice(&m.w[..d.n_w]);
-        s.observe(&t);
+        t.view_mut(&d).w.copy_from_slice(&first);
+        observe(&mut s, &t);
         let p2 = lander(2, 1);
-        let cands = s.candidates(2, 1, &p2.theta[..d.n_theta]).unwrap().to_vec();
+        let cands = s.candidates(2, 1, &p2.numbers).unwrap().to_vec();
         let sources: Vec<WarmSource> = cands.iter().map(|c| c.source).collect();
         assert_eq!(sources, [WarmSource::Shift, WarmSource::ShiftRollout, WarmSource::Stretch, WarmSource::Network]);
         let l = s.nlp.layout();
         // Re-timed: it starts where the plan stood a node later and lands where it landed.
-        assert_eq!(cands[2].w[l.states(0)], m.w[l.states(1)]);
-        assert_eq!(cands[2].w[l.states(l.nodes - 1)], m.w[l.states(l.nodes - 1)]);
+        assert_eq!(cands[2].w[l.states(0)], first[l.states(1)]);
+        assert_eq!(cands[2].w[l.states(l.nodes - 1)], first[l.states(l.nodes - 1)]);
         assert!(cands.iter().all(|c| c.merit.value().is_finite()));
-        let sent = s.answer(&p2, &mut m).unwrap();
+        let sent = answer(&mut s, &p2, &mut m).unwrap();
         assert_eq!(sent, cands[selected(&cands)].source);
     }
 
@@ -419,18 +441,18 @@ mod tests {
 
     #[test]
     fn the_cold_baseline_sends_the_spec_cold_start_and_malformed_problems_are_refused() {
-        let mut s = WarmStarter::new(Rover::default(), Source::Cold, "cold").unwrap();
+        let mut s = WarmStarter::new(Rover::default(), &settings(), Source::Cold, "cold").unwrap();
         let d = *s.dims();
         assert!(!s.wants_trajectories());
         let p = problem(&d, 1, 3);
-        let mut m: Box<WarmStartMsg> = bytemuck::zeroed_box();
-        assert_eq!(s.answer(&p, &mut m).unwrap(), WarmSource::Cold);
+        let mut m = Owned::default();
+        assert_eq!(answer(&mut s, &p, &mut m).unwrap(), WarmSource::Cold);
         let mut cold = vec![0.0; d.n_w];
-        Rover::default().cold_start(&p.theta[..d.n_theta], &mut cold);
-        assert_eq!(&m.w[..d.n_w], &cold[..]);
-        assert_eq!((m.seq, m.theta), (1, p.theta));
+        Rover::default().cold_start(&p.numbers, &mut cold);
+        assert_eq!(w_of(&m, &d), cold);
+        assert_eq!((m.header.seq, &m.numbers[..d.n_theta]), (1, &p.numbers[..]));
         let mut bad = problem(&d, 2, 0);
-        bad.theta[0] = f64::NAN;
-        assert!(s.answer(&bad, &mut m).is_err());
+        bad.numbers[0] = f64::NAN;
+        assert!(answer(&mut s, &bad, &mut m).is_err());
     }
 }

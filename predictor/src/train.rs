@@ -211,11 +211,13 @@ pub fn train<P: Ocp + Clone>(
                 nlp.problem().name()
             )));
         }
-        if d.meta.settings.r_dist != meta.settings.r_dist {
+        if d.meta.settings.problem_settings != meta.settings.problem_settings {
             return Err(TrainError::Data(format!(
-                "{} was generated with another r_dist than {}",
+                "{} was generated with other problem settings ({}) than {} ({})",
                 dir.display(),
-                dataset_dir.display()
+                d.meta.settings.problem_settings,
+                dataset_dir.display(),
+                meta.settings.problem_settings
             )));
         }
     }
@@ -427,7 +429,8 @@ pub fn train<P: Ocp + Clone>(
         format: MODEL_FORMAT.into(),
         name: name.into(),
         problem: nlp.problem().name().into(),
-        r_dist: meta.settings.r_dist,
+        problem_settings: meta.settings.problem_settings.clone(),
+        legacy_r_dist: None,
         net: shape,
         loss: settings,
         dual_clip: o.dual_clip,

@@ -1,13 +1,13 @@
 //! The two ends of a pipeline hop over iceoryx2: a [`Sender`] (publisher + notifier)
 //! and a [`Receiver`] (subscriber + listener), plus start-up cleanup of dead peers.
 //!
-//! Each hop is a publish-subscribe service for the payload and an event service of the
-//! same name: a reader blocks on the event (no core burnt) or, in spin mode, polls the
-//! subscriber (lowest latency, one core busy). All processes open services with the
-//! same settings, so any of them may be the first to start.
-
-use crate::loan::loan_zeroed;
-use bytemuck::Zeroable;
+//! Each hop is a publish-subscribe service of `f64` slices with a fixed user header
+//! ([`crate::msg`]) and an event service of the same name: a reader blocks on the event
+//! (no core burnt) or, in spin mode, polls the subscriber (lowest latency, one core
+//! busy). A sender's slices are as long as its problem needs, fixed when it opens the
+//! service; the samples are written in place in shared memory and read in place. All
+//! processes open services with the same settings, so any of them may be the first to
+//! start.
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -20,8 +20,9 @@ use std::time::{Duration, Instant};
 /// The iceoryx2 service flavour of every hop (inter-process, shared memory).
 pub type Ipc = ipc::Service;
 
-/// A received payload, read in place in shared memory until dropped.
-pub type Received<T> = Sample<Ipc, T, ()>;
+/// A received message, read in place in shared memory until dropped: its header is
+/// `user_header()`, its numbers `payload()`.
+pub type Received<H> = Sample<Ipc, [f64], H>;
 
 /// Publishers a service admits: one live writer plus restarts not yet cleaned up.
 const MAX_PUBLISHERS: usize = 4;
@@ -94,12 +95,17 @@ fn event(node: &Node<Ipc>, name: &str) -> Result<iceoryx2::service::port_factory
         .map_err(err("opening event service"))
 }
 
-type PubSub<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>;
+type PubSub<H> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [f64], H>;
 
-fn pubsub<T: ZeroCopySend + Debug + Zeroable>(node: &Node<Ipc>, name: &str) -> Result<PubSub<T>, IpcError> {
+/// What a message header needs: plain data, the same bytes in every process.
+pub trait Header: ZeroCopySend + Debug + Default + Copy + 'static {}
+impl<H: ZeroCopySend + Debug + Default + Copy + 'static> Header for H {}
+
+fn pubsub<H: Header>(node: &Node<Ipc>, name: &str) -> Result<PubSub<H>, IpcError> {
     let service: ServiceName = name.try_into().map_err(err("service name"))?;
     node.service_builder(&service)
-        .publish_subscribe::<T>()
+        .publish_subscribe::<[f64]>()
+        .user_header::<H>()
         .max_publishers(MAX_PUBLISHERS)
         .max_subscribers(MAX_SUBSCRIBERS)
         .subscriber_max_buffer_size(BUFFER)
@@ -110,24 +116,33 @@ fn pubsub<T: ZeroCopySend + Debug + Zeroable>(node: &Node<Ipc>, name: &str) -> R
 }
 
 /// The writing end of a hop.
-pub struct Sender<T: ZeroCopySend + Debug + Zeroable + 'static> {
-    publisher: Publisher<Ipc, T, ()>,
+pub struct Sender<H: Header> {
+    publisher: Publisher<Ipc, [f64], H>,
     notifier: Notifier<Ipc>,
+    len: usize,
 }
 
-impl<T: ZeroCopySend + Debug + Zeroable + 'static> Sender<T> {
-    /// Opens (or creates) service `name` for writing.
-    pub fn open(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
-        let publisher = pubsub::<T>(node, name)?.publisher_builder().create().map_err(err("creating publisher"))?;
+impl<H: Header> Sender<H> {
+    /// Opens (or creates) service `name` for writing messages of `len` numbers.
+    pub fn open(node: &Node<Ipc>, name: &str, len: usize) -> Result<Self, IpcError> {
+        let publisher = pubsub::<H>(node, name)?
+            .publisher_builder()
+            .initial_max_slice_len(len.max(1))
+            .create()
+            .map_err(err("creating publisher"))?;
         let notifier = event(node, name)?.notifier_builder().create().map_err(err("creating notifier"))?;
-        Ok(Self { publisher, notifier })
+        Ok(Self { publisher, notifier, len })
     }
 
-    /// Loans a zeroed sample in shared memory, lets `fill` write it in place, sends it
-    /// and wakes the readers. Returns what `fill` returned.
-    pub fn send<R>(&self, fill: impl FnOnce(&mut T) -> R) -> Result<R, IpcError> {
-        let mut sample = loan_zeroed(&self.publisher).map_err(err("loaning a sample"))?;
-        let r = fill(&mut sample);
+    /// Loans a message in shared memory (numbers zeroed, header default), lets `fill`
+    /// write its header and numbers in place, sends it and wakes the readers. Returns what
+    /// `fill` returned.
+    pub fn send<R>(&self, fill: impl FnOnce(&mut H, &mut [f64]) -> R) -> Result<R, IpcError> {
+        let uninit = self.publisher.loan_slice_uninit(self.len).map_err(err("loaning a sample"))?;
+        let mut sample = uninit.write_from_fn(|_| 0.0);
+        let mut header = H::default();
+        let r = fill(&mut header, sample.payload_mut());
+        *sample.user_header_mut() = header;
         sample.send().map_err(err("sending"))?;
         self.notifier.notify().map_err(err("notifying"))?;
         Ok(r)
@@ -135,28 +150,28 @@ impl<T: ZeroCopySend + Debug + Zeroable + 'static> Sender<T> {
 }
 
 /// The reading end of a hop.
-pub struct Receiver<T: ZeroCopySend + Debug + Zeroable + 'static> {
-    subscriber: Subscriber<Ipc, T, ()>,
+pub struct Receiver<H: Header> {
+    subscriber: Subscriber<Ipc, [f64], H>,
     listener: Listener<Ipc>,
     spin: bool,
 }
 
-impl<T: ZeroCopySend + Debug + Zeroable + 'static> Receiver<T> {
+impl<H: Header> Receiver<H> {
     /// Opens (or creates) service `name` for reading; `spin` polls instead of blocking.
     pub fn open(node: &Node<Ipc>, name: &str, spin: bool) -> Result<Self, IpcError> {
-        let subscriber = pubsub::<T>(node, name)?.subscriber_builder().create().map_err(err("creating subscriber"))?;
+        let subscriber = pubsub::<H>(node, name)?.subscriber_builder().create().map_err(err("creating subscriber"))?;
         let listener = event(node, name)?.listener_builder().create().map_err(err("creating listener"))?;
         Ok(Self { subscriber, listener, spin })
     }
 
-    /// The next sample if one is there, without waiting.
-    pub fn try_receive(&self) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
+    /// The next message if one is there, without waiting.
+    pub fn try_receive(&self) -> Result<Option<Received<H>>, IpcError> {
         self.subscriber.receive().map_err(err("receiving"))
     }
 
-    /// The next sample, waiting at most `timeout` (blocking on the event, or spinning).
+    /// The next message, waiting at most `timeout` (blocking on the event, or spinning).
     /// `None` when the time is up.
-    pub fn receive_within(&self, timeout: Duration) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
+    pub fn receive_within(&self, timeout: Duration) -> Result<Option<Received<H>>, IpcError> {
         let deadline = Instant::now() + timeout;
         loop {
             if let Some(sample) = self.try_receive()? {
@@ -178,9 +193,9 @@ impl<T: ZeroCopySend + Debug + Zeroable + 'static> Receiver<T> {
         }
     }
 
-    /// Like [`receive_within`](Self::receive_within), but if several samples are
+    /// Like [`receive_within`](Self::receive_within), but if several messages are
     /// waiting, the newest: a reader that fell behind answers only the latest cycle.
-    pub fn receive_newest_within(&self, timeout: Duration) -> Result<Option<Sample<Ipc, T, ()>>, IpcError> {
+    pub fn receive_newest_within(&self, timeout: Duration) -> Result<Option<Received<H>>, IpcError> {
         let Some(mut sample) = self.receive_within(timeout)? else { return Ok(None) };
         while let Some(newer) = self.try_receive()? {
             sample = newer;
@@ -188,8 +203,8 @@ impl<T: ZeroCopySend + Debug + Zeroable + 'static> Receiver<T> {
         Ok(Some(sample))
     }
 
-    /// Drops every buffered sample and pending notification (stale messages of a
-    /// previous cycle), returning how many samples there were.
+    /// Drops every buffered message and pending notification (stale messages of a
+    /// previous cycle), returning how many messages there were.
     pub fn drain(&self) -> Result<usize, IpcError> {
         let _ = self.listener.try_wait(|_| {});
         let mut n = 0;

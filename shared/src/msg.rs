@@ -1,18 +1,30 @@
-//! The three payloads. Fixed size (sized by the `MAX_*` constants), `#[repr(C)]`, plain
-//! numbers only: every process maps the same bytes, and garbage in them is caught by the
-//! `check` of each message, never by a crash. `Pod` (checked by its derive: no padding,
-//! every bit pattern valid) makes any bytes a value, so garbage cannot be undefined. Lengths travel in the message; entries
-//! past them are zero.
+//! The three messages: a fixed `#[repr(C)]` header each (iceoryx2's user header) and a
+//! slice of `f64` after it, as long as the problem served needs ([`Dims`]): no message
+//! is sized for the largest problem. Headers are plain numbers (`Pod`: every bit
+//! pattern is a value), so garbage in shared memory is caught by the `check` of each
+//! message, never by a crash.
+//!
+//! | message | header | numbers |
+//! |---|---|---|
+//! | problem | [`ProblemHeader`] | `theta` |
+//! | warm start | [`WarmStartHeader`] | `theta` (echoed), `w`, `lambda`, `nu` |
+//! | trajectory | [`TrajectoryHeader`] | `w`, `lambda`, `nu` |
+//!
+//! Every header carries the run it belongs to (`run`, the simulator's random id, echoed
+//! by every answer) and the problem's fingerprint (`problem`, [`Dims::fingerprint`]), so
+//! that a process drops what another run, or another problem, sent.
 
-use crate::{MAX_G, MAX_THETA, MAX_W, NAME_LEN};
+use crate::NAME_LEN;
 use bytemuck::{Pod, Zeroable};
 use iceoryx2::prelude::ZeroCopySend;
 
-/// One MPC cycle's problem: the parameters `theta` (current state, goal, obstacles).
+/// One MPC cycle's problem: its parameters `theta` follow.
 #[repr(C)]
-#[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
-#[type_name("toast::ProblemMsg")]
-pub struct ProblemMsg {
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Zeroable, Pod)]
+#[type_name("toast::ProblemHeader")]
+pub struct ProblemHeader {
+    /// The run this cycle belongs to: random per simulator run.
+    pub run: u64,
     /// Cycle number, increasing from 1 within a run.
     pub seq: u64,
     /// Simulator clock at send ([`crate::clock::now_ns`]).
@@ -20,16 +32,16 @@ pub struct ProblemMsg {
     /// Simulator clock by which the trajectory must be back, or the simulator stops
     /// waiting for it (0: no deadline). The solver budgets its solve from it.
     pub deadline_ns: u64,
-    /// [`crate::problem_id`] code.
-    pub problem: u32,
-    /// Used entries of `theta`.
+    /// The problem's fingerprint ([`Dims::fingerprint`]).
+    pub problem: u64,
+    /// Length of `theta`.
     pub n_theta: u32,
     /// MPC step within the scenario (0 at its start).
     pub mpc_step: u32,
     /// Scenario index within the run.
     pub scenario: u32,
-    /// The parameters.
-    pub theta: [f64; MAX_THETA],
+    /// Zero.
+    pub reserved: u32,
 }
 
 /// Where a warm start comes from.
@@ -69,11 +81,14 @@ impl WarmSource {
     }
 }
 
-/// A predictor's primal-dual guess for one problem.
+/// A predictor's primal-dual guess for one problem: `theta` (echoed), `w`, `lambda`, `nu`
+/// follow.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
-#[type_name("toast::WarmStartMsg")]
-pub struct WarmStartMsg {
+#[type_name("toast::WarmStartHeader")]
+pub struct WarmStartHeader {
+    /// The problem's `run`, echoed.
+    pub run: u64,
     /// The `seq` of the problem answered.
     pub seq: u64,
     /// The problem's `sent_ns`, echoed.
@@ -84,28 +99,24 @@ pub struct WarmStartMsg {
     pub sent_ns: u64,
     /// Prediction time (network + rollout), nanoseconds.
     pub compute_ns: u64,
-    /// [`crate::problem_id`] code.
-    pub problem: u32,
-    /// Used entries of `theta`.
+    /// The problem's fingerprint.
+    pub problem: u64,
+    /// Length of `theta`.
     pub n_theta: u32,
-    /// Used entries of `w` and `nu`.
+    /// Length of `w` and `nu`.
     pub n_w: u32,
-    /// Used entries of `lambda`.
+    /// Length of `lambda`.
     pub n_g: u32,
     /// [`WarmSource`] code.
     pub source: u32,
-    /// Zero.
-    pub reserved: u32,
     /// Which model or baseline ([`crate::write_name`]).
     pub predictor: [u8; NAME_LEN],
-    /// The problem's `theta`, echoed (the solver checks it).
-    pub theta: [f64; MAX_THETA],
-    /// Primal guess.
-    pub w: [f64; MAX_W],
-    /// Constraint multipliers.
-    pub lambda: [f64; MAX_G],
-    /// Bound multipliers.
-    pub nu: [f64; MAX_W],
+}
+
+impl Default for WarmStartHeader {
+    fn default() -> Self {
+        Self::zeroed()
+    }
 }
 
 /// What the solver started from.
@@ -136,11 +147,13 @@ impl WarmUsed {
     }
 }
 
-/// The solver's answer to one problem.
+/// The solver's answer to one problem: `w`, `lambda`, `nu` follow.
 #[repr(C)]
 #[derive(Debug, Clone, Copy, ZeroCopySend, Zeroable, Pod)]
-#[type_name("toast::TrajectoryMsg")]
-pub struct TrajectoryMsg {
+#[type_name("toast::TrajectoryHeader")]
+pub struct TrajectoryHeader {
+    /// The problem's `run`, echoed.
+    pub run: u64,
     /// The `seq` of the problem answered.
     pub seq: u64,
     /// The problem's `sent_ns`, echoed.
@@ -161,15 +174,15 @@ pub struct TrajectoryMsg {
     pub predictor_compute_ns: u64,
     /// Objective at `w`.
     pub cost: f64,
+    /// The problem's fingerprint.
+    pub problem: u64,
     /// IPOPT status code (`toast_solver::SolveStatus::code`).
     pub status: i32,
     /// IPOPT iterations.
     pub iterations: u32,
-    /// [`crate::problem_id`] code.
-    pub problem: u32,
-    /// Used entries of `w` and `nu`.
+    /// Length of `w` and `nu`.
     pub n_w: u32,
-    /// Used entries of `lambda`.
+    /// Length of `lambda`.
     pub n_g: u32,
     /// [`WarmUsed`] code.
     pub warm: u32,
@@ -177,28 +190,46 @@ pub struct TrajectoryMsg {
     pub warm_source: u32,
     /// The solve's wall-time budget, microseconds (0: none; saturates at `u32::MAX`).
     pub budget_us: u32,
+    /// Zero.
+    pub reserved: u32,
     /// The predictor whose warm start was used (empty if none).
     pub predictor: [u8; NAME_LEN],
-    /// Optimal (or last) primal point.
-    pub w: [f64; MAX_W],
-    /// Its constraint multipliers.
-    pub lambda: [f64; MAX_G],
-    /// Its bound multipliers.
-    pub nu: [f64; MAX_W],
+}
+
+impl Default for TrajectoryHeader {
+    fn default() -> Self {
+        Self::zeroed()
+    }
 }
 
 /// Why a message is refused.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Malformed {
-    /// A length field does not match the problem.
+    /// A length field, or the number of numbers, does not match the problem.
     #[error("{field} is {got}, expected {expected}")]
     Length {
         /// Field name.
         field: &'static str,
         /// Value found.
-        got: u32,
+        got: u64,
         /// Value expected.
-        expected: u32,
+        expected: u64,
+    },
+    /// Another problem's message (settings, sizes or name differ).
+    #[error("problem fingerprint {got:016x}, expected {expected:016x} (another problem or settings)")]
+    Problem {
+        /// Value found.
+        got: u64,
+        /// Value expected.
+        expected: u64,
+    },
+    /// Another run's message.
+    #[error("run {got:016x}, expected {expected:016x} (another pipeline's message)")]
+    Run {
+        /// Value found.
+        got: u64,
+        /// Value expected.
+        expected: u64,
     },
     /// Another cycle's message.
     #[error("sequence {got}, expected {expected}")]
@@ -229,8 +260,8 @@ pub enum Malformed {
     },
 }
 
-fn length(field: &'static str, got: u32, expected: usize) -> Result<(), Malformed> {
-    if got as usize == expected { Ok(()) } else { Err(Malformed::Length { field, got, expected: expected as u32 }) }
+fn length(field: &'static str, got: u64, expected: usize) -> Result<(), Malformed> {
+    if got == expected as u64 { Ok(()) } else { Err(Malformed::Length { field, got, expected: expected as u64 }) }
 }
 
 fn finite(field: &'static str, values: &[f64]) -> Result<(), Malformed> {
@@ -240,11 +271,11 @@ fn finite(field: &'static str, values: &[f64]) -> Result<(), Malformed> {
     }
 }
 
-/// The dimensions a message must have for one problem.
+/// The sizes of one problem's messages, and its fingerprint.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Dims {
-    /// [`crate::problem_id`] code.
-    pub problem: u32,
+    /// [`Dims::fingerprint`] of the problem.
+    pub problem: u64,
     /// Length of `theta`.
     pub n_theta: usize,
     /// Length of `w`.
@@ -254,61 +285,310 @@ pub struct Dims {
 }
 
 impl Dims {
-    /// The dimensions of problem `name` (`"rover"`, `"pdg"`); `None` for a problem
-    /// without a wire code.
-    pub fn new(name: &str, n_theta: usize, n_w: usize, n_g: usize) -> Option<Self> {
-        Some(Self { problem: crate::problem_id::of(name)?, n_theta, n_w, n_g })
+    /// The sizes of problem `name` built with `settings` (name and value pairs).
+    pub fn new<'a>(
+        name: &str,
+        settings: impl IntoIterator<Item = (&'a str, f64)>,
+        n_theta: usize,
+        n_w: usize,
+        n_g: usize,
+    ) -> Self {
+        Self { problem: Self::fingerprint(name, settings, n_theta, n_w, n_g), n_theta, n_w, n_g }
+    }
+
+    /// FNV-1a (64 bits) of the problem's name, its settings' names and values (bits) and
+    /// its sizes: two processes serve the same problem when their fingerprints agree.
+    pub fn fingerprint<'a>(
+        name: &str,
+        settings: impl IntoIterator<Item = (&'a str, f64)>,
+        n_theta: usize,
+        n_w: usize,
+        n_g: usize,
+    ) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut eat = |bytes: &[u8]| {
+            for &b in bytes {
+                h ^= u64::from(b);
+                h = h.wrapping_mul(0x0000_0100_0000_01b3);
+            }
+        };
+        eat(name.as_bytes());
+        for (k, v) in settings {
+            eat(&[0]);
+            eat(k.as_bytes());
+            eat(&v.to_bits().to_le_bytes());
+        }
+        for n in [n_theta, n_w, n_g] {
+            eat(&(n as u64).to_le_bytes());
+        }
+        h
+    }
+
+    /// Numbers after a problem header.
+    pub fn problem_len(&self) -> usize {
+        self.n_theta
+    }
+
+    /// Numbers after a warm-start header.
+    pub fn warm_len(&self) -> usize {
+        self.n_theta + 2 * self.n_w + self.n_g
+    }
+
+    /// Numbers after a trajectory header.
+    pub fn trajectory_len(&self) -> usize {
+        2 * self.n_w + self.n_g
     }
 }
 
-impl ProblemMsg {
-    /// Checks lengths and values against `dims`.
-    pub fn check(&self, dims: &Dims) -> Result<(), Malformed> {
-        length("problem", self.problem, dims.problem as usize)?;
-        length("n_theta", self.n_theta, dims.n_theta)?;
-        finite("theta", &self.theta[..dims.n_theta])
-    }
+/// A problem in place: its header and `theta`.
+#[derive(Debug, Clone, Copy)]
+pub struct ProblemRef<'a> {
+    /// The header.
+    pub header: &'a ProblemHeader,
+    /// The parameters.
+    pub theta: &'a [f64],
+}
 
-    /// The used part of `theta` (empty if `n_theta` is out of range).
-    pub fn theta(&self) -> &[f64] {
-        self.theta.get(..self.n_theta as usize).unwrap_or(&[])
+/// A problem being written.
+#[derive(Debug)]
+pub struct ProblemMut<'a> {
+    /// The header.
+    pub header: &'a mut ProblemHeader,
+    /// The parameters.
+    pub theta: &'a mut [f64],
+}
+
+/// A warm start in place.
+#[derive(Debug, Clone, Copy)]
+pub struct WarmStartRef<'a> {
+    /// The header.
+    pub header: &'a WarmStartHeader,
+    /// The problem's theta, echoed.
+    pub theta: &'a [f64],
+    /// Primal guess.
+    pub w: &'a [f64],
+    /// Constraint multipliers.
+    pub lambda: &'a [f64],
+    /// Bound multipliers.
+    pub nu: &'a [f64],
+}
+
+/// A warm start being written.
+#[derive(Debug)]
+pub struct WarmStartMut<'a> {
+    /// The header.
+    pub header: &'a mut WarmStartHeader,
+    /// The problem's theta, echoed.
+    pub theta: &'a mut [f64],
+    /// Primal guess.
+    pub w: &'a mut [f64],
+    /// Constraint multipliers.
+    pub lambda: &'a mut [f64],
+    /// Bound multipliers.
+    pub nu: &'a mut [f64],
+}
+
+/// A trajectory in place.
+#[derive(Debug, Clone, Copy)]
+pub struct TrajectoryRef<'a> {
+    /// The header.
+    pub header: &'a TrajectoryHeader,
+    /// Optimal (or last) primal point.
+    pub w: &'a [f64],
+    /// Its constraint multipliers.
+    pub lambda: &'a [f64],
+    /// Its bound multipliers.
+    pub nu: &'a [f64],
+}
+
+/// A trajectory being written.
+#[derive(Debug)]
+pub struct TrajectoryMut<'a> {
+    /// The header.
+    pub header: &'a mut TrajectoryHeader,
+    /// Optimal (or last) primal point.
+    pub w: &'a mut [f64],
+    /// Its constraint multipliers.
+    pub lambda: &'a mut [f64],
+    /// Its bound multipliers.
+    pub nu: &'a mut [f64],
+}
+
+fn numbers(got: usize, expected: usize) -> Result<(), Malformed> {
+    length("numbers", got as u64, expected)
+}
+
+impl<'a> ProblemRef<'a> {
+    /// The problem of `header` and `numbers`, if their sizes are `dims`' (checks the
+    /// header's problem fingerprint, lengths and finite theta).
+    pub fn new(header: &'a ProblemHeader, numbers_: &'a [f64], dims: &Dims) -> Result<Self, Malformed> {
+        if header.problem != dims.problem {
+            return Err(Malformed::Problem { got: header.problem, expected: dims.problem });
+        }
+        length("n_theta", u64::from(header.n_theta), dims.n_theta)?;
+        numbers(numbers_.len(), dims.problem_len())?;
+        finite("theta", numbers_)?;
+        Ok(Self { header, theta: numbers_ })
     }
 }
 
-impl WarmStartMsg {
-    /// Checks that this answers `problem` (sequence, theta echo), with `dims`' lengths
-    /// and finite numbers.
-    pub fn check(&self, problem: &ProblemMsg, dims: &Dims) -> Result<(), Malformed> {
-        if self.seq != problem.seq {
-            return Err(Malformed::Sequence { got: self.seq, expected: problem.seq });
+impl<'a> ProblemMut<'a> {
+    /// `numbers` (of [`Dims::problem_len`]) as the parts of a problem; sets the header's
+    /// fingerprint and length.
+    pub fn new(header: &'a mut ProblemHeader, numbers: &'a mut [f64], dims: &Dims) -> Self {
+        header.problem = dims.problem;
+        header.n_theta = dims.n_theta as u32;
+        Self { header, theta: numbers }
+    }
+}
+
+impl<'a> WarmStartRef<'a> {
+    /// The warm start of `header` and `numbers` for `problem`, if it answers it: the same
+    /// run, cycle and problem, `dims`' lengths, a known source, the theta echoed bit for
+    /// bit, finite numbers.
+    pub fn new(
+        header: &'a WarmStartHeader,
+        numbers_: &'a [f64],
+        problem: &ProblemRef<'_>,
+        dims: &Dims,
+    ) -> Result<Self, Malformed> {
+        let p = problem.header;
+        if header.run != p.run {
+            return Err(Malformed::Run { got: header.run, expected: p.run });
         }
-        length("problem", self.problem, dims.problem as usize)?;
-        length("n_theta", self.n_theta, dims.n_theta)?;
-        length("n_w", self.n_w, dims.n_w)?;
-        length("n_g", self.n_g, dims.n_g)?;
-        if WarmSource::from_code(self.source).is_none() {
-            return Err(Malformed::Code { field: "source", code: self.source });
+        if header.seq != p.seq {
+            return Err(Malformed::Sequence { got: header.seq, expected: p.seq });
         }
-        if let Some(i) = (0..dims.n_theta).find(|&i| self.theta[i].to_bits() != problem.theta[i].to_bits()) {
+        if header.problem != dims.problem {
+            return Err(Malformed::Problem { got: header.problem, expected: dims.problem });
+        }
+        length("n_theta", u64::from(header.n_theta), dims.n_theta)?;
+        length("n_w", u64::from(header.n_w), dims.n_w)?;
+        length("n_g", u64::from(header.n_g), dims.n_g)?;
+        numbers(numbers_.len(), dims.warm_len())?;
+        if WarmSource::from_code(header.source).is_none() {
+            return Err(Malformed::Code { field: "source", code: header.source });
+        }
+        let (theta, rest) = numbers_.split_at(dims.n_theta);
+        let (w, rest) = rest.split_at(dims.n_w);
+        let (lambda, nu) = rest.split_at(dims.n_g);
+        if let Some(i) = (0..dims.n_theta).find(|&i| theta[i].to_bits() != problem.theta[i].to_bits()) {
             return Err(Malformed::Theta(i));
         }
-        finite("w", &self.w[..dims.n_w])?;
-        finite("lambda", &self.lambda[..dims.n_g])?;
-        finite("nu", &self.nu[..dims.n_w])
+        finite("w", w)?;
+        finite("lambda", lambda)?;
+        finite("nu", nu)?;
+        Ok(Self { header, theta, w, lambda, nu })
     }
 }
 
-impl TrajectoryMsg {
-    /// Checks lengths and values against `dims` (not the sequence: the reader decides).
-    pub fn check(&self, dims: &Dims) -> Result<(), Malformed> {
-        length("problem", self.problem, dims.problem as usize)?;
-        length("n_w", self.n_w, dims.n_w)?;
-        length("n_g", self.n_g, dims.n_g)?;
-        if WarmUsed::from_code(self.warm).is_none() {
-            return Err(Malformed::Code { field: "warm", code: self.warm });
+impl<'a> WarmStartMut<'a> {
+    /// `numbers` (of [`Dims::warm_len`]) as the parts of a warm start; sets the header's
+    /// fingerprint and lengths.
+    pub fn new(header: &'a mut WarmStartHeader, numbers: &'a mut [f64], dims: &Dims) -> Self {
+        header.problem = dims.problem;
+        (header.n_theta, header.n_w, header.n_g) = (dims.n_theta as u32, dims.n_w as u32, dims.n_g as u32);
+        let (theta, rest) = numbers.split_at_mut(dims.n_theta);
+        let (w, rest) = rest.split_at_mut(dims.n_w);
+        let (lambda, nu) = rest.split_at_mut(dims.n_g);
+        Self { header, theta, w, lambda, nu }
+    }
+}
+
+impl<'a> TrajectoryRef<'a> {
+    /// The trajectory of `header` and `numbers`, if it is one of `dims`' problem (the
+    /// fingerprint, lengths, a known warm code, finite numbers); its run and cycle are
+    /// the reader's to judge.
+    pub fn new(header: &'a TrajectoryHeader, numbers_: &'a [f64], dims: &Dims) -> Result<Self, Malformed> {
+        if header.problem != dims.problem {
+            return Err(Malformed::Problem { got: header.problem, expected: dims.problem });
         }
-        finite("w", &self.w[..dims.n_w])?;
-        finite("lambda", &self.lambda[..dims.n_g])?;
-        finite("nu", &self.nu[..dims.n_w])
+        length("n_w", u64::from(header.n_w), dims.n_w)?;
+        length("n_g", u64::from(header.n_g), dims.n_g)?;
+        numbers(numbers_.len(), dims.trajectory_len())?;
+        if WarmUsed::from_code(header.warm).is_none() {
+            return Err(Malformed::Code { field: "warm", code: header.warm });
+        }
+        let (w, rest) = numbers_.split_at(dims.n_w);
+        let (lambda, nu) = rest.split_at(dims.n_g);
+        finite("w", w)?;
+        finite("lambda", lambda)?;
+        finite("nu", nu)?;
+        Ok(Self { header, w, lambda, nu })
+    }
+}
+
+impl<'a> TrajectoryMut<'a> {
+    /// `numbers` (of [`Dims::trajectory_len`]) as the parts of a trajectory; sets the
+    /// header's fingerprint and lengths.
+    pub fn new(header: &'a mut TrajectoryHeader, numbers: &'a mut [f64], dims: &Dims) -> Self {
+        header.problem = dims.problem;
+        (header.n_w, header.n_g) = (dims.n_w as u32, dims.n_g as u32);
+        let (w, rest) = numbers.split_at_mut(dims.n_w);
+        let (lambda, nu) = rest.split_at_mut(dims.n_g);
+        Self { header, w, lambda, nu }
+    }
+}
+
+/// A message held in memory (a copy kept past its sample, or made in a test): its header
+/// and its numbers.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Owned<H> {
+    /// The header.
+    pub header: H,
+    /// The numbers after it.
+    pub numbers: Vec<f64>,
+}
+
+impl<H: Copy> Owned<H> {
+    /// A message of `len` zero numbers and `header`.
+    pub fn new(header: H, len: usize) -> Self {
+        Self { header, numbers: vec![0.0; len] }
+    }
+
+    /// Copies `header` and `numbers` in, reusing the buffer.
+    pub fn copy_from(&mut self, header: &H, numbers: &[f64]) {
+        self.header = *header;
+        self.numbers.clear();
+        self.numbers.extend_from_slice(numbers);
+    }
+}
+
+impl Owned<ProblemHeader> {
+    /// The problem, checked ([`ProblemRef::new`]).
+    pub fn view(&self, dims: &Dims) -> Result<ProblemRef<'_>, Malformed> {
+        ProblemRef::new(&self.header, &self.numbers, dims)
+    }
+
+    /// The problem's parts for writing (`numbers` resized to `dims`).
+    pub fn view_mut(&mut self, dims: &Dims) -> ProblemMut<'_> {
+        self.numbers.resize(dims.problem_len(), 0.0);
+        ProblemMut::new(&mut self.header, &mut self.numbers, dims)
+    }
+}
+
+impl Owned<WarmStartHeader> {
+    /// The warm start for `problem`, checked ([`WarmStartRef::new`]).
+    pub fn view<'a>(&'a self, problem: &ProblemRef<'_>, dims: &Dims) -> Result<WarmStartRef<'a>, Malformed> {
+        WarmStartRef::new(&self.header, &self.numbers, problem, dims)
+    }
+
+    /// The warm start's parts for writing (`numbers` resized to `dims`).
+    pub fn view_mut(&mut self, dims: &Dims) -> WarmStartMut<'_> {
+        self.numbers.resize(dims.warm_len(), 0.0);
+        WarmStartMut::new(&mut self.header, &mut self.numbers, dims)
+    }
+}
+
+impl Owned<TrajectoryHeader> {
+    /// The trajectory, checked ([`TrajectoryRef::new`]).
+    pub fn view(&self, dims: &Dims) -> Result<TrajectoryRef<'_>, Malformed> {
+        TrajectoryRef::new(&self.header, &self.numbers, dims)
+    }
+
+    /// The trajectory's parts for writing (`numbers` resized to `dims`).
+    pub fn view_mut(&mut self, dims: &Dims) -> TrajectoryMut<'_> {
+        self.numbers.resize(dims.trajectory_len(), 0.0);
+        TrajectoryMut::new(&mut self.header, &mut self.numbers, dims)
     }
 }

@@ -4,56 +4,48 @@ use std::mem::{align_of, offset_of, size_of};
 use toast_shared::*;
 
 #[test]
-fn problem_msg_layout() {
-    assert_eq!((size_of::<ProblemMsg>(), align_of::<ProblemMsg>()), (192, 8));
-    assert_eq!(offset_of!(ProblemMsg, seq), 0);
-    assert_eq!(offset_of!(ProblemMsg, sent_ns), 8);
-    assert_eq!(offset_of!(ProblemMsg, deadline_ns), 16);
-    assert_eq!(offset_of!(ProblemMsg, problem), 24);
-    assert_eq!(offset_of!(ProblemMsg, n_theta), 28);
-    assert_eq!(offset_of!(ProblemMsg, mpc_step), 32);
-    assert_eq!(offset_of!(ProblemMsg, scenario), 36);
-    assert_eq!(offset_of!(ProblemMsg, theta), 40);
+fn problem_header_layout() {
+    assert_eq!((size_of::<ProblemHeader>(), align_of::<ProblemHeader>()), (56, 8));
+    assert_eq!(offset_of!(ProblemHeader, run), 0);
+    assert_eq!(offset_of!(ProblemHeader, seq), 8);
+    assert_eq!(offset_of!(ProblemHeader, sent_ns), 16);
+    assert_eq!(offset_of!(ProblemHeader, deadline_ns), 24);
+    assert_eq!(offset_of!(ProblemHeader, problem), 32);
+    assert_eq!(offset_of!(ProblemHeader, n_theta), 40);
+    assert_eq!(offset_of!(ProblemHeader, mpc_step), 44);
+    assert_eq!(offset_of!(ProblemHeader, scenario), 48);
 }
 
 #[test]
-fn warm_start_msg_layout() {
-    assert_eq!((size_of::<WarmStartMsg>(), align_of::<WarmStartMsg>()), (13_408, 8));
-    assert_eq!(offset_of!(WarmStartMsg, seq), 0);
-    assert_eq!(offset_of!(WarmStartMsg, compute_ns), 32);
-    assert_eq!(offset_of!(WarmStartMsg, problem), 40);
-    assert_eq!(offset_of!(WarmStartMsg, n_g), 52);
-    assert_eq!(offset_of!(WarmStartMsg, source), 56);
-    assert_eq!(offset_of!(WarmStartMsg, predictor), 64);
-    assert_eq!(offset_of!(WarmStartMsg, theta), 128);
-    assert_eq!(offset_of!(WarmStartMsg, w), 280);
-    assert_eq!(offset_of!(WarmStartMsg, lambda), 280 + 8 * MAX_W);
-    assert_eq!(offset_of!(WarmStartMsg, nu), 280 + 8 * (MAX_W + MAX_G));
+fn warm_start_header_layout() {
+    assert_eq!((size_of::<WarmStartHeader>(), align_of::<WarmStartHeader>()), (136, 8));
+    assert_eq!(offset_of!(WarmStartHeader, run), 0);
+    assert_eq!(offset_of!(WarmStartHeader, seq), 8);
+    assert_eq!(offset_of!(WarmStartHeader, compute_ns), 40);
+    assert_eq!(offset_of!(WarmStartHeader, problem), 48);
+    assert_eq!(offset_of!(WarmStartHeader, n_theta), 56);
+    assert_eq!(offset_of!(WarmStartHeader, source), 68);
+    assert_eq!(offset_of!(WarmStartHeader, predictor), 72);
 }
 
 #[test]
-fn trajectory_msg_layout() {
-    assert_eq!((size_of::<TrajectoryMsg>(), align_of::<TrajectoryMsg>()), (13_304, 8));
-    assert_eq!(offset_of!(TrajectoryMsg, seq), 0);
-    assert_eq!(offset_of!(TrajectoryMsg, ipopt_ns), 56);
-    assert_eq!(offset_of!(TrajectoryMsg, cost), 72);
-    assert_eq!(offset_of!(TrajectoryMsg, status), 80);
-    assert_eq!(offset_of!(TrajectoryMsg, warm), 100);
-    assert_eq!(offset_of!(TrajectoryMsg, predictor), 112);
-    assert_eq!(offset_of!(TrajectoryMsg, w), 176);
-    assert_eq!(offset_of!(TrajectoryMsg, lambda), 176 + 8 * MAX_W);
-    assert_eq!(offset_of!(TrajectoryMsg, nu), 176 + 8 * (MAX_W + MAX_G));
+fn trajectory_header_layout() {
+    assert_eq!((size_of::<TrajectoryHeader>(), align_of::<TrajectoryHeader>()), (192, 8));
+    assert_eq!(offset_of!(TrajectoryHeader, run), 0);
+    assert_eq!(offset_of!(TrajectoryHeader, ipopt_ns), 64);
+    assert_eq!(offset_of!(TrajectoryHeader, cost), 80);
+    assert_eq!(offset_of!(TrajectoryHeader, problem), 88);
+    assert_eq!(offset_of!(TrajectoryHeader, status), 96);
+    assert_eq!(offset_of!(TrajectoryHeader, budget_us), 120);
+    assert_eq!(offset_of!(TrajectoryHeader, predictor), 128);
 }
 
 #[test]
-fn maxima_fit_both_problems_exactly_the_largest() {
-    let rover = toast_planner::Nlp::new(toast_planner::Rover::default()).unwrap();
-    let pdg = toast_planner::Nlp::new(toast_planner::Pdg::default()).unwrap();
-    let most = |f: &dyn Fn(usize) -> usize| f(0).max(f(1));
-    let sizes = [(rover.n_theta(), rover.n_w(), rover.n_g()), (pdg.n_theta(), pdg.n_w(), pdg.n_g())];
-    assert_eq!(most(&|i| sizes[i].0), MAX_THETA);
-    assert_eq!(most(&|i| sizes[i].1), MAX_W);
-    assert_eq!(most(&|i| sizes[i].2), MAX_G);
-    assert_eq!(problem_id::of("rover"), Some(problem_id::ROVER));
-    assert_eq!(problem_id::of("pdg"), Some(problem_id::PDG));
+fn message_lengths_follow_the_problem() {
+    let d = Dims::new("rover", [("r_dist", 0.075)], 19, 486, 669);
+    assert_eq!((d.problem_len(), d.warm_len(), d.trajectory_len()), (19, 19 + 2 * 486 + 669, 2 * 486 + 669));
+    // The fingerprint is a pure function of name, settings and sizes.
+    assert_eq!(d, Dims::new("rover", [("r_dist", 0.075)], 19, 486, 669));
+    assert_ne!(d.problem, Dims::new("rover", [("r_dist", 0.075)], 19, 486, 670).problem);
+    assert_ne!(d.problem, Dims::new("rover", [], 19, 486, 669).problem);
 }

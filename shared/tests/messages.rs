@@ -1,69 +1,79 @@
 //! Checks of received messages, names, and an in-process round trip over iceoryx2.
 
-use bytemuck::Zeroable;
 use std::time::Duration;
 use toast_shared::ipc::{Receiver, Sender, node};
-use toast_shared::msg::{Dims, Malformed};
+use toast_shared::msg::{Malformed, Owned, ProblemRef, TrajectoryRef};
 use toast_shared::*;
 
-const DIMS: Dims = Dims { problem: problem_id::PDG, n_theta: 7, n_w: 207, n_g: 150 };
+fn dims() -> Dims {
+    Dims::new("pdg", [], 7, 207, 150)
+}
 
-fn problem() -> ProblemMsg {
-    let mut p = ProblemMsg::zeroed();
-    p.seq = 5;
-    p.problem = problem_id::PDG;
-    p.n_theta = 7;
-    p.theta[..7].copy_from_slice(&[1.0, 2.0, 1500.0, 0.0, 0.0, -50.0, 4000.0]);
+fn problem(d: &Dims) -> Owned<ProblemHeader> {
+    let mut p: Owned<ProblemHeader> = Owned::default();
+    let v = p.view_mut(d);
+    (v.header.run, v.header.seq) = (0xabc, 5);
+    v.theta.copy_from_slice(&[1.0, 2.0, 1500.0, 0.0, 0.0, -50.0, 4000.0]);
     p
 }
 
-fn answer(p: &ProblemMsg) -> Box<WarmStartMsg> {
-    let mut w: Box<WarmStartMsg> = bytemuck::zeroed_box();
-    w.seq = p.seq;
-    w.problem = p.problem;
-    (w.n_theta, w.n_w, w.n_g) = (7, 207, 150);
-    w.source = WarmSource::Shift as u32;
-    w.theta = p.theta;
+fn answer(p: &ProblemRef<'_>, d: &Dims) -> Owned<WarmStartHeader> {
+    let mut w: Owned<WarmStartHeader> = Owned::default();
+    let v = w.view_mut(d);
+    (v.header.run, v.header.seq) = (p.header.run, p.header.seq);
+    v.header.source = WarmSource::Shift as u32;
+    v.theta.copy_from_slice(p.theta);
     w
 }
 
 #[test]
 fn malformed_messages_are_refused_with_the_reason() {
-    let p = problem();
-    assert_eq!(p.check(&DIMS), Ok(()));
-    let mut bad = p;
-    bad.n_theta = 1_000_000;
-    assert!(matches!(bad.check(&DIMS), Err(Malformed::Length { field: "n_theta", .. })));
-    assert!(bad.theta().is_empty(), "an out-of-range length reads as no theta, not a panic");
-    bad = p;
-    bad.theta[3] = f64::NAN;
-    assert_eq!(bad.check(&DIMS), Err(Malformed::NotFinite { field: "theta", index: 3 }));
+    let d = dims();
+    let p = problem(&d);
+    let pv = p.view(&d).unwrap();
+    let mut bad = p.clone();
+    bad.header.n_theta = 1_000_000;
+    assert!(matches!(bad.view(&d), Err(Malformed::Length { field: "n_theta", .. })));
+    let mut bad = p.clone();
+    bad.numbers.push(0.0);
+    assert!(matches!(bad.view(&d), Err(Malformed::Length { field: "numbers", .. })));
+    let mut bad = p.clone();
+    bad.numbers[3] = f64::NAN;
+    assert_eq!(bad.view(&d).unwrap_err(), Malformed::NotFinite { field: "theta", index: 3 });
+    // Another problem (other settings, other sizes) has another fingerprint.
+    let rover = Dims::new("rover", [("r_dist", 0.075)], 19, 486, 669);
+    assert_ne!(rover.problem, Dims::new("rover", [("r_dist", 0.1)], 19, 486, 669).problem);
+    assert!(matches!(p.view(&rover), Err(Malformed::Problem { .. })));
 
-    assert_eq!(answer(&p).check(&p, &DIMS), Ok(()));
-    let mut w = answer(&p);
-    w.seq = 4;
-    assert_eq!(w.check(&p, &DIMS), Err(Malformed::Sequence { got: 4, expected: 5 }));
-    let mut w = answer(&p);
-    w.lambda[149] = f64::INFINITY;
-    assert_eq!(w.check(&p, &DIMS), Err(Malformed::NotFinite { field: "lambda", index: 149 }));
-    let mut w = answer(&p);
-    w.lambda[150] = f64::NAN; // past n_g: not part of the message
-    assert_eq!(w.check(&p, &DIMS), Ok(()));
-    let mut w = answer(&p);
-    w.theta[6] = 4000.5;
-    assert_eq!(w.check(&p, &DIMS), Err(Malformed::Theta(6)));
-    let mut w = answer(&p);
-    w.source = 77;
-    assert_eq!(w.check(&p, &DIMS), Err(Malformed::Code { field: "source", code: 77 }));
-    let mut w = answer(&p);
-    w.n_w = 486;
-    assert!(matches!(w.check(&p, &DIMS), Err(Malformed::Length { field: "n_w", got: 486, expected: 207 })));
+    assert!(answer(&pv, &d).view(&pv, &d).is_ok());
+    let mut w = answer(&pv, &d);
+    w.header.seq = 4;
+    assert_eq!(w.view(&pv, &d).unwrap_err(), Malformed::Sequence { got: 4, expected: 5 });
+    let mut w = answer(&pv, &d);
+    w.header.run = 7;
+    assert!(matches!(w.view(&pv, &d), Err(Malformed::Run { got: 7, expected: 0xabc })));
+    let mut w = answer(&pv, &d);
+    w.view_mut(&d).lambda[149] = f64::INFINITY;
+    assert_eq!(w.view(&pv, &d).unwrap_err(), Malformed::NotFinite { field: "lambda", index: 149 });
+    let mut w = answer(&pv, &d);
+    w.view_mut(&d).theta[6] = 4000.5;
+    assert_eq!(w.view(&pv, &d).unwrap_err(), Malformed::Theta(6));
+    let mut w = answer(&pv, &d);
+    w.header.source = 77;
+    assert_eq!(w.view(&pv, &d).unwrap_err(), Malformed::Code { field: "source", code: 77 });
+    let mut w = answer(&pv, &d);
+    w.header.n_w = 486;
+    assert!(matches!(w.view(&pv, &d), Err(Malformed::Length { field: "n_w", got: 486, expected: 207 })));
+    let mut w = answer(&pv, &d);
+    w.numbers.truncate(100);
+    assert!(matches!(w.view(&pv, &d), Err(Malformed::Length { field: "numbers", .. })));
 
-    let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
-    (t.problem, t.n_w, t.n_g) = (problem_id::PDG, 207, 150);
-    assert_eq!(t.check(&DIMS), Err(Malformed::Code { field: "warm", code: 0 }));
-    t.warm = WarmUsed::FallbackLate as u32;
-    assert_eq!(t.check(&DIMS), Ok(()));
+    let mut t: Owned<TrajectoryHeader> = Owned::default();
+    t.view_mut(&d);
+    assert_eq!(t.view(&d).unwrap_err(), Malformed::Code { field: "warm", code: 0 });
+    t.header.warm = WarmUsed::FallbackLate as u32;
+    assert!(t.view(&d).is_ok());
+    assert!(TrajectoryRef::new(&t.header, &t.numbers[1..], &d).is_err());
 }
 
 #[test]
@@ -79,27 +89,34 @@ fn names_round_trip_and_garbage_reads_safely() {
 }
 
 #[test]
-fn a_message_written_in_place_arrives_whole() {
+fn a_message_written_in_place_arrives_whole_at_the_problem_s_size() {
     let prefix = format!("toast-test-{}", std::process::id());
     let services = Services::new(&prefix).unwrap();
     let node = node("shared-test").unwrap();
-    let rx = Receiver::<WarmStartMsg>::open(&node, &services.warm_start, false).unwrap();
-    let tx = Sender::<WarmStartMsg>::open(&node, &services.warm_start).unwrap();
+    // Sizes no fixed maximum would hold: a 1000-node problem.
+    let d = Dims::new("big", [], 8, 9_000, 7_000);
+    let rx = Receiver::<WarmStartHeader>::open(&node, &services.warm_start, false).unwrap();
+    let tx = Sender::<WarmStartHeader>::open(&node, &services.warm_start, d.warm_len()).unwrap();
     assert!(rx.receive_within(Duration::from_millis(20)).unwrap().is_none(), "nothing sent yet");
-    let p = problem();
-    tx.send(|m| {
-        m.seq = p.seq;
-        m.w[206] = 42.0;
-        m.nu[485] = -1.0;
-        write_name(&mut m.predictor, "shift");
+    tx.send(|h, numbers| {
+        let m = msg::WarmStartMut::new(h, numbers, &d);
+        m.header.seq = 5;
+        m.w[8_999] = 42.0;
+        m.nu[8_999] = -1.0;
+        write_name(&mut m.header.predictor, "shift");
     })
     .unwrap();
     let got = rx.receive_within(Duration::from_secs(5)).unwrap().expect("sent");
-    assert_eq!((got.seq, got.w[206], got.nu[485], got.lambda[0]), (5, 42.0, -1.0, 0.0));
-    assert_eq!(read_name(&got.predictor), "shift");
+    assert_eq!(got.payload().len(), d.warm_len());
+    let (h, n) = (got.user_header(), got.payload());
+    assert_eq!((h.seq, h.n_w, h.problem), (5, 9_000, d.problem));
+    assert_eq!((n[8 + 8_999], n[d.warm_len() - 1], n[8 + 9_000]), (42.0, -1.0, 0.0));
+    assert_eq!(read_name(&h.predictor), "shift");
     // A second sample reuses shared memory that held the first: it must be zeroed again.
     drop(got);
-    tx.send(|m| m.seq = 6).unwrap();
+    tx.send(|h, _| h.seq = 6).unwrap();
     let got = rx.receive_within(Duration::from_secs(5)).unwrap().expect("sent");
-    assert_eq!((got.seq, got.w[206], got.nu[485]), (6, 0.0, 0.0));
+    let n = got.payload();
+    assert_eq!((got.user_header().seq, n[8 + 8_999], n[d.warm_len() - 1]), (6, 0.0, 0.0));
+    assert_eq!(read_name(&got.user_header().predictor), "");
 }

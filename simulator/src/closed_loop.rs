@@ -4,9 +4,9 @@
 
 use crate::plant::Plant;
 use crate::record::CycleRecord;
-use toast_planner::{EventSchedule, Nlp, Ocp, Sampler, SolveStatus};
-use toast_shared::msg::Dims;
-use toast_shared::{ProblemMsg, TrajectoryMsg, WarmSource, WarmUsed, read_name};
+use toast_planner::{EventSchedule, Mission, Nlp, Ocp, ProblemSettings, Sampler, SolveStatus};
+use toast_shared::msg::{Dims, ProblemMut, TrajectoryRef};
+use toast_shared::{WarmSource, WarmUsed, read_name};
 
 /// The status of a cycle without a trajectory.
 pub const NO_STATUS: i32 = i32::MIN;
@@ -22,7 +22,8 @@ const EVENT_SEED: u64 = 0x0e7e_0175_eed5;
 /// Why a closed loop cannot be set up.
 #[derive(Debug, thiserror::Error)]
 pub enum LoopError {
-    /// The problem cannot be transcribed, has no wire code, or rejects a state.
+    /// The problem cannot be transcribed, lacks what the loop is asked to do, or rejects
+    /// a state.
     #[error("{0}")]
     Problem(String),
 }
@@ -44,6 +45,10 @@ struct Plan {
 ///
 /// Scenario events ([`with_events`](Self::with_events)) change the problem at the
 /// cycles of their schedule, before it is sent: the record of that cycle names them.
+///
+/// What the loop asks of the problem beyond its NLP is its [`Mission`]; a problem without
+/// one runs with the defaults [`Mission`] documents (no distance, no arrival, the zero
+/// command clipped to the bounds, neither noise nor events).
 pub struct ClosedLoop<P: Ocp> {
     nlp: Nlp<P>,
     dims: Dims,
@@ -57,7 +62,9 @@ pub struct ClosedLoop<P: Ocp> {
     u: Vec<f64>,
     plan: Plan,
     noise: Sampler,
-    events: EventSchedule,
+    /// The scheduled events, as names of the problem's events, in its order.
+    events: Vec<&'static str>,
+    schedule: EventSchedule,
     starts: Vec<Vec<f64>>,
     event_rng: Sampler,
     /// The names of the events that changed this cycle's problem (empty: none).
@@ -70,13 +77,20 @@ pub struct ClosedLoop<P: Ocp> {
 }
 
 impl<P: Ocp> ClosedLoop<P> {
-    /// A loop over `problem`'s scenarios: scenario `i` starts from its sampled instance
-    /// `i` of `seed`.
-    pub fn new(problem: P, seed: u64, plant: Plant) -> Result<Self, LoopError> {
+    /// A loop over `problem`'s scenarios (built with `settings`): scenario `i` starts
+    /// from its sampled instance `i` of `seed`. Refuses noise where the problem gives no
+    /// scale of its states ([`Mission::state_scale`]).
+    pub fn new(problem: P, settings: &ProblemSettings, seed: u64, plant: Plant) -> Result<Self, LoopError> {
         let nlp = Nlp::new(problem).map_err(|e| LoopError::Problem(e.to_string()))?;
         let layout = nlp.layout();
-        let dims = Dims::new(nlp.problem().name(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
-            .ok_or_else(|| LoopError::Problem(format!("{} has no wire code", nlp.problem().name())))?;
+        let dims = Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g());
+        let scale = nlp.problem().mission().map_or(0, |m| m.state_scale().len());
+        if plant.noise > 0.0 && scale != layout.nx {
+            return Err(LoopError::Problem(format!(
+                "{} gives no scale of its states (Mission::state_scale), which process noise needs",
+                nlp.problem().name()
+            )));
+        }
         let (lower, upper) = nlp.w_bounds();
         let (u_lo, u_hi) = (lower[layout.controls(0)].to_vec(), upper[layout.controls(0)].to_vec());
         Ok(Self {
@@ -91,7 +105,8 @@ impl<P: Ocp> ClosedLoop<P> {
             u: vec![0.0; layout.nu],
             plan: Plan { w: vec![0.0; nlp.n_w()], used: None },
             noise: Sampler::for_sample(seed ^ NOISE_SEED, 0),
-            events: EventSchedule::none(),
+            events: Vec::new(),
+            schedule: EventSchedule::none(),
             starts: Vec::new(),
             event_rng: Sampler::for_sample(seed ^ EVENT_SEED, 0),
             event: String::new(),
@@ -108,15 +123,14 @@ impl<P: Ocp> ClosedLoop<P> {
     /// does not have.
     pub fn with_events(mut self, schedule: EventSchedule) -> Result<Self, LoopError> {
         let problem = self.nlp.problem();
-        if let Some(e) = schedule.events().find(|e| !problem.events().contains(e)) {
-            let names: Vec<&str> = problem.events().iter().map(|e| e.name()).collect();
-            return Err(LoopError::Problem(format!(
-                "{} has no `{e}` event (it has {})",
-                problem.name(),
-                names.join(", ")
-            )));
+        let declared = problem.mission().map_or(&[][..], |m| m.events());
+        if let Some(e) = schedule.events().find(|e| !declared.iter().any(|d| d.name == *e)) {
+            let names: Vec<&str> = declared.iter().map(|e| e.name).collect();
+            let has = if names.is_empty() { "none".into() } else { names.join(", ") };
+            return Err(LoopError::Problem(format!("{} has no `{e}` event (it has {has})", problem.name())));
         }
-        self.events = schedule;
+        self.events = declared.iter().map(|d| d.name).filter(|n| schedule.period(n) > 0).collect();
+        self.schedule = schedule;
         Ok(self)
     }
 
@@ -154,6 +168,10 @@ impl<P: Ocp> ClosedLoop<P> {
         self.nlp.problem().name()
     }
 
+    fn mission(&self) -> Option<&dyn Mission> {
+        self.nlp.problem().mission()
+    }
+
     /// MPC steps taken in this scenario.
     pub fn step(&self) -> u32 {
         self.step
@@ -175,12 +193,12 @@ impl<P: Ocp> ClosedLoop<P> {
         &self.event
     }
 
-    /// Writes this cycle's problem into `m` (all but its send time) with sequence `seq`,
-    /// after the events due at this step.
-    pub fn problem(&mut self, seq: u64, m: &mut ProblemMsg) {
+    /// Writes this cycle's problem into `m` (all but its run and send time) with
+    /// sequence `seq`, after the events due at this step.
+    pub fn problem(&mut self, seq: u64, m: ProblemMut<'_>) {
         let nx = self.z.len();
         self.event.clear();
-        if self.events.due(self.step).next().is_some() {
+        if self.events.iter().any(|e| self.schedule.is_due(e, self.step)) {
             let layout = self.nlp.layout();
             self.plan_states.clear();
             if let Some(k) = self.plan.used.filter(|&k| k < layout.nodes) {
@@ -188,29 +206,27 @@ impl<P: Ocp> ClosedLoop<P> {
                     self.plan_states.extend_from_slice(&self.plan.w[layout.states(t)]);
                 }
             }
-            for e in self.events.due(self.step) {
-                let problem = self.nlp.problem();
-                if problem.apply_event(e, &mut self.event_rng, &self.plan_states, &mut self.theta, &mut self.z) {
+            for &e in self.events.iter().filter(|e| self.schedule.is_due(e, self.step)) {
+                let Some(mission) = self.nlp.problem().mission() else { break };
+                if mission.apply_event(e, &mut self.event_rng, &self.plan_states, &mut self.theta, &mut self.z) {
                     if !self.event.is_empty() {
                         self.event.push('+');
                     }
-                    self.event.push_str(e.name());
+                    self.event.push_str(e);
                 }
             }
         }
         self.theta[..nx].copy_from_slice(&self.z);
-        m.seq = seq;
-        m.problem = self.dims.problem;
-        m.n_theta = self.dims.n_theta as u32;
-        m.mpc_step = self.step;
-        m.scenario = self.scenario;
-        m.theta[..self.dims.n_theta].copy_from_slice(&self.theta);
+        m.header.seq = seq;
+        m.header.mpc_step = self.step;
+        m.header.scenario = self.scenario;
+        m.theta.copy_from_slice(&self.theta);
     }
 
     /// Closes cycle `seq` with `answer`, the checked trajectory of that cycle (`None`: none
     /// came in time, or it was refused): moves the plant one step and returns the
     /// record (its latency fields are the adapter's to fill).
-    pub fn apply(&mut self, seq: u64, answer: Option<&TrajectoryMsg>) -> Result<CycleRecord, LoopError> {
+    pub fn apply(&mut self, seq: u64, answer: Option<&TrajectoryRef<'_>>) -> Result<CycleRecord, LoopError> {
         let mut rec = CycleRecord {
             phase: self.phase,
             scenario: self.scenario,
@@ -229,15 +245,16 @@ impl<P: Ocp> ClosedLoop<P> {
             cost: None,
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
-            distance: 0.0,
-            goal_distance: Some(self.nlp.problem().goal_distance(&self.theta, &self.z)),
+            distance: None,
+            goal_distance: self.mission().map(|m| m.goal_distance(&self.theta, &self.z)),
             reached: false,
             budget_ms: 0.0,
             timed_out: false,
             late: 0,
             event: (!self.event.is_empty()).then(|| self.event.clone()),
         };
-        if let Some(t) = answer {
+        if let Some(a) = answer {
+            let t = a.header;
             rec.answered = true;
             rec.status = t.status;
             rec.solved = SolveStatus::code_is_success(t.status);
@@ -251,7 +268,7 @@ impl<P: Ocp> ClosedLoop<P> {
             rec.budget_ms = f64::from(t.budget_us) / 1e3;
             rec.timed_out = SolveStatus::from_code(t.status).is_out_of_time();
             if rec.solved {
-                self.plan.w.copy_from_slice(&t.w[..self.dims.n_w]);
+                self.plan.w.copy_from_slice(a.w);
                 self.plan.used = Some(0);
             }
         }
@@ -263,7 +280,10 @@ impl<P: Ocp> ClosedLoop<P> {
                 self.plan.used = Some(k + 1);
             }
             _ => {
-                self.nlp.problem().safe_control(&self.theta, &self.z, &mut self.u);
+                match self.nlp.problem().mission() {
+                    Some(m) => m.safe_control(&self.theta, &self.z, &mut self.u),
+                    None => self.u.fill(0.0),
+                }
                 for ((u, lo), hi) in self.u.iter_mut().zip(&self.u_lo).zip(&self.u_hi) {
                     *u = u.clamp(*lo, *hi);
                 }
@@ -273,9 +293,11 @@ impl<P: Ocp> ClosedLoop<P> {
         self.nlp.set_theta(&self.theta).map_err(|e| LoopError::Problem(e.to_string()))?;
         self.nlp.step(&self.z, &self.u, &mut self.next);
         self.z.copy_from_slice(&self.next);
-        self.plant.disturb(&mut self.noise, self.nlp.problem().state_scale(), &mut self.z);
-        rec.distance = self.nlp.problem().goal_distance(&self.theta, &self.z);
-        self.reached = self.nlp.problem().arrived(&self.theta, &self.z);
+        if let Some(m) = self.nlp.problem().mission() {
+            self.plant.disturb(&mut self.noise, m.state_scale(), &mut self.z);
+            rec.distance = Some(m.goal_distance(&self.theta, &self.z));
+            self.reached = m.arrived(&self.theta, &self.z);
+        }
         rec.reached = self.reached;
         self.step += 1;
         Ok(rec)
@@ -286,25 +308,44 @@ impl<P: Ocp> ClosedLoop<P> {
 mod tests {
     use super::*;
     use toast_planner::{Pdg, Rover};
+    use toast_shared::msg::Owned;
+    use toast_shared::{ProblemHeader, TrajectoryHeader};
 
-    fn trajectory<P: Ocp>(lp: &ClosedLoop<P>, w: &[f64], status: i32) -> Box<TrajectoryMsg> {
-        let mut t: Box<TrajectoryMsg> = bytemuck::zeroed_box();
-        t.problem = lp.dims.problem;
-        (t.n_w, t.n_g) = (lp.dims.n_w as u32, lp.dims.n_g as u32);
-        t.status = status;
-        t.iterations = 7;
-        t.w[..w.len()].copy_from_slice(w);
+    fn trajectory<P: Ocp>(lp: &ClosedLoop<P>, w: &[f64], status: i32) -> Owned<TrajectoryHeader> {
+        let mut t: Owned<TrajectoryHeader> = Owned::default();
+        let v = t.view_mut(&lp.dims);
+        (v.header.status, v.header.iterations, v.header.warm) = (status, 7, WarmUsed::Predictor as u32);
+        v.w.copy_from_slice(w);
         t
+    }
+
+    /// Poses cycle `seq`'s problem into `m`.
+    fn pose<P: Ocp>(lp: &mut ClosedLoop<P>, seq: u64, m: &mut Owned<ProblemHeader>) {
+        let dims = lp.dims;
+        lp.problem(seq, m.view_mut(&dims));
+    }
+
+    fn answer<P: Ocp>(lp: &mut ClosedLoop<P>, seq: u64, t: &Owned<TrajectoryHeader>) -> CycleRecord {
+        let dims = lp.dims;
+        lp.apply(seq, Some(&t.view(&dims).unwrap())).unwrap()
+    }
+
+    fn rover() -> ProblemSettings {
+        ProblemSettings::parse(&["r_dist=0.075"]).unwrap()
+    }
+
+    fn none() -> ProblemSettings {
+        ProblemSettings::new()
     }
 
     #[test]
     fn a_converged_plan_is_followed_then_its_rest_then_the_safe_command() {
-        let mut lp = ClosedLoop::new(Rover::default(), 3, Plant { noise: 0.0 }).unwrap();
+        let mut lp = ClosedLoop::new(Rover::default(), &rover(), 3, Plant { noise: 0.0 }).unwrap();
         lp.start(0, 1);
-        let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
-        lp.problem(1, &mut m);
+        let mut m: Owned<ProblemHeader> = Owned::default();
+        pose(&mut lp, 1, &mut m);
         let theta = lp.theta().to_vec();
-        assert_eq!(&m.theta[..theta.len()], &theta[..]);
+        assert_eq!(m.numbers, theta);
         // The cold start as a "solved" plan: the plant applies its controls in order.
         let mut w = vec![0.0; lp.dims.n_w];
         lp.nlp.problem().cold_start(&theta, &mut w);
@@ -312,21 +353,23 @@ mod tests {
         for (k, u) in [[0.1, 0.2], [0.3, -0.4]].iter().enumerate() {
             w[layout.controls(k)].copy_from_slice(u);
         }
-        let rec = lp.apply(1, Some(&trajectory(&lp, &w, 0))).unwrap();
+        let t = trajectory(&lp, &w, 0);
+        let rec = answer(&mut lp, 1, &t);
         assert_eq!((rec.applied.as_str(), rec.solved, rec.iterations, rec.step), ("solver", true, 7, 0));
         assert_eq!(lp.u, [0.1, 0.2]);
         // No answer: the plan's next control; a failed solve: still the plan.
-        lp.problem(2, &mut m);
+        pose(&mut lp, 2, &mut m);
         let rec = lp.apply(2, None).unwrap();
         assert_eq!((rec.applied.as_str(), rec.answered, rec.status), ("last-plan", false, NO_STATUS));
         assert_eq!(lp.u, [0.3, -0.4]);
-        lp.problem(3, &mut m);
-        let rec = lp.apply(3, Some(&trajectory(&lp, &vec![9.0; lp.dims.n_w], -1))).unwrap();
+        pose(&mut lp, 3, &mut m);
+        let t = trajectory(&lp, &vec![9.0; lp.dims.n_w], -1);
+        let rec = answer(&mut lp, 3, &t);
         assert_eq!((rec.applied.as_str(), rec.solved), ("last-plan", false));
         assert_ne!(lp.u[0], 9.0);
         // A new scenario forgets the plan: the safe command (brake, holding the steering).
         lp.start(0, 2);
-        lp.problem(4, &mut m);
+        pose(&mut lp, 4, &mut m);
         let rec = lp.apply(4, None).unwrap();
         assert_eq!(rec.applied, "stop");
         assert_eq!(lp.u[0], lp.theta()[3]);
@@ -334,35 +377,38 @@ mod tests {
 
     #[test]
     fn the_lander_holds_its_weight_and_the_rover_arrives_at_its_goal() {
-        let mut lp = ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap();
+        let mut lp = ClosedLoop::new(Pdg::default(), &none(), 0, Plant { noise: 0.0 }).unwrap();
         lp.start(0, 0);
-        let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
-        lp.problem(1, &mut m);
+        let mut m: Owned<ProblemHeader> = Owned::default();
+        pose(&mut lp, 1, &mut m);
         let mass = lp.theta()[6];
         lp.apply(1, None).unwrap();
         assert_eq!(lp.u[..2], [0.0, 0.0]);
         assert!((lp.u[2] - mass * Pdg::default().params.gravity).abs() < 1e-9);
 
-        let mut lp = ClosedLoop::new(Rover::default(), 0, Plant { noise: 0.0 }).unwrap();
+        let mut lp = ClosedLoop::new(Rover::default(), &rover(), 0, Plant { noise: 0.0 }).unwrap();
         lp.start(0, 0);
         let goal = [lp.theta()[6], lp.theta()[7]];
         lp.z[..2].copy_from_slice(&goal);
         lp.z[4] = 0.0;
-        lp.problem(1, &mut m);
+        pose(&mut lp, 1, &mut m);
         let rec = lp.apply(1, None).unwrap();
-        assert!(rec.reached && lp.reached() && rec.distance < 1e-9);
+        assert!(rec.reached && lp.reached() && rec.distance.unwrap() < 1e-9);
     }
 
     #[test]
     fn events_change_the_problem_on_schedule_the_same_in_every_phase() {
         let schedule: EventSchedule = "goal=3,slip=4".parse().unwrap();
-        let mut lp = ClosedLoop::new(Rover::default(), 2, Plant { noise: 0.0 }).unwrap().with_events(schedule).unwrap();
-        let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
+        let mut lp = ClosedLoop::new(Rover::default(), &rover(), 2, Plant { noise: 0.0 })
+            .unwrap()
+            .with_events(schedule)
+            .unwrap();
+        let mut m: Owned<ProblemHeader> = Owned::default();
         let mut run = |lp: &mut ClosedLoop<Rover>, phase: u32| {
             lp.start(phase, 1);
             let mut seen = Vec::new();
             for seq in 0..9 {
-                lp.problem(seq, &mut m);
+                pose(lp, seq, &mut m);
                 let before = lp.theta().to_vec();
                 let rec = lp.apply(seq, None).unwrap();
                 seen.push((rec.event.clone(), before));
@@ -380,13 +426,16 @@ mod tests {
         // Phase 1 sees the same events with the same draws.
         assert_eq!(run(&mut lp, 1), a);
         // A lander has no goal event; starts are checked.
-        let pdg = ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap();
-        assert!(pdg.with_events("goal=5".parse().unwrap()).is_err());
-        let pdg = ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap();
+        let pdg = ClosedLoop::new(Pdg::default(), &none(), 0, Plant { noise: 0.0 }).unwrap();
+        let e = pdg.with_events("goal=5".parse().unwrap()).err().unwrap();
+        assert_eq!(e.to_string(), "pdg has no `goal` event (it has divert, kick)");
+        let pdg = ClosedLoop::new(Pdg::default(), &none(), 0, Plant { noise: 0.0 }).unwrap();
         assert!(pdg.with_starts(vec![vec![f64::NAN; 7]]).is_err());
         let start = vec![100.0, 0.0, 1000.0, 0.0, 0.0, -20.0, 3000.0];
-        let mut pdg =
-            ClosedLoop::new(Pdg::default(), 0, Plant { noise: 0.0 }).unwrap().with_starts(vec![start.clone()]).unwrap();
+        let mut pdg = ClosedLoop::new(Pdg::default(), &none(), 0, Plant { noise: 0.0 })
+            .unwrap()
+            .with_starts(vec![start.clone()])
+            .unwrap();
         pdg.start(0, 0);
         assert_eq!(pdg.theta(), &start[..]);
     }
@@ -401,8 +450,9 @@ mod tests {
         // A straight plan along x, 0.1 m a node.
         let plan: Vec<f64> = (0..30).flat_map(|t| [0.1 * t as f64, 0.0, 0.0, 0.0, 0.1, 0.0]).collect();
         let before = theta.clone();
-        assert!(rover.apply_event(
-            toast_planner::Event::Obstacle,
+        assert!(toast_planner::Mission::apply_event(
+            &rover,
+            "obstacle",
             &mut Sampler::for_sample(1, 0),
             &plan,
             &mut theta,
@@ -417,10 +467,10 @@ mod tests {
     #[test]
     fn noise_is_seeded_per_scenario_and_scaled_by_the_problem() {
         let run = |noise: f64| {
-            let mut lp = ClosedLoop::new(Pdg::default(), 5, Plant { noise }).unwrap();
+            let mut lp = ClosedLoop::new(Pdg::default(), &none(), 5, Plant { noise }).unwrap();
             lp.start(0, 2);
-            let mut m: Box<ProblemMsg> = bytemuck::zeroed_box();
-            lp.problem(1, &mut m);
+            let mut m: Owned<ProblemHeader> = Owned::default();
+            pose(&mut lp, 1, &mut m);
             lp.apply(1, None).unwrap();
             lp.z.clone()
         };

@@ -13,10 +13,12 @@
 //! - [`starts`]: scenario starts read from instance files.
 //! - [`record`]: the per-cycle record and the reports built from records and summaries.
 //! - [`plot`]: the latency figure (PNG).
+//! - [`cli`]: the `toast-simulator` command line for any registry of problems.
 #![forbid(unsafe_code)]
 
 pub use closed_loop::ClosedLoop;
 
+pub mod cli;
 pub mod closed_loop;
 pub mod plant;
 pub mod plot;

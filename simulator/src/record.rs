@@ -44,8 +44,10 @@ pub struct CycleRecord {
     pub cycle_us: f64,
     /// Solver send -> simulator receive, microseconds.
     pub solver_to_simulator_us: f64,
-    /// Distance to the goal after the step.
-    pub distance: f64,
+    /// Distance to the goal after the step (none where the problem has no goal distance,
+    /// [`toast_planner::Mission`]).
+    #[serde(default)]
+    pub distance: Option<f64>,
     /// Distance to the goal of this cycle's problem, before the step (absent in older
     /// records).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -504,7 +506,7 @@ mod tests {
             cost: Some(1.0),
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
-            distance: 1.0,
+            distance: Some(1.0),
             goal_distance: Some(4.0),
             reached: false,
             budget_ms: 0.0,

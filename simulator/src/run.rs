@@ -2,7 +2,7 @@
 //! trajectories over iceoryx2, keeps the deadline and the pace, runs the A/B phases and
 //! writes every cycle's record as it happens.
 //!
-//! Each cycle: publish the loop's `ProblemMsg`, wait for the `TrajectoryMsg` of that
+//! Each cycle: publish the loop's problem, wait for the trajectory of that run and
 //! sequence number until the solver deadline, hand it (or nothing) to the loop. The
 //! simulator never waits longer than the deadline: a dead solver costs missed cycles,
 //! logged, and the loop picks the solver up again when it returns.
@@ -15,11 +15,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 use toast_planner::dataset::ListedInstance;
 use toast_planner::files::InstanceFile;
-use toast_planner::{EventSchedule, Ocp};
+use toast_planner::{EventSchedule, Ocp, ProblemSettings};
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg};
+use toast_shared::msg::{ProblemMut, TrajectoryRef};
+use toast_shared::{ProblemHeader, Services, TrajectoryHeader};
 
 /// Settings of a run.
 #[derive(Debug, Clone)]
@@ -52,18 +53,11 @@ pub struct Config {
     pub events: EventSchedule,
     /// Scenario starts (scenario `i` from `starts[i]`; past the list: sampled).
     pub starts: Vec<Vec<f64>>,
-    /// The rover clearance radius the problem was built with, for `instances.jsonl`.
-    pub r_dist: Option<f64>,
-}
-
-/// A line of `instances.jsonl`: the instance a cycle posed, grouped by scenario and phase
-/// (an instance list for `toast-solver dataset --instances`).
-#[derive(serde::Serialize)]
-struct Visited<'a> {
-    #[serde(flatten)]
-    instance: ListedInstance,
-    step: u32,
-    event: Option<&'a str>,
+    /// The settings the problem was built with: the wire's fingerprint, and
+    /// `instances.jsonl`.
+    pub settings: ProblemSettings,
+    /// This run's id, sent with every problem: answers of other runs are dropped.
+    pub run: u64,
 }
 
 /// Why a run stopped early.
@@ -118,7 +112,7 @@ pub fn marker_stem(r: usize, interleave: bool) -> String {
 /// the problem each cycle posed goes to `instances.jsonl`).
 pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>, RunError> {
     let services = Services::new(&cfg.prefix).map_err(RunError::Problem)?;
-    let mut lp = ClosedLoop::new(problem, cfg.seed, cfg.plant)
+    let mut lp = ClosedLoop::new(problem, &cfg.settings, cfg.seed, cfg.plant)
         .and_then(|lp| lp.with_events(cfg.events.clone()))
         .and_then(|lp| lp.with_starts(cfg.starts.clone()))
         .map_err(|e| RunError::Problem(e.to_string()))?;
@@ -131,8 +125,8 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
         std::io::BufWriter::new(std::fs::File::create(&instances_path).map_err(io(&instances_path))?);
     let problem_name = lp.problem_name();
     let node = ipc::node("toast-simulator")?;
-    let problems = Sender::<ProblemMsg>::open(&node, &services.problem)?;
-    let trajectories = Receiver::<TrajectoryMsg>::open(&node, &services.trajectory, cfg.spin)?;
+    let problems = Sender::<ProblemHeader>::open(&node, &services.problem, dims.problem_len())?;
+    let trajectories = Receiver::<TrajectoryHeader>::open(&node, &services.trajectory, cfg.spin)?;
     let mut stages = Stages::new("simulator", &STAGES);
     stages.note("solver deadline (ms)", format!("{}", cfg.solver_deadline.as_secs_f64() * 1e3));
     stages.note("rate (Hz)", cfg.rate.map_or("as fast as it goes".into(), |r| r.to_string()));
@@ -165,23 +159,22 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 let started = Instant::now();
                 seq += 1;
                 let deadline = Instant::now() + cfg.solver_deadline;
-                let sent = problems.send(|m| {
-                    lp.problem(seq, m);
-                    m.sent_ns = now_ns();
-                    m.deadline_ns = m.sent_ns + cfg.solver_deadline.as_nanos() as u64;
-                    m.sent_ns
+                let sent = problems.send(|h, numbers| {
+                    lp.problem(seq, ProblemMut::new(h, numbers, &dims));
+                    h.run = cfg.run;
+                    h.sent_ns = now_ns();
+                    h.deadline_ns = h.sent_ns + cfg.solver_deadline.as_nanos() as u64;
+                    h.sent_ns
                 })?;
-                let visited = Visited {
-                    instance: ListedInstance {
-                        instance: InstanceFile {
-                            problem: problem_name.into(),
-                            theta: lp.theta().to_vec(),
-                            r_dist: cfg.r_dist,
-                        },
-                        group: Some(format!("seed{}-phase{phase}-scenario{scenario}", cfg.seed)),
+                let visited = ListedInstance {
+                    instance: InstanceFile {
+                        problem: problem_name.into(),
+                        theta: lp.theta().to_vec(),
+                        settings: cfg.settings.clone(),
                     },
-                    step: lp.step(),
-                    event: Some(lp.event()).filter(|e| !e.is_empty()),
+                    group: Some(format!("seed{}-phase{phase}-scenario{scenario}", cfg.seed)),
+                    step: Some(lp.step()),
+                    event: Some(lp.event().to_string()).filter(|e| !e.is_empty()),
                 };
                 serde_json::to_writer(&mut instances_file, &visited).map_err(|e| RunError::Io(e.to_string()))?;
                 instances_file.write_all(b"\n").map_err(io(&instances_path))?;
@@ -190,25 +183,30 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 let mut latency = (0.0, 0.0);
                 let mut late = 0;
                 while let Some(t) = trajectories.receive_within(deadline.saturating_duration_since(Instant::now()))? {
-                    if t.seq != seq {
+                    let h = t.user_header();
+                    if h.run != cfg.run || h.seq != seq {
                         late += 1;
                         continue;
                     }
                     let got = now_ns();
-                    if let Err(e) = t.check(&dims) {
+                    if let Err(e) = TrajectoryRef::new(h, t.payload(), &dims) {
                         eprintln!("toast-simulator: cycle {seq}: refused trajectory: {e}");
                         break;
                     }
-                    stages.record(STAGES[0], since(t.sent_ns, got));
+                    stages.record(STAGES[0], since(h.sent_ns, got));
                     stages.record(STAGES[1], since(sent, got));
-                    latency = (since(sent, got) as f64 / 1e3, since(t.sent_ns, got) as f64 / 1e3);
+                    latency = (since(sent, got) as f64 / 1e3, since(h.sent_ns, got) as f64 / 1e3);
                     answer = Some(t);
                     break;
                 }
                 if answer.is_none() {
                     eprintln!("toast-simulator: cycle {seq}: no trajectory within {:?}", cfg.solver_deadline);
                 }
-                let mut rec = lp.apply(seq, answer.as_deref()).map_err(|e| RunError::Problem(e.to_string()))?;
+                let view = match &answer {
+                    Some(t) => TrajectoryRef::new(t.user_header(), t.payload(), &dims).ok(),
+                    None => None,
+                };
+                let mut rec = lp.apply(seq, view.as_ref()).map_err(|e| RunError::Problem(e.to_string()))?;
                 drop(answer);
                 (rec.cycle_us, rec.solver_to_simulator_us) = latency;
                 rec.late = late;

@@ -170,13 +170,13 @@ fn every_cycle_gets_a_trajectory_from_the_predictors_warm_start() {
     // The instances the cycles posed: an instance list of the scenario, one per record,
     // each starting where the plant was (the last record's distance is after its step).
     let list = toast_planner::dataset::InstanceList::read(&pl.path("instances.jsonl")).unwrap();
-    assert_eq!((list.len(), list.problem.as_str(), list.r_dist), (20, "rover", Some(0.075)));
+    assert_eq!((list.len(), list.problem.as_str(), list.settings.get("r_dist")), (20, "rover", Some(0.075)));
     assert!(list.instances.iter().all(|i| i.group.as_deref() == Some("seed0-phase0-scenario0")));
     for (r, w) in recs.windows(2).zip(&list.instances[1..]) {
         let t = &w.instance.theta;
         let (dx, dy) = (t[6] - t[0], t[7] - t[1]);
-        assert!((dx.hypot(dy) - r[0].distance).abs() < 1e-9, "cycle {}", r[1].seq);
-        assert_eq!(r[1].goal_distance, Some(r[0].distance));
+        assert!((dx.hypot(dy) - r[0].distance.unwrap()).abs() < 1e-9, "cycle {}", r[1].seq);
+        assert_eq!(r[1].goal_distance, r[0].distance);
     }
 }
 
@@ -227,7 +227,7 @@ fn a_killed_solver_means_missed_cycles_a_safe_fallback_and_recovery() {
 #[test]
 fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
     use toast_shared::ipc::{Receiver, Sender, node};
-    use toast_shared::{ProblemMsg, Services, WarmStartMsg};
+    use toast_shared::{ProblemHeader, Services, WarmSource, WarmStartHeader};
     let pl = Pipeline::new("garbage");
     let solver = pl.solver("solver.ready", 2000);
     // A rogue predictor in this process: answers every problem, each time with another
@@ -238,30 +238,36 @@ fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
         let stop = stop.clone();
         std::thread::spawn(move || {
             let node = node("rogue-predictor").unwrap();
-            let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, false).unwrap();
-            let out = Sender::<WarmStartMsg>::open(&node, &services.warm_start).unwrap();
+            let problems = Receiver::<ProblemHeader>::open(&node, &services.problem, false).unwrap();
+            // The rover's warm start: theta, w, lambda, nu.
+            let (n_theta, n_w, n_g) = (19, 486, 669);
+            let out = Sender::<WarmStartHeader>::open(&node, &services.warm_start, n_theta + 2 * n_w + n_g).unwrap();
             let mut k = 0u64;
             while !stop.load(std::sync::atomic::Ordering::Relaxed) {
                 let Some(p) = problems.receive_within(Duration::from_millis(50)).unwrap() else { continue };
                 k += 1;
-                out.send(|m| {
-                    let bytes: &mut [u8] = bytemuck::bytes_of_mut(m);
+                let (ph, theta) = (*p.user_header(), p.payload().to_vec());
+                out.send(|m, numbers| {
                     let mut x = k.wrapping_mul(0x9e37_79b9_7f4a_7c15);
-                    for b in bytes.iter_mut() {
+                    let mut next = || {
                         x ^= x << 13;
                         x ^= x >> 7;
                         x ^= x << 17;
-                        *b = x as u8;
+                        x
+                    };
+                    for b in bytemuck::bytes_of_mut(m).iter_mut() {
+                        *b = next() as u8;
+                    }
+                    for v in numbers.iter_mut() {
+                        *v = f64::from_bits(next());
                     }
                     if k % 2 == 0 {
-                        // Plausible header, poisoned body.
-                        (m.seq, m.problem, m.n_theta, m.n_w, m.n_g, m.source) =
-                            (p.seq, p.problem, p.n_theta, 486, 669, 3);
-                        m.theta = p.theta;
-                        m.w.fill(0.0);
-                        m.nu.fill(0.0);
-                        m.lambda.fill(0.0);
-                        m.lambda[(k as usize * 37) % 669] = f64::NAN;
+                        // Plausible header (this run's, this cycle's), poisoned body.
+                        (m.run, m.seq, m.problem, m.source) = (ph.run, ph.seq, ph.problem, WarmSource::Shift as u32);
+                        (m.n_theta, m.n_w, m.n_g) = (n_theta as u32, n_w as u32, n_g as u32);
+                        numbers.fill(0.0);
+                        numbers[..n_theta].copy_from_slice(&theta);
+                        numbers[n_theta + n_w + (k as usize * 37) % n_g] = f64::NAN;
                     }
                 })
                 .unwrap();

@@ -12,11 +12,13 @@
 //! * [`dataset`]: generation of datasets of solved instances in worker processes.
 //! * [`serving`]: the solver process's policy ([`serving::SolveServer`]): which warm
 //!   start to solve from, the cold-start fallback, the trajectory sent back.
-//! * The `toast-solver` binary: `sample`, `solve`, `bench` and `dataset` commands over instance
-//!   and solution files (`SPEC.md` section 5).
+//! * [`cli`]: the `toast-solver` command line (`problems`, `sample`, `solve`, `bench`,
+//!   `dataset`, `serve`) over instance and solution files (`SPEC.md` section 5), for any
+//!   registry of problems: `cli::main::<R>()`.
 #![deny(unsafe_code)]
 
 mod adapter;
+pub mod cli;
 pub mod dataset;
 #[allow(unsafe_code)]
 mod ipopt;
@@ -27,9 +29,6 @@ pub mod serving;
 mod solver;
 pub mod stats;
 
-pub use options::{
-    DEFAULT_LINEAR_SOLVER, KKT_STATIC_REGULARIZATION, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions,
-    default_kkt_static_regularization,
-};
+pub use options::{DEFAULT_LINEAR_SOLVER, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions};
 pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart};
 pub use toast_planner::{SolveStatus, UnknownStatus};

@@ -11,18 +11,6 @@ pub const LINEAR_SOLVERS: [&str; 2] = ["faer", "mumps"];
 /// on both problems, docs/linear-solver.md), `mumps` otherwise (Debian's IPOPT).
 pub const DEFAULT_LINEAR_SOLVER: &str = if crate::kkt_ffi::AVAILABLE { "faer" } else { "mumps" };
 
-/// The static regularization of `faer`'s KKT factorizations by problem, chosen on
-/// validation draws against MUMPS (docs/linear-solver.md): the rover needs it small
-/// (larger values send closed-loop cold starts into long solves), PDG needs it large
-/// (smaller values let IPOPT cycle to `max_iter` on infeasible draws that MUMPS
-/// declares infeasible). Other problems get the first value.
-pub const KKT_STATIC_REGULARIZATION: [(&str, f64); 2] = [("rover", 1e-10), ("pdg", 1e-8)];
-
-/// [`KKT_STATIC_REGULARIZATION`] of the problem named `problem`.
-pub fn default_kkt_static_regularization(problem: &str) -> f64 {
-    KKT_STATIC_REGULARIZATION.iter().find(|(p, _)| *p == problem).unwrap_or(&KKT_STATIC_REGULARIZATION[0]).1
-}
-
 /// Settings of a [`crate::Solver`]. `Default` is the SPEC's, with the linear solver
 /// [`DEFAULT_LINEAR_SOLVER`] (the SPEC names MUMPS; both give IPOPT's iterates).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -35,7 +23,8 @@ pub struct SolverOptions {
     /// IPOPT `linear_solver`: [`DEFAULT_LINEAR_SOLVER`], or one of [`LINEAR_SOLVERS`].
     pub linear_solver: String,
     /// Static regularization of the constraint rows in `faer`'s factorizations (`None`:
-    /// the problem's [`default_kkt_static_regularization`]). Ignored by MUMPS.
+    /// the problem's [`Ocp::kkt_static_regularization`](toast_planner::Ocp::kkt_static_regularization)).
+    /// Ignored by MUMPS.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub kkt_static_regularization: Option<f64>,
     /// IPOPT `print_level` (0: silent; 5 is IPOPT's usual iteration log, on stdout).

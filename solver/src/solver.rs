@@ -167,7 +167,7 @@ impl<P: Ocp> Solver<P> {
         let kkt = KktSettings {
             static_regularization: options
                 .kkt_static_regularization
-                .unwrap_or_else(|| crate::options::default_kkt_static_regularization(nlp.problem().name())),
+                .unwrap_or_else(|| nlp.problem().kkt_static_regularization()),
             ..KktSettings::default()
         };
         let (n, m) = (nlp.n_w(), nlp.n_g());

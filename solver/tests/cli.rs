@@ -99,7 +99,7 @@ fn bad_instance_files_exit_2_with_one_line() {
         (
             "rdist.json",
             r#"{"problem": "pdg", "theta": [0, 0, 1000, 0, 0, -10, 3000], "r_dist": 0.1}"#.into(),
-            vec!["rdist.json", "r_dist", "rover only"],
+            vec!["rdist.json", "pdg has no setting `r_dist`"],
         ),
         (
             "pdg-short.json",
@@ -284,8 +284,25 @@ fn every_command_has_help_and_bad_flags_are_refused() {
     let out = toast_solver(&["bench", "--problem", "glider"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(stderr(&out).contains("unknown problem `glider`"));
-    let out = toast_solver(&["bench", "--problem", "pdg", "--r-dist", "0.1", "--count", "1"]);
-    assert_bad_input(&out, &["--r-dist", "rover only"]);
+    let out = toast_solver(&["bench", "--problem", "pdg", "--set", "r_dist=0.1", "--count", "1"]);
+    assert_bad_input(&out, &["pdg has no setting `r_dist`"]);
+    let out = toast_solver(&["bench", "--problem", "rover", "--set", "r_dist=-1", "--count", "1"]);
+    assert_bad_input(&out, &["rover: r_dist -1 is not a finite length"]);
+    let out = toast_solver(&["bench", "--problem", "rover", "--set", "r_dist", "--count", "1"]);
+    assert_bad_input(&out, &["--set", "is not NAME=NUMBER"]);
+    let out = toast_solver(&["bench", "--problem", "boat", "--count", "1"]);
+    assert_bad_input(&out, &["unknown problem `boat`", "rover", "pdg"]);
     let out = toast_solver(&["bench", "--problem", "pdg", "--count", "1", "--tol=-1"]);
     assert_bad_input(&out, &["tol"]);
+}
+
+#[test]
+fn problems_lists_the_registry_with_sizes_settings_and_events() {
+    let out = toast_solver(&["problems"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("rover: nx 6, nu 2, N 61; theta 19, w 486, g 669"), "{text}");
+    assert!(text.contains("--set r_dist=0.075 (default)"), "{text}");
+    assert!(text.contains("pdg: nx 7, nu 3, N 21; theta 7, w 207, g 194"), "{text}");
+    assert!(text.contains("events goal, obstacle, slip") && text.contains("events divert, kick"), "{text}");
 }

@@ -1,34 +1,73 @@
-//! Per-hop transport latency of the pipeline's payloads over iceoryx2: a ping-pong
+//! Per-hop transport latency of the pipeline's messages over iceoryx2: a ping-pong
 //! between this process and a child, half the round trip per hop, as a distribution.
 //!
 //! ```text
-//! taskset -c 0,1 target/release/transport-latency [--samples 20000] [--load]
+//! taskset -c 0,1 target/release/transport-latency [--samples 20000] [--load] [--problem rover]
 //! ```
-//! For each payload (ProblemMsg 184 B, WarmStartMsg 13.4 KB, TrajectoryMsg 13.3 KB),
-//! the pipeline's own hop (`toast_shared::ipc`: zeroed in-place loan, fields written,
-//! event wake-up) against a bare iceoryx2 ping-pong of the same payload type
-//! (`send_copy` of a prepared value: the floor), each blocking on events and spinning.
-//! `--load` keeps one core busy with a spinning process, as the solver's IPOPT does.
+//! For each message of the problem (problem, warm start, trajectory: header and numbers
+//! of the problem's sizes), the pipeline's own hop (`toast_shared::ipc`: a loan zeroed
+//! and filled in place, event wake-up) against a bare iceoryx2 ping-pong of the same
+//! slice (`write_from_slice` of a prepared vector: the floor), each blocking on events
+//! and spinning. `--load` keeps one core busy with a spinning process, as the solver's
+//! IPOPT does.
+#![forbid(unsafe_code)]
 
-use bytemuck::Zeroable;
+use clap::{Parser, Subcommand};
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::*;
-use std::fmt::Debug;
 use std::process::{Child, Command};
 use std::time::{Duration, Instant};
-use toast_shared::ipc::{Receiver, Sender};
-use toast_shared::{ProblemMsg, TrajectoryMsg, WarmStartMsg};
+use toast_planner::{Builtin, Nlp, Problem, ProblemSettings, ProblemTask, Registry};
+use toast_shared::Dims;
+use toast_shared::ipc::{Header, Receiver, Sender};
+use toast_shared::{ProblemHeader, TrajectoryHeader, WarmStartHeader};
 
-/// The payloads carry their sequence number first.
-trait Seq: ZeroCopySend + Zeroable + Copy + Debug + 'static {
+/// Per-hop latency of toast-rt's iceoryx2 messages against bare iceoryx2, blocking and
+/// spinning: prints p50, p90, p99 and max of half the round trip per message, in
+/// microseconds, and how many cores the process may use.
+#[derive(Parser)]
+#[command(name = "transport-latency", version, max_term_width = 100)]
+struct Cli {
+    /// Round trips measured per case (after 1000 not counted).
+    #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    samples: u64,
+    /// Keep one core busy with a spinning process, as the solver's IPOPT does.
+    #[arg(long)]
+    load: bool,
+    /// The problem whose message sizes are sent (`toast-solver problems` lists them).
+    #[arg(long, default_value = "rover")]
+    problem: String,
+    #[command(flatten)]
+    set: toast_shared::cli::SetArgs,
+    #[command(subcommand)]
+    role: Option<Role>,
+}
+
+/// The child processes (not for users).
+#[derive(Subcommand)]
+enum Role {
+    /// Answers pings.
+    #[command(hide = true)]
+    Pong { kind: usize, len: usize, bare: bool, spin: bool, prefix: String, ready: String },
+    /// Spins on a core.
+    #[command(hide = true)]
+    Burn,
+}
+
+/// One end of a ping-pong: send with sequence `s`, wait for the message with `s`.
+trait End {
+    fn send(&self, s: u64);
+    fn wait(&self, s: u64);
+}
+
+/// The sequence number of a header.
+trait Seq: Header {
     fn seq(&self) -> u64;
     fn set_seq(&mut self, s: u64);
-    /// Writes what a real sender writes besides the sequence: a full-length vector.
-    fn fill(&mut self);
 }
 
 macro_rules! seq {
-    ($t:ty, $fill:expr) => {
+    ($t:ty) => {
         impl Seq for $t {
             fn seq(&self) -> u64 {
                 self.seq
@@ -36,69 +75,60 @@ macro_rules! seq {
             fn set_seq(&mut self, s: u64) {
                 self.seq = s;
             }
-            fn fill(&mut self) {
-                $fill(self)
-            }
         }
     };
 }
-seq!(ProblemMsg, |m: &mut ProblemMsg| m.theta.fill(1.0));
-seq!(WarmStartMsg, |m: &mut WarmStartMsg| m.w.fill(1.0));
-seq!(TrajectoryMsg, |m: &mut TrajectoryMsg| m.w.fill(1.0));
+seq!(ProblemHeader);
+seq!(WarmStartHeader);
+seq!(TrajectoryHeader);
 
-/// One end of a ping-pong: send with sequence `s`, wait for the sample with `s`.
-trait End<T> {
-    fn send(&self, s: u64);
-    fn wait(&self, s: u64);
+struct Hop<H: Seq> {
+    tx: Sender<H>,
+    rx: Receiver<H>,
 }
 
-struct Hop<T: Seq> {
-    tx: Sender<T>,
-    rx: Receiver<T>,
-}
-
-impl<T: Seq> End<T> for Hop<T> {
+impl<H: Seq> End for Hop<H> {
     fn send(&self, s: u64) {
         self.tx
-            .send(|m| {
-                m.set_seq(s);
-                m.fill();
+            .send(|h, numbers| {
+                h.set_seq(s);
+                // What a real sender writes: every number.
+                numbers.fill(1.0);
             })
             .expect("send");
     }
     fn wait(&self, s: u64) {
         loop {
-            if let Some(m) = self.rx.receive_within(Duration::from_secs(10)).expect("receive") {
-                if m.seq() == s {
-                    return;
-                }
-            } else {
-                panic!("no answer within 10 s");
+            match self.rx.receive_within(Duration::from_secs(10)).expect("receive") {
+                Some(m) if m.user_header().seq() == s => return,
+                Some(_) => {}
+                None => panic!("no answer within 10 s"),
             }
         }
     }
 }
 
-struct Bare<T: Seq> {
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, T, ()>,
-    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, T, ()>,
+struct Bare {
+    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, [f64], ()>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, [f64], ()>,
     notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
     listener: iceoryx2::port::listener::Listener<ipc::Service>,
-    value: Box<T>,
+    value: Vec<f64>,
     spin: bool,
 }
 
-impl<T: Seq> End<T> for Bare<T> {
+impl End for Bare {
     fn send(&self, s: u64) {
-        let mut v = *self.value;
-        v.set_seq(s);
-        self.publisher.send_copy(v).expect("send");
+        let mut sample =
+            self.publisher.loan_slice_uninit(self.value.len()).expect("loan").write_from_slice(&self.value);
+        sample.payload_mut()[0] = s as f64;
+        sample.send().expect("send");
         self.notifier.notify().expect("notify");
     }
     fn wait(&self, s: u64) {
         loop {
             while let Some(m) = self.subscriber.receive().expect("receive") {
-                if m.seq() == s {
+                if m.payload()[0] == s as f64 {
                     return;
                 }
             }
@@ -111,30 +141,41 @@ impl<T: Seq> End<T> for Bare<T> {
     }
 }
 
-fn open<T: Seq>(node: &Node<ipc::Service>, bare: bool, tx: &str, rx: &str, spin: bool) -> Box<dyn End<T>> {
+fn hop<H: Seq>(node: &Node<ipc::Service>, tx: &str, rx: &str, len: usize, spin: bool) -> Box<dyn End> {
+    Box::new(Hop::<H> { tx: Sender::open(node, tx, len).expect("tx"), rx: Receiver::open(node, rx, spin).expect("rx") })
+}
+
+fn open(
+    node: &Node<ipc::Service>,
+    kind: usize,
+    len: usize,
+    bare: bool,
+    tx: &str,
+    rx: &str,
+    spin: bool,
+) -> Box<dyn End> {
     if !bare {
-        return Box::new(Hop {
-            tx: Sender::open(node, tx).expect("tx"),
-            rx: Receiver::open(node, rx, spin).expect("rx"),
-        });
+        return match kind {
+            0 => hop::<ProblemHeader>(node, tx, rx, len, spin),
+            1 => hop::<WarmStartHeader>(node, tx, rx, len, spin),
+            _ => hop::<TrajectoryHeader>(node, tx, rx, len, spin),
+        };
     }
     let pubsub = |name: &str| {
         node.service_builder(&name.try_into().expect("name"))
-            .publish_subscribe::<T>()
+            .publish_subscribe::<[f64]>()
             .subscriber_max_buffer_size(4)
             .open_or_create()
             .expect("service")
     };
     let event =
         |name: &str| node.service_builder(&name.try_into().expect("name")).event().open_or_create().expect("event");
-    let mut value: Box<T> = bytemuck::zeroed_box();
-    value.fill();
     Box::new(Bare {
-        publisher: pubsub(tx).publisher_builder().create().expect("publisher"),
+        publisher: pubsub(tx).publisher_builder().initial_max_slice_len(len).create().expect("publisher"),
         subscriber: pubsub(rx).subscriber_builder().create().expect("subscriber"),
         notifier: event(tx).notifier_builder().create().expect("notifier"),
         listener: event(rx).listener_builder().create().expect("listener"),
-        value,
+        value: vec![1.0; len],
         spin,
     })
 }
@@ -144,10 +185,10 @@ fn names(prefix: &str, bare: bool) -> (String, String) {
     (format!("{prefix}/{k}/ping"), format!("{prefix}/{k}/pong"))
 }
 
-fn pong<T: Seq>(prefix: &str, bare: bool, spin: bool, ready: &str) {
+fn pong(kind: usize, len: usize, bare: bool, spin: bool, prefix: &str, ready: &str) {
     let node = toast_shared::ipc::node("transport-pong").expect("node");
     let (ping, pong) = names(prefix, bare);
-    let end = open::<T>(&node, bare, &pong, &ping, spin);
+    let end = open(&node, kind, len, bare, &pong, &ping, spin);
     std::fs::write(ready, "ready").expect("ready file");
     let mut s = 0;
     loop {
@@ -157,17 +198,17 @@ fn pong<T: Seq>(prefix: &str, bare: bool, spin: bool, ready: &str) {
     }
 }
 
-fn ping<T: Seq>(exe: &str, kind: &str, bare: bool, spin: bool, samples: u64) -> Histogram<u64> {
+fn ping(exe: &str, kind: usize, len: usize, bare: bool, spin: bool, samples: u64) -> Histogram<u64> {
     let prefix = format!("toast-bench-{}-{kind}-{bare}-{spin}", std::process::id());
     let ready = std::env::temp_dir().join(format!("{prefix}.ready"));
     let mut child = Command::new(exe)
-        .args(["--pong", kind, if bare { "bare" } else { "hop" }, if spin { "spin" } else { "block" }, &prefix])
+        .args(["pong", &kind.to_string(), &len.to_string(), &bare.to_string(), &spin.to_string(), &prefix])
         .arg(&ready)
         .spawn()
         .expect("spawn pong");
     let node = toast_shared::ipc::node("transport-ping").expect("node");
     let (ping, pong) = names(&prefix, bare);
-    let end = open::<T>(&node, bare, &ping, &pong, spin);
+    let end = open(&node, kind, len, bare, &ping, &pong, spin);
     while !ready.exists() {
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -187,58 +228,67 @@ fn ping<T: Seq>(exe: &str, kind: &str, bare: bool, spin: bool, samples: u64) -> 
     h
 }
 
-fn burn() -> ! {
-    loop {
-        std::hint::spin_loop();
+/// The message sizes of a problem.
+struct Sizes;
+
+impl ProblemTask for Sizes {
+    type Output = Result<Dims, String>;
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Self::Output {
+        let nlp = Nlp::new(problem).map_err(|e| e.to_string())?;
+        Ok(Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g()))
     }
 }
 
-fn main() {
-    let args: Vec<String> = std::env::args().collect();
-    if args.get(1).map(String::as_str) == Some("--burn") {
-        burn();
-    }
-    if args.get(1).map(String::as_str) == Some("--pong") {
-        let (kind, bare, spin, prefix, ready) = (&args[2], args[3] == "bare", args[4] == "spin", &args[5], &args[6]);
-        match kind.as_str() {
-            "ProblemMsg" => pong::<ProblemMsg>(prefix, bare, spin, ready),
-            "WarmStartMsg" => pong::<WarmStartMsg>(prefix, bare, spin, ready),
-            _ => pong::<TrajectoryMsg>(prefix, bare, spin, ready),
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    match cli.role {
+        Some(Role::Burn) => loop {
+            std::hint::spin_loop();
+        },
+        Some(Role::Pong { kind, len, bare, spin, prefix, ready }) => {
+            pong(kind, len, bare, spin, &prefix, &ready);
+            return std::process::ExitCode::SUCCESS;
         }
-        return;
+        None => {}
     }
-    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
-    let samples: u64 = value("--samples").map_or(20_000, |s| s.parse().expect("--samples N"));
-    let load = args.iter().any(|a| a == "--load");
+    let dims = match toast_planner::ProblemSettings::parse(&cli.set.set)
+        .map_err(|e| e.to_string())
+        .and_then(|given| Builtin::run(&cli.problem, &given, Sizes).map_err(|e| e.to_string()))
+        .and_then(|d| d)
+    {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("transport-latency: {e}");
+            return std::process::ExitCode::from(2);
+        }
+    };
     let exe = std::env::current_exe().expect("own path").to_string_lossy().into_owned();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let mut burner: Option<Child> = load.then(|| Command::new(&exe).arg("--burn").spawn().expect("burner"));
+    let mut burner: Option<Child> = cli.load.then(|| Command::new(&exe).arg("burn").spawn().expect("burner"));
     println!(
-        "per-hop transport latency (half the round trip), {samples} samples each; {cores} core(s) available; {}",
-        if load { "one core kept busy by a spinning process" } else { "no other load" }
+        "per-hop transport latency (half the round trip), {} samples each, {} messages; {cores} core(s) available; {}",
+        cli.samples,
+        cli.problem,
+        if cli.load { "one core kept busy by a spinning process" } else { "no other load" }
     );
     println!(
-        "{:<14} {:<6} {:<10} {:>9} {:>9} {:>9} {:>9} {:>9}",
-        "payload", "bytes", "transport", "mode", "p50 us", "p90 us", "p99 us", "max us"
+        "{:<11} {:<6} {:<10} {:>9} {:>9} {:>9} {:>9} {:>9}",
+        "message", "bytes", "transport", "mode", "p50 us", "p90 us", "p99 us", "max us"
     );
-    for kind in ["ProblemMsg", "WarmStartMsg", "TrajectoryMsg"] {
-        let bytes = match kind {
-            "ProblemMsg" => size_of::<ProblemMsg>(),
-            "WarmStartMsg" => size_of::<WarmStartMsg>(),
-            _ => size_of::<TrajectoryMsg>(),
-        };
+    let messages = [
+        ("problem", dims.problem_len(), size_of::<ProblemHeader>()),
+        ("warm start", dims.warm_len(), size_of::<WarmStartHeader>()),
+        ("trajectory", dims.trajectory_len(), size_of::<TrajectoryHeader>()),
+    ];
+    for (kind, (name, len, header)) in messages.into_iter().enumerate() {
         for bare in [true, false] {
             for spin in [false, true] {
-                let h = match kind {
-                    "ProblemMsg" => ping::<ProblemMsg>(&exe, kind, bare, spin, samples),
-                    "WarmStartMsg" => ping::<WarmStartMsg>(&exe, kind, bare, spin, samples),
-                    _ => ping::<TrajectoryMsg>(&exe, kind, bare, spin, samples),
-                };
+                let h = ping(&exe, kind, len, bare, spin, cli.samples);
                 let q = |p: f64| h.value_at_quantile(p) as f64 / 1e3;
                 println!(
-                    "{:<14} {:<6} {:<10} {:>9} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
-                    kind,
-                    bytes,
+                    "{:<11} {:<6} {:<10} {:>9} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
+                    name,
+                    8 * len + if bare { 0 } else { header },
                     if bare { "bare" } else { "toast hop" },
                     if spin { "spin" } else { "blocking" },
                     q(0.5),
@@ -253,4 +303,5 @@ fn main() {
         let _ = b.kill();
         let _ = b.wait();
     }
+    std::process::ExitCode::SUCCESS
 }

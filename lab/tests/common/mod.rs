@@ -35,11 +35,24 @@ pub fn ok(out: &Output) {
 /// Writes a dataset of `samples` synthetic records of `problem` into `dir`.
 #[allow(dead_code)] // not every test binary uses every helper
 pub fn synthetic_dataset<P: Ocp>(problem: P, dir: &Path, samples: u64) {
-    write_synthetic(problem, dir, samples, |_| 0.0).unwrap();
+    let settings = settings_of(&problem);
+    write_synthetic(problem, &settings, dir, samples, |_| 0.0).unwrap();
 }
 
 /// [`synthetic_dataset`] with the label of sample `i` claiming the cost `cost(i)`.
 #[allow(dead_code)]
 pub fn synthetic_dataset_with_costs<P: Ocp>(problem: P, dir: &Path, samples: u64, cost: impl Fn(u64) -> f64) {
-    write_synthetic(problem, dir, samples, cost).unwrap();
+    let settings = settings_of(&problem);
+    write_synthetic(problem, &settings, dir, samples, cost).unwrap();
+}
+
+/// The settings the problems of these tests are built with (the rover's default
+/// clearance radius; the lander has none).
+#[allow(dead_code)]
+pub fn settings_of<P: toast_planner::Ocp>(problem: &P) -> toast_planner::ProblemSettings {
+    let mut s = toast_planner::ProblemSettings::new();
+    if problem.name() == "rover" {
+        s.insert("r_dist", 0.075);
+    }
+    s
 }

@@ -2,8 +2,8 @@
 //!
 //! An instance list is a JSON-lines file, one SPEC instance object per line
 //! (`{"problem": "rover", "theta": [...], "r_dist": 0.075}`), optionally with a `group`
-//! (the closed-loop scenario it was visited in) and any other fields, which are kept
-//! out of the dataset. `toast-simulator run` writes the instances its cycles posed in
+//! (the closed-loop scenario it was visited in), and the `step` and `event` of the cycle
+//! that posed it, which are kept out of the dataset. `toast-simulator run` writes the instances its cycles posed in
 //! this form (`instances.jsonl`), so that the states a closed loop visits become
 //! training data (DAgger). A dataset made from a list copies it into its directory
 //! ([`LIST_FILE`]): sample `i` is line `i`.
@@ -12,8 +12,8 @@
 //! test sample whose neighbour trained would measure memory, not generalization.
 
 use super::DatasetError;
-use crate::Sampler;
 use crate::files::InstanceFile;
+use crate::{ProblemSettings, Sampler};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
 use std::io::Write;
@@ -31,6 +31,12 @@ pub struct ListedInstance {
     /// Instances of one group go to the same side of the test split.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub group: Option<String>,
+    /// The MPC step of the closed-loop cycle that posed it.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub step: Option<u32>,
+    /// The scenario events of that cycle (`+`-joined names).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub event: Option<String>,
 }
 
 /// Where a dataset's instances came from, recorded in its settings.
@@ -52,8 +58,8 @@ pub struct InstanceSource {
 pub struct InstanceList {
     /// The problem every line names.
     pub problem: String,
-    /// The clearance radius every line gives (or none).
-    pub r_dist: Option<f64>,
+    /// The problem settings every line gives.
+    pub settings: ProblemSettings,
     /// The instances, in file order.
     pub instances: Vec<ListedInstance>,
 }
@@ -63,7 +69,7 @@ fn bad(path: &Path, message: String) -> DatasetError {
 }
 
 impl InstanceList {
-    /// Reads and checks a list: every line parses, names the same problem and `r_dist`,
+    /// Reads and checks a list: every line parses, names the same problem and settings,
     /// has a finite theta of one length; at least one line.
     pub fn read(path: &Path) -> Result<Self, DatasetError> {
         let text = std::fs::read_to_string(path).map_err(|source| DatasetError::Io { path: path.into(), source })?;
@@ -76,8 +82,8 @@ impl InstanceList {
                 if i.problem != first.problem {
                     return Err(at(format!("problem `{}`, earlier lines `{}`", i.problem, first.problem)));
                 }
-                if i.r_dist != first.r_dist {
-                    return Err(at(format!("r_dist {:?}, earlier lines {:?}", i.r_dist, first.r_dist)));
+                if i.settings != first.settings {
+                    return Err(at(format!("settings {}, earlier lines {}", i.settings, first.settings)));
                 }
                 if i.theta.len() != first.theta.len() {
                     return Err(at(format!("{} theta values, earlier lines {}", i.theta.len(), first.theta.len())));
@@ -91,7 +97,7 @@ impl InstanceList {
         let Some(first) = instances.first().map(|l| &l.instance) else {
             return Err(bad(path, "holds no instance".into()));
         };
-        Ok(Self { problem: first.problem.clone(), r_dist: first.r_dist, instances })
+        Ok(Self { problem: first.problem.clone(), settings: first.settings.clone(), instances })
     }
 
     /// Writes the list (one JSON object per line), atomically.

@@ -1,7 +1,7 @@
 //! `dataset.json`: what a dataset holds and how it was made.
 
 use super::{DatasetError, InstanceSource, Shard};
-use crate::{BlockInfo, Nlp, Ocp};
+use crate::{BlockInfo, Nlp, Ocp, ProblemSettings};
 use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -11,12 +11,13 @@ pub const FORMAT: &str = "toast-rt dataset 1";
 
 /// What decides the content of a dataset: the same settings give the same records.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(try_from = "SettingsFile")]
 pub struct Settings {
-    /// `"rover"` or `"pdg"`.
+    /// The problem's name.
     pub problem: String,
-    /// Rover clearance radius (absent for PDG).
-    pub r_dist: Option<f64>,
+    /// The problem's settings ([`ProblemSettings`]: every one it declares).
+    #[serde(default, skip_serializing_if = "ProblemSettings::is_empty")]
+    pub problem_settings: ProblemSettings,
     /// Samples of the whole dataset (all shards), indices `0..samples`.
     pub samples: u64,
     /// Sampling seed.
@@ -29,6 +30,39 @@ pub struct Settings {
     /// `seed` then only seeds the split).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub instances: Option<InstanceSource>,
+}
+
+/// [`Settings`] as `dataset.json` holds them, older files' `r_dist` field included.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SettingsFile {
+    problem: String,
+    #[serde(default)]
+    problem_settings: ProblemSettings,
+    #[serde(default)]
+    r_dist: Option<f64>,
+    samples: u64,
+    seed: u64,
+    chunk_size: u64,
+    solver: serde_json::Value,
+    #[serde(default)]
+    instances: Option<InstanceSource>,
+}
+
+impl TryFrom<SettingsFile> for Settings {
+    type Error = String;
+
+    fn try_from(f: SettingsFile) -> Result<Self, String> {
+        Ok(Self {
+            problem: f.problem,
+            problem_settings: f.problem_settings.with_legacy_r_dist(f.r_dist).map_err(|e| e.to_string())?,
+            samples: f.samples,
+            seed: f.seed,
+            chunk_size: f.chunk_size,
+            solver: f.solver,
+            instances: f.instances,
+        })
+    }
 }
 
 /// Dimensions and row layout of the stored vectors (SPEC sections 1 and 4).
@@ -199,7 +233,7 @@ impl DatasetMeta {
         let (a, b) = (&self.settings, &other.settings);
         let field = |name: &str, x: String, y: String| (x != y).then(|| format!("{name}: {x} here, {y} requested"));
         field("problem", a.problem.clone(), b.problem.clone())
-            .or_else(|| field("r_dist", format!("{:?}", a.r_dist), format!("{:?}", b.r_dist)))
+            .or_else(|| field("problem settings", a.problem_settings.to_string(), b.problem_settings.to_string()))
             .or_else(|| field("samples", a.samples.to_string(), b.samples.to_string()))
             .or_else(|| field("seed", a.seed.to_string(), b.seed.to_string()))
             .or_else(|| field("chunk size", a.chunk_size.to_string(), b.chunk_size.to_string()))

@@ -9,9 +9,11 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// Writes a one-chunk dataset of `samples` synthetic records of `problem` into `dir`,
-/// the label of sample `i` claiming the cost `cost(i)`.
+/// the label of sample `i` claiming the cost `cost(i)` (`settings`: what it was built
+/// with, recorded).
 pub fn write_synthetic<P: Ocp>(
     problem: P,
+    settings: &crate::ProblemSettings,
     dir: &Path,
     samples: u64,
     cost: impl Fn(u64) -> f64,
@@ -22,7 +24,7 @@ pub fn write_synthetic<P: Ocp>(
         format: FORMAT.into(),
         settings: Settings {
             problem: nlp.problem().name().into(),
-            r_dist: (nlp.problem().name() == "rover").then_some(0.075),
+            problem_settings: settings.clone(),
             samples,
             seed: 1,
             chunk_size: samples.max(1),

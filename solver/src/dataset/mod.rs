@@ -19,7 +19,7 @@ use toast_planner::dataset::{
     ChunkPlan, DatasetError, DatasetMeta, FORMAT, InstanceList, LIST_FILE, LayoutInfo, Records, Settings, Shard, Split,
     chunk_file_name, plan_chunks, test_indices,
 };
-use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
+use toast_planner::{Nlp, Problem, ProblemSettings, ProblemTask, Registry};
 
 /// Share of the samples in the test split.
 pub const TEST_FRACTION: f64 = 0.2;
@@ -27,10 +27,10 @@ pub const TEST_FRACTION: f64 = 0.2;
 /// What to generate.
 #[derive(Debug, Clone)]
 pub struct DatasetRequest {
-    /// The problem.
-    pub problem: ProblemKind,
-    /// Rover clearance radius (`None`: SPEC default; must be `None` for PDG).
-    pub r_dist: Option<f64>,
+    /// The problem's name.
+    pub problem: String,
+    /// The problem's settings as given (the rest take their defaults).
+    pub settings: ProblemSettings,
     /// Samples of the whole dataset.
     pub samples: u64,
     /// Sampling seed.
@@ -59,22 +59,17 @@ pub fn status_codes() -> BTreeMap<i32, String> {
 struct Layout;
 
 impl ProblemTask for Layout {
-    type Output = Result<LayoutInfo, String>;
+    type Output = Result<(LayoutInfo, ProblemSettings), String>;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
-        Nlp::new(problem).map(|nlp| LayoutInfo::of(&nlp)).map_err(|e| e.to_string())
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Self::Output {
+        Nlp::new(problem).map(|nlp| (LayoutInfo::of(&nlp), settings.clone())).map_err(|e| e.to_string())
     }
 }
 
-/// The description (`dataset.json`) of the dataset `request` asks for.
-pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
-    let r_dist = match request.problem {
-        ProblemKind::Rover => Some(request.r_dist.unwrap_or(toast_planner::RoverParams::default().r_dist)),
-        ProblemKind::Pdg => None,
-    };
-    let layout = request
-        .problem
-        .run(r_dist, Layout)
+/// The description (`dataset.json`) of the dataset `request` asks for, one of
+/// registry `R`'s problems.
+pub fn describe<R: Registry>(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
+    let (layout, settings) = R::run(&request.problem, &request.settings, Layout)
         .map_err(|e| DatasetError::Mismatch(e.to_string()))?
         .map_err(DatasetError::Mismatch)?;
     let solver = serde_json::to_value(&request.options).map_err(|e| DatasetError::Mismatch(e.to_string()))?;
@@ -95,13 +90,14 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
         },
     };
     if let Some((list, file)) = &request.instances {
-        if list.problem != request.problem.name() || list.r_dist.is_some() && list.r_dist != r_dist {
+        // The settings the list gives (all of them, where the simulator wrote it) agree.
+        if list.problem != request.problem || settings.overridden_by(&list.settings) != settings {
             return Err(DatasetError::Mismatch(format!(
-                "{} lists {} instances (r_dist {:?}), the request is for {} (r_dist {r_dist:?})",
+                "{} lists {} instances (settings {}), the request is for {} (settings {settings})",
                 file.display(),
                 list.problem,
-                list.r_dist,
-                request.problem.name()
+                list.settings,
+                request.problem
             )));
         }
         if list.len() as u64 != request.samples {
@@ -117,7 +113,7 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
                 "{}: {} theta values per instance, the {} problem has {}",
                 file.display(),
                 list.instances[0].instance.theta.len(),
-                request.problem.name(),
+                request.problem,
                 layout.n_theta
             )));
         }
@@ -125,8 +121,8 @@ pub fn describe(request: &DatasetRequest) -> Result<DatasetMeta, DatasetError> {
     Ok(DatasetMeta {
         format: FORMAT.into(),
         settings: Settings {
-            problem: request.problem.name().into(),
-            r_dist,
+            problem: request.problem.clone(),
+            problem_settings: settings,
             samples: request.samples,
             seed: request.seed,
             chunk_size: request.chunk_size,
@@ -160,8 +156,8 @@ pub struct Prepared {
 /// the same settings (refusing, with the difference named, otherwise); then sorts the
 /// planned chunks into done and to-do, removing damaged chunks and leftover temporary
 /// files.
-pub fn prepare(dir: &Path, request: &DatasetRequest) -> Result<Prepared, DatasetError> {
-    let wanted = describe(request)?;
+pub fn prepare<R: Registry>(dir: &Path, request: &DatasetRequest) -> Result<Prepared, DatasetError> {
+    let wanted = describe::<R>(request)?;
     let io = |source| DatasetError::Io { path: dir.into(), source };
     std::fs::create_dir_all(dir).map_err(io)?;
     let meta = if dir.join("dataset.json").exists() {

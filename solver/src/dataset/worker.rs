@@ -14,7 +14,7 @@ use std::path::Path;
 use toast_planner::dataset::{
     ChunkPlan, DatasetError, DatasetMeta, InstanceList, LIST_FILE, Record, Records, Shard, chunk_file_name, plan_chunks,
 };
-use toast_planner::{Ocp, ProblemKind, ProblemTask, Sampler};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, Sampler};
 
 /// Why a worker stopped early.
 #[derive(Debug, thiserror::Error)]
@@ -45,7 +45,7 @@ struct Work<'a> {
 impl ProblemTask for Work<'_> {
     type Output = Result<(), WorkerError>;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Self::Output {
         let Work { dir, meta, list, options, input, output } = self;
         let mut solver = Solver::new(problem.clone(), options).map_err(|e| WorkerError::Solver(e.to_string()))?;
         let s = &meta.settings;
@@ -105,13 +105,13 @@ impl ProblemTask for Work<'_> {
     }
 }
 
-/// Runs a worker on the dataset in `dir` until `input` closes.
-pub fn run_worker(dir: &Path, input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), WorkerError> {
+/// Runs a worker on the dataset in `dir` (of one of registry `R`'s problems) until
+/// `input` closes.
+pub fn run_worker<R: Registry>(dir: &Path, input: &mut dyn BufRead, output: &mut dyn Write) -> Result<(), WorkerError> {
     let meta = DatasetMeta::read(dir)?;
-    let kind: ProblemKind = meta.settings.problem.parse().map_err(|e| WorkerError::Protocol(format!("{e}")))?;
     let options: SolverOptions =
         serde_json::from_value(meta.settings.solver.clone()).map_err(|e| WorkerError::Solver(e.to_string()))?;
-    let r_dist = meta.settings.r_dist;
+    let (problem, settings) = (meta.settings.problem.clone(), meta.settings.problem_settings.clone());
     let list = match &meta.settings.instances {
         None => None,
         Some(source) => {
@@ -125,6 +125,6 @@ pub fn run_worker(dir: &Path, input: &mut dyn BufRead, output: &mut dyn Write) -
             Some(list)
         }
     };
-    kind.run(r_dist, Work { dir, meta, list, options, input, output })
+    R::run(&problem, &settings, Work { dir, meta, list, options, input, output })
         .map_err(|e| WorkerError::Protocol(e.to_string()))?
 }

@@ -1,16 +1,18 @@
 //! `toast-solver serve`: the solver process of the online pipeline, the IPC adapter of
 //! [`SolveServer`].
 
-use super::{Failure, IpoptArgs, Outcome, parse_problem};
+use super::{Failure, IpoptArgs, Outcome};
+use crate::SolveStatus;
+use crate::serving::{SolveServer, Verdict};
 use std::path::PathBuf;
 use std::time::Duration;
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
+use toast_shared::cli::SetArgs;
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg, WarmUsed};
-use toast_solver::SolveStatus;
-use toast_solver::serving::{SolveServer, Verdict};
+use toast_shared::msg::{Owned, ProblemRef, TrajectoryMut, WarmStartRef};
+use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader, WarmUsed};
 
 /// Answer each ProblemMsg with a TrajectoryMsg, solved from the predictor's warm start.
 ///
@@ -28,9 +30,9 @@ use toast_solver::serving::{SolveServer, Verdict};
 /// latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Problem: rover or pdg.
-    #[arg(long, value_parser = parse_problem)]
-    problem: ProblemKind,
+    /// Problem (`toast-solver problems` lists them).
+    #[arg(long)]
+    problem: String,
     /// Service name prefix shared by the processes of one pipeline.
     #[arg(long, default_value = toast_shared::names::DEFAULT_PREFIX)]
     prefix: String,
@@ -55,9 +57,8 @@ pub struct Args {
     /// File created once the ports are open (for launch scripts).
     #[arg(long)]
     ready_file: Option<PathBuf>,
-    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
-    #[arg(long)]
-    r_dist: Option<f64>,
+    #[command(flatten)]
+    set: SetArgs,
     /// Solve problems that cannot be feasible too (they run to their budget and fail).
     #[arg(long)]
     no_screen: bool,
@@ -73,7 +74,8 @@ const STAGES: [&str; 5] = [
     "solver overhead",
 ];
 
-pub fn run(args: Args) -> Outcome {
+/// Runs the command.
+pub fn run<R: Registry>(args: Args) -> Outcome {
     if !(args.warm_deadline_ms.is_finite() && args.warm_deadline_ms >= 0.0) {
         return Err(Failure::input(format!("--warm-deadline-ms {} is not a duration", args.warm_deadline_ms)));
     }
@@ -81,7 +83,8 @@ pub fn run(args: Args) -> Outcome {
         return Err(Failure::input(format!("--reply-margin-ms {} is not a duration", args.reply_margin_ms)));
     }
     args.ipopt.options().validate().map_err(Failure::input)?;
-    args.problem.run(args.r_dist, Serve(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
+    let given = super::given(&args.set)?;
+    R::run(&args.problem, &given, Serve(&args)).map_err(super::problem_failure)?
 }
 
 struct Serve<'a>(&'a Args);
@@ -89,18 +92,21 @@ struct Serve<'a>(&'a Args);
 impl ProblemTask for Serve<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Outcome {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
         let margin = Duration::from_secs_f64(args.reply_margin_ms / 1e3);
-        let mut server = SolveServer::new(problem, args.ipopt.options(), margin)
+        let mut server = SolveServer::new(problem, settings, args.ipopt.options(), margin)
             .map_err(Failure::input)?
             .with_screen(!args.no_screen);
+        let dims = *server.dims();
         let node = ipc::node("toast-solver").map_err(Failure::internal)?;
-        let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
+        let problems =
+            Receiver::<ProblemHeader>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let warms =
-            Receiver::<WarmStartMsg>::open(&node, &services.warm_start, args.spin).map_err(Failure::internal)?;
-        let out = Sender::<TrajectoryMsg>::open(&node, &services.trajectory).map_err(Failure::internal)?;
+            Receiver::<WarmStartHeader>::open(&node, &services.warm_start, args.spin).map_err(Failure::internal)?;
+        let out = Sender::<TrajectoryHeader>::open(&node, &services.trajectory, dims.trajectory_len())
+            .map_err(Failure::internal)?;
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
         let mut stages = Stages::new("solver", &STAGES);
         stages.note("warm-start deadline (ms)", args.warm_deadline_ms.to_string());
@@ -113,19 +119,23 @@ impl ProblemTask for Serve<'_> {
         );
         let deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
         let (mut answered, mut refused, mut fallbacks, mut screened) = (0u64, 0u64, 0u64, 0u64);
+        // The problem of this cycle, copied out of shared memory (its buffer reused).
+        let mut problem_msg: Owned<ProblemHeader> = Owned::new(ProblemHeader::default(), dims.problem_len());
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
             let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
             };
             let received = now_ns();
-            stages.record(STAGES[0], since(p.sent_ns, received));
-            if let Err(e) = server.check(&p) {
+            stages.record(STAGES[0], since(p.user_header().sent_ns, received));
+            if let Err(e) = ProblemRef::new(p.user_header(), p.payload(), &dims) {
                 refused += 1;
-                eprintln!("toast-solver: refused problem {}: {e}", p.seq);
+                eprintln!("toast-solver: refused problem {}: {e}", p.user_header().seq);
                 continue;
             }
-            let problem_msg = *p;
+            problem_msg.copy_from(p.user_header(), p.payload());
             drop(p);
+            let problem = problem_msg.view(&dims).map_err(Failure::internal)?;
+            let seq = problem.header.seq;
 
             // The warm start of this very problem, until the deadline.
             let mut fallback = WarmUsed::FallbackLate;
@@ -133,14 +143,14 @@ impl ProblemTask for Serve<'_> {
             loop {
                 let left = deadline.saturating_sub(Duration::from_nanos(since(received, now_ns())));
                 let Some(w) = warms.receive_within(left).map_err(Failure::internal)? else { break };
-                match server.judge(&problem_msg, &w) {
+                match server.judge(&problem, w.user_header(), w.payload()) {
                     Verdict::Stale => continue,
                     Verdict::Use => {
-                        stages.record(STAGES[1], since(w.sent_ns, now_ns()));
+                        stages.record(STAGES[1], since(w.user_header().sent_ns, now_ns()));
                         warm = Some(w);
                     }
                     Verdict::Refuse(e) => {
-                        eprintln!("toast-solver: problem {}: refused warm start: {e}", problem_msg.seq);
+                        eprintln!("toast-solver: problem {seq}: refused warm start: {e}");
                         fallback = WarmUsed::FallbackInvalid;
                     }
                 }
@@ -149,17 +159,24 @@ impl ProblemTask for Serve<'_> {
             let warm_received = if warm.is_some() { now_ns() } else { 0 };
             let wait = since(received, now_ns());
             stages.record(STAGES[2], wait);
+            let warm_view = match &warm {
+                Some(w) => {
+                    Some(WarmStartRef::new(w.user_header(), w.payload(), &problem, &dims).map_err(Failure::internal)?)
+                }
+                None => None,
+            };
             let mut solved = None;
             let sent = out
-                .send(|t| {
-                    let budget = server.budget(&problem_msg, now_ns());
-                    let a = server.answer(&problem_msg, warm.as_deref(), fallback, budget, t);
-                    t.problem_received_ns = received;
-                    t.warm_received_ns = warm_received;
-                    t.wait_ns = wait;
-                    t.sent_ns = now_ns();
+                .send(|h, numbers| {
+                    let budget = server.budget(&problem, now_ns());
+                    let t = TrajectoryMut::new(h, numbers, &dims);
+                    let a = server.answer(&problem, warm_view.as_ref(), fallback, budget, t);
+                    h.problem_received_ns = received;
+                    h.warm_received_ns = warm_received;
+                    h.wait_ns = wait;
+                    h.sent_ns = now_ns();
                     solved = Some(a);
-                    since(received, t.sent_ns).saturating_sub(wait + a.ipopt_ns)
+                    since(received, h.sent_ns).saturating_sub(wait + a.ipopt_ns)
                 })
                 .map_err(Failure::internal)?;
             let a = solved.ok_or_else(|| Failure::internal("no answer written"))?;

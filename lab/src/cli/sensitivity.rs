@@ -1,10 +1,10 @@
 //! `toast-lab sensitivity`.
 
 use super::{Failure, Outcome};
+use crate::eval::sensitivity;
+use crate::figures;
 use std::fmt::Write;
 use std::path::PathBuf;
-use toast_lab::eval::sensitivity;
-use toast_lab::figures;
 
 /// The loss-sensitivity study of the paper (Fig. 3): a rover instance with N = 4 nodes
 /// and two obstacles is solved by IPOPT; its optimum, multipliers clipped to [-1, 1], is

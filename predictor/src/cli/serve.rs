@@ -2,18 +2,20 @@
 //! of [`WarmStarter`].
 
 use super::{Failure, Outcome};
+use crate::infer::Predictor;
+use crate::model_file::{ModelFile, model_paths};
+use crate::serving::{Source, WarmStarter};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
-use toast_predictor::infer::Predictor;
-use toast_predictor::model_file::{ModelFile, model_paths};
-use toast_predictor::serving::{Source, WarmStarter};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
+use toast_shared::cli::SetArgs;
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
-use toast_shared::{ProblemMsg, Services, TrajectoryMsg, WarmStartMsg};
+use toast_shared::msg::{ProblemRef, WarmStartMut};
+use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader};
 
-/// Answer each ProblemMsg with a WarmStartMsg: a trained model's prediction (network +
+/// Answer each problem with a warm start: a trained model's prediction (network +
 /// rollout) or a baseline.
 ///
 /// Baselines: `cold` sends the problem's cold start of SPEC.md (what the solver would
@@ -41,7 +43,8 @@ pub struct Args {
     /// rollout (needs --model; default name: select:<model>).
     #[arg(long, requires = "model", conflicts_with = "baseline")]
     select: bool,
-    /// Problem: rover or pdg (with --model, taken from the model file).
+    /// Problem (with --model, taken from the model file; `toast-solver problems` lists
+    /// them).
     #[arg(long)]
     problem: Option<String>,
     /// Service name prefix shared by the processes of one pipeline.
@@ -59,33 +62,36 @@ pub struct Args {
     /// File created once the model is loaded and the ports are open.
     #[arg(long)]
     ready_file: Option<PathBuf>,
-    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
-    #[arg(long)]
-    r_dist: Option<f64>,
+    /// The problem's settings (with --model, the model's unless given here).
+    #[command(flatten)]
+    set: SetArgs,
     /// Overrides of the model's warm-start conditioning.
     #[command(flatten)]
-    conditioning: toast_predictor::cli::ConditioningArgs,
+    conditioning: super::ConditioningArgs,
 }
 
 const STAGES: [&str; 3] = ["simulator->predictor transport", "predictor compute", "predictor overhead"];
 
-pub fn run(args: Args) -> Outcome {
-    let mut kind = args.problem.as_deref().map(str::parse::<ProblemKind>).transpose().map_err(Failure::input)?;
+/// Runs the command.
+pub fn run<R: Registry>(args: Args) -> Outcome {
+    let mut problem = args.problem.clone();
+    let mut settings = super::given(&args.set)?;
     if let Some(model) = &args.model {
         let json = model_paths(model).0;
         let file = ModelFile::read(&json).map_err(Failure::input)?;
-        let from_model: ProblemKind = file.problem.parse().map_err(Failure::input)?;
-        if kind.is_some_and(|k| k != from_model) {
+        if problem.as_ref().is_some_and(|p| *p != file.problem) {
             return Err(Failure::input(format!(
-                "{} is a {from_model} model, not {}",
+                "{} is a {} model, not {}",
                 json.display(),
-                kind.unwrap_or(from_model)
+                file.problem,
+                problem.unwrap_or_default()
             )));
         }
-        kind = Some(from_model);
+        problem = Some(file.problem.clone());
+        settings = file.problem_settings.overridden_by(&settings);
     }
-    let kind = kind.ok_or_else(|| Failure::input("--problem is needed with --baseline"))?;
-    kind.run(args.r_dist, Serve(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
+    let problem = problem.ok_or_else(|| Failure::input("--problem is needed with --baseline"))?;
+    R::run(&problem, &settings, Serve(&args)).map_err(super::problem_failure)?
 }
 
 struct Serve<'a>(&'a Args);
@@ -93,7 +99,7 @@ struct Serve<'a>(&'a Args);
 impl ProblemTask for Serve<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Outcome {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
         let (source, default_name) = match (&args.model, args.baseline.as_deref()) {
@@ -111,17 +117,20 @@ impl ProblemTask for Serve<'_> {
             _ => (Source::Cold, "cold".to_string()),
         };
         let name = args.name.clone().unwrap_or(default_name);
-        let mut starter = WarmStarter::new(problem, source, &name).map_err(Failure::internal)?;
+        let mut starter = WarmStarter::new(problem, settings, source, &name).map_err(Failure::internal)?;
+        let dims = *starter.dims();
         let node = ipc::node("toast-predictor").map_err(Failure::internal)?;
-        let problems = Receiver::<ProblemMsg>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
+        let problems =
+            Receiver::<ProblemHeader>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let trajectories = if starter.wants_trajectories() {
-            Some(Receiver::<TrajectoryMsg>::open(&node, &services.trajectory, false).map_err(Failure::internal)?)
+            Some(Receiver::<TrajectoryHeader>::open(&node, &services.trajectory, false).map_err(Failure::internal)?)
         } else {
             None
         };
-        let out = Sender::<WarmStartMsg>::open(&node, &services.warm_start).map_err(Failure::internal)?;
+        let out =
+            Sender::<WarmStartHeader>::open(&node, &services.warm_start, dims.warm_len()).map_err(Failure::internal)?;
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
-        eprintln!("toast-predictor: serving {name} for {}", starter.problem().name());
+        eprintln!("toast-predictor: serving {name} for {} ({settings})", starter.problem().name());
         let mut stages = Stages::new("predictor", &STAGES);
         let (mut answered, mut refused) = (0u64, 0u64);
         while !ipc::stop_requested(&node) {
@@ -129,32 +138,35 @@ impl ProblemTask for Serve<'_> {
                 continue;
             };
             let received = now_ns();
-            stages.record(STAGES[0], since(p.sent_ns, received));
+            stages.record(STAGES[0], since(p.user_header().sent_ns, received));
             if let Some(rx) = &trajectories {
                 while let Some(t) = rx.try_receive().map_err(Failure::internal)? {
-                    starter.observe(&t);
+                    starter.observe(t.user_header(), t.payload());
                 }
             }
-            if let Err(e) = p.check(starter.dims()) {
-                refused += 1;
-                eprintln!("toast-predictor: refused problem {}: {e}", p.seq);
-                continue;
-            }
+            let problem = match ProblemRef::new(p.user_header(), p.payload(), &dims) {
+                Ok(problem) => problem,
+                Err(e) => {
+                    refused += 1;
+                    eprintln!("toast-predictor: refused problem {}: {e}", p.user_header().seq);
+                    continue;
+                }
+            };
             let started = Instant::now();
             let mut compute = 0;
-            let result = out.send(|m| {
-                let source = starter.answer(&p, m);
+            let result = out.send(|h, numbers| {
+                let source = starter.answer(&problem, WarmStartMut::new(h, numbers, &dims));
                 compute = started.elapsed().as_nanos() as u64;
-                m.received_ns = received;
-                m.compute_ns = compute;
-                m.sent_ns = now_ns();
+                h.received_ns = received;
+                h.compute_ns = compute;
+                h.sent_ns = now_ns();
                 source
             });
             match result.map_err(Failure::internal)? {
                 Ok(_) => answered += 1,
                 Err(e) => {
                     refused += 1;
-                    eprintln!("toast-predictor: problem {}: {e}", p.seq);
+                    eprintln!("toast-predictor: problem {}: {e}", problem.header.seq);
                 }
             }
             stages.record(STAGES[1], compute);

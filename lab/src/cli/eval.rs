@@ -1,14 +1,14 @@
 //! `toast-lab eval`.
 
 use super::{Failure, Outcome};
+use crate::eval::report::EvalReport;
+use crate::eval::{EvalOptions, evaluate};
+use crate::figures;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use toast_lab::eval::report::EvalReport;
-use toast_lab::eval::{EvalOptions, evaluate};
-use toast_lab::figures;
 use toast_planner::dataset::Dataset;
-use toast_planner::{Layout, Ocp, ProblemKind, ProblemTask};
+use toast_planner::{Layout, PlanView, Problem, ProblemSettings, ProblemTask, Registry};
 use toast_solver::SolverOptions;
 
 /// Evaluate a model on the test split of a dataset (SPEC section 7).
@@ -67,9 +67,10 @@ struct Run<'a> {
 impl ProblemTask for Run<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
         let layout = problem.layout();
+        let viewer = problem.clone();
         let mut solver = SolverOptions { linear_solver: a.linear_solver.clone(), ..SolverOptions::default() };
         if let Some(mu) = a.mu_init {
             solver.warm.mu_init = mu;
@@ -89,7 +90,8 @@ impl ProblemTask for Run<'_> {
         })
         .map_err(Failure::input)?;
         bar.finish_and_clear();
-        write_outputs(&report, &layout, self.dataset.meta.settings.r_dist, &self.out).map_err(Failure::internal)?;
+        let views: Vec<PlanView> = report.examples.iter().filter_map(|x| viewer.plan_view(&x.theta)).collect();
+        write_outputs(&report, &layout, &views, &self.out).map_err(Failure::internal)?;
         print!("{}", report.markdown());
         eprintln!("eval: wrote {}", self.out.display());
         Ok(())
@@ -111,17 +113,14 @@ pub fn progress_bar(what: &str) -> ProgressBar {
 }
 
 /// eval.json, eval.md and the figures of one model.
-fn write_outputs(report: &EvalReport, layout: &Layout, r_dist: Option<f64>, out: &Path) -> Result<(), String> {
+fn write_outputs(report: &EvalReport, layout: &Layout, views: &[PlanView], out: &Path) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     toast_planner::files::write_json(&out.join("eval.json"), report).map_err(|e| e.to_string())?;
     std::fs::write(out.join("eval.md"), report.markdown()).map_err(|e| format!("{}: {e}", out.display()))?;
     let title = format!("{}: warm starts on the test split", report.model);
-    if report.problem == "rover" {
-        let r = r_dist.unwrap_or(toast_planner::RoverParams::default().r_dist);
-        figures::rover_trajectories(&report.examples, layout, r, &title, &out.join("trajectories.png"))?;
-    } else {
+    if !views.is_empty() && views.len() == report.examples.len() {
         let series = vec![(report.loss.clone(), report.examples.clone())];
-        figures::pdg_trajectories(&series, layout, &title, &out.join("trajectories.png"))?;
+        figures::trajectories(&series, views, layout, &title, &out.join("trajectories.png"))?;
     }
     let points = report.samples.iter().map(|s| (s.cv_percent, s.cost_diff)).collect();
     figures::cost_vs_violation(&[(report.loss.clone(), points)], &title, &out.join("cost-vs-cv.png"))?;
@@ -135,13 +134,13 @@ fn write_outputs(report: &EvalReport, layout: &Layout, r_dist: Option<f64>, out:
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     if args.max_samples == Some(0) {
         return Err(Failure::input("--max-samples must be positive"));
     }
     let dataset = Dataset::open(&args.data).map_err(Failure::input)?;
-    let kind: ProblemKind = dataset.meta.settings.problem.parse().map_err(Failure::input)?;
-    let r_dist = dataset.meta.settings.r_dist;
+    let (problem, settings) = (dataset.meta.settings.problem.clone(), dataset.meta.settings.problem_settings.clone());
     let out = args.out.clone().unwrap_or_else(|| args.model.with_extension("eval"));
-    kind.run(r_dist, Run { args: &args, dataset, out }).map_err(Failure::input)?
+    R::run(&problem, &settings, Run { args: &args, dataset, out })
+        .map_err(|e| Failure::input(format!("{}: {e}", args.data.display())))?
 }

@@ -2,11 +2,11 @@
 //! list of them in one process.
 
 use super::{Failure, IpoptArgs, Outcome};
+use crate::{Solver, WarmStart};
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 use toast_planner::files::{InstanceFile, SolutionFile, read_instance, read_solution, write_json};
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
-use toast_solver::{Solver, WarmStart};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 
 /// Solve one instance file and print its solution JSON (SPEC.md section 5) on stdout.
 ///
@@ -15,7 +15,8 @@ use toast_solver::{Solver, WarmStart};
 /// warm-start settings. Exit 0 whatever IPOPT's status, 2 for bad input.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Instance file: {"problem": "rover"|"pdg", "theta": [...], "r_dist": ...}.
+    /// Instance file: {"problem": NAME, "theta": [...]} and the problem's settings
+    /// (e.g. "r_dist": 0.075 for the rover).
     #[arg(long, required_unless_present = "batch", conflicts_with = "batch")]
     instance: Option<PathBuf>,
     /// Warm start: a solution file of the same problem (its w, lambda and nu).
@@ -25,7 +26,7 @@ pub struct Args {
     #[arg(long, requires = "instance")]
     out: Option<PathBuf>,
     /// Solve a list in one process instead: a JSON-lines file whose lines are
-    /// {"instance": PATH} or {"instance": PATH, "warm": PATH}, one problem and r_dist
+    /// {"instance": PATH} or {"instance": PATH, "warm": PATH}, one problem and settings
     /// throughout; prints one solution JSON per line, in the list's order. One IPOPT
     /// solves them all, as `serve` does, so the KKT analysis and the process's start are
     /// paid once (a fresh process per rover solve pays about 2.6 ms more IPOPT time).
@@ -35,15 +36,6 @@ pub struct Args {
     batch: Option<PathBuf>,
     #[command(flatten)]
     ipopt: IpoptArgs,
-}
-
-/// Checks the parts of an instance file that do not depend on the problem's size.
-pub fn check_instance(path: &Path, inst: &InstanceFile) -> Result<ProblemKind, Failure> {
-    let kind: ProblemKind = inst.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", path.display())))?;
-    match kind.check(inst.r_dist) {
-        Err(e) => Err(Failure::input(format!("{}: {e}", path.display()))),
-        Ok(()) => Ok(kind),
-    }
 }
 
 /// One solve of a run: the instance's theta and, if warm, the start and its file.
@@ -62,7 +54,7 @@ struct Solve<'a> {
 impl ProblemTask for Solve<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let args = self.args;
         let mut options = args.ipopt.options();
         if args.batch.is_none() && args.warm.is_none() {
@@ -120,23 +112,24 @@ struct BatchLine {
     warm: Option<PathBuf>,
 }
 
-/// The instances of a `--batch` list, every file read and checked, and their problem.
-fn read_batch(list: &Path) -> Result<(ProblemKind, Option<f64>, Vec<Item>), Failure> {
+/// The instances of a `--batch` list, every file read and checked, and their problem
+/// (name and settings).
+fn read_batch(list: &Path) -> Result<(String, ProblemSettings, Vec<Item>), Failure> {
     let text = std::fs::read_to_string(list).map_err(|e| Failure::input(format!("{}: {e}", list.display())))?;
-    let mut problem: Option<(ProblemKind, Option<f64>, PathBuf)> = None;
+    let mut problem: Option<(String, ProblemSettings, PathBuf)> = None;
     let mut items = Vec::new();
     for (k, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let at = |e: &dyn std::fmt::Display| Failure::input(format!("{} line {}: {e}", list.display(), k + 1));
         let entry: BatchLine = serde_json::from_str(line).map_err(|e| at(&e))?;
         let inst = read_instance(&entry.instance).map_err(|e| at(&e))?;
-        let kind = check_instance(&entry.instance, &inst).map_err(|e| at(&e.message))?;
         match &problem {
-            None => problem = Some((kind, inst.r_dist, entry.instance.clone())),
-            Some((first, r_dist, path)) if (*first, *r_dist) != (kind, inst.r_dist) => {
+            None => problem = Some((inst.problem.clone(), inst.settings.clone(), entry.instance.clone())),
+            Some((first, settings, path)) if (first, settings) != (&inst.problem, &inst.settings) => {
                 return Err(at(&format!(
-                    "{} is {kind} (r_dist {:?}) but {} is {first} (r_dist {r_dist:?}): a batch solves one problem",
+                    "{} is {} (settings {}) but {} is {first} (settings {settings}): a batch solves one problem",
                     entry.instance.display(),
-                    inst.r_dist,
+                    inst.problem,
+                    inst.settings,
                     path.display()
                 )));
             }
@@ -151,26 +144,30 @@ fn read_batch(list: &Path) -> Result<(ProblemKind, Option<f64>, Vec<Item>), Fail
         };
         items.push(Item { path: entry.instance, theta: inst.theta, warm });
     }
-    let (kind, r_dist, _) =
+    let (name, settings, _) =
         problem.ok_or_else(|| Failure::input(format!("{}: no instance in the list", list.display())))?;
-    Ok((kind, r_dist, items))
+    Ok((name, settings, items))
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     args.ipopt.options().validate().map_err(Failure::input)?;
-    let (kind, r_dist, items) = match (&args.batch, &args.instance) {
-        (Some(list), _) => read_batch(list)?,
+    let (name, settings, items, first) = match (&args.batch, &args.instance) {
+        (Some(list), _) => {
+            let (name, settings, items) = read_batch(list)?;
+            (name, settings, items, list.clone())
+        }
         (None, Some(path)) => {
             let inst: InstanceFile = read_instance(path).map_err(Failure::input)?;
-            let kind = check_instance(path, &inst)?;
             let warm = match &args.warm {
                 None => None,
                 Some(w) => Some((w.clone(), read_solution(w).map_err(Failure::input)?)),
             };
-            (kind, inst.r_dist, vec![Item { path: path.clone(), theta: inst.theta, warm }])
+            let items = vec![Item { path: path.clone(), theta: inst.theta, warm }];
+            (inst.problem, inst.settings, items, path.clone())
         }
         (None, None) => return Err(Failure::input("give --instance or --batch")),
     };
-    kind.run(r_dist, Solve { args: &args, items }).map_err(Failure::input)?
+    R::run(&name, &settings, Solve { args: &args, items })
+        .map_err(|e| Failure::input(format!("{}: {e}", first.display())))?
 }

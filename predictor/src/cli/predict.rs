@@ -1,11 +1,11 @@
 //! `toast-predictor predict`.
 
 use super::{Failure, Outcome};
+use crate::infer::Predictor;
 use std::path::PathBuf;
 use std::time::Instant;
 use toast_planner::files::{SolutionFile, read_instance, write_json};
-use toast_planner::{Nlp, Ocp, ProblemKind, ProblemTask};
-use toast_predictor::infer::Predictor;
+use toast_planner::{Nlp, Problem, ProblemSettings, ProblemTask, Registry};
 
 /// Predict a warm start for one instance and print it as a solution JSON (SPEC.md
 /// section 5): w is the rollout of the predicted controls, lambda and nu the predicted
@@ -24,7 +24,7 @@ pub struct Args {
     out: Option<PathBuf>,
     /// Overrides of the model's warm-start conditioning.
     #[command(flatten)]
-    conditioning: toast_predictor::cli::ConditioningArgs,
+    conditioning: super::ConditioningArgs,
 }
 
 struct Predict<'a> {
@@ -35,7 +35,7 @@ struct Predict<'a> {
 impl ProblemTask for Predict<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
         // The cost of the prediction, in the world frame (the predictor's NLP holds the
         // network's frame).
@@ -64,10 +64,8 @@ impl ProblemTask for Predict<'_> {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     let inst = read_instance(&args.instance).map_err(Failure::input)?;
-    let kind: ProblemKind =
-        inst.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", args.instance.display())))?;
-    kind.check(inst.r_dist).map_err(|e| Failure::input(format!("{}: {e}", args.instance.display())))?;
-    kind.run(inst.r_dist, Predict { args: &args, theta: inst.theta }).map_err(Failure::input)?
+    R::run(&inst.problem, &inst.settings, Predict { args: &args, theta: inst.theta })
+        .map_err(|e| Failure::input(format!("{}: {e}", args.instance.display())))?
 }

@@ -2,10 +2,10 @@
 
 use super::eval::progress_bar;
 use super::{Failure, Outcome};
+use crate::relabel::{RULE, relabel};
 use std::path::PathBuf;
-use toast_lab::relabel::{RULE, relabel};
 use toast_planner::dataset::{Dataset, Relabeling};
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 use toast_solver::SolverOptions;
 
 /// Re-solve a dataset from a model's warm starts and keep the better optima as labels.
@@ -43,7 +43,7 @@ struct Run<'a> {
 impl ProblemTask for Run<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
         let mut dataset = self.dataset;
         let solver: SolverOptions = serde_json::from_value(dataset.meta.settings.solver.clone())
@@ -80,7 +80,7 @@ impl ProblemTask for Run<'_> {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     if args.out.join("dataset.json").exists() {
         return Err(Failure::input(format!("{} already holds a dataset; choose another --out", args.out.display())));
     }
@@ -92,7 +92,7 @@ pub fn run(args: Args) -> Outcome {
             dataset.missing_chunks
         )));
     }
-    let kind: ProblemKind = dataset.meta.settings.problem.parse().map_err(Failure::input)?;
-    let r_dist = dataset.meta.settings.r_dist;
-    kind.run(r_dist, Run { args: &args, dataset }).map_err(Failure::input)?
+    let (problem, settings) = (dataset.meta.settings.problem.clone(), dataset.meta.settings.problem_settings.clone());
+    R::run(&problem, &settings, Run { args: &args, dataset })
+        .map_err(|e| Failure::input(format!("{}: {e}", args.data.display())))?
 }

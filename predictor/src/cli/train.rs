@@ -1,15 +1,15 @@
 //! `toast-predictor train`.
 
 use super::{Failure, Outcome};
+use crate::losses::{LossKind, LossSettings};
+use crate::model_file::model_paths;
+use crate::net::Arch;
+use crate::train::{TrainOptions, train};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use toast_planner::dataset::Dataset;
-use toast_planner::{Ocp, ProblemKind, ProblemTask};
-use toast_predictor::losses::{LossKind, LossSettings};
-use toast_predictor::model_file::model_paths;
-use toast_predictor::net::Arch;
-use toast_predictor::train::{TrainOptions, train};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 
 /// Train a network on a dataset's solved training samples.
 ///
@@ -141,7 +141,7 @@ struct Run<'a> {
 impl ProblemTask for Run<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let options = TrainOptions {
@@ -201,7 +201,7 @@ impl ProblemTask for Run<'_> {
             }
         })
         .map_err(|e| match e {
-            toast_predictor::train::TrainError::Data(m) => Failure::input(m),
+            crate::train::TrainError::Data(m) => Failure::input(m),
             other => Failure::internal(other),
         })?;
         bar.finish_and_clear();
@@ -227,7 +227,7 @@ impl ProblemTask for Run<'_> {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     let lr_ok = args.lr.is_finite() && args.lr > 0.0 && args.lr_final.is_none_or(|l| l.is_finite() && l > 0.0);
     if args.epochs == 0 || args.batch == 0 || !lr_ok || args.hidden == 0 || args.layers == 0 || args.patience == Some(0)
     {
@@ -242,8 +242,6 @@ pub fn run(args: Args) -> Outcome {
         return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));
     }
     let dataset = Dataset::open(&args.data).map_err(Failure::input)?;
-    let kind: ProblemKind = dataset.meta.settings.problem.parse().map_err(Failure::input)?;
-    let r_dist = dataset.meta.settings.r_dist;
     let mut extra = Vec::new();
     for dir in &args.extra_data {
         let d = Dataset::open(dir).map_err(Failure::input)?;
@@ -257,5 +255,7 @@ pub fn run(args: Args) -> Outcome {
         }
         extra.push((d, dir.clone()));
     }
-    kind.run(r_dist, Run { args: &args, dataset, extra }).map_err(Failure::input)?
+    let (problem, settings) = (dataset.meta.settings.problem.clone(), dataset.meta.settings.problem_settings.clone());
+    R::run(&problem, &settings, Run { args: &args, dataset, extra })
+        .map_err(|e| Failure::input(format!("{}: {e}", args.data.display())))?
 }

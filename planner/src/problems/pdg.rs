@@ -1,7 +1,7 @@
 //! Mars 3-DoF powered descent guidance of the paper (SPEC section 3).
 
 use crate::frame::{Frame, PointMut};
-use crate::{BlockSpec, Event, Layout, Ocp, Sampler, Scalar, Stage};
+use crate::{BlockSpec, EventSpec, Layout, Mission, Ocp, PlanView, Problem, ProblemSettings, Sampler, Scalar, Stage};
 use std::f64::consts::PI;
 
 /// Constants of the powered-descent problem; [`Default`] is the SPEC's (paper
@@ -211,28 +211,6 @@ impl Ocp for Pdg {
         ]
     }
 
-    /// Positions and velocities linear from `z_init` to zero, thrust `(0, 0, 33 kN)`,
-    /// mass propagated with that thrust.
-    fn goal_distance(&self, _theta: &[f64], z: &[f64]) -> f64 {
-        (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt()
-    }
-
-    /// Within 1 m of the site at under 0.5 m/s.
-    fn arrived(&self, theta: &[f64], z: &[f64]) -> bool {
-        self.goal_distance(theta, z) < 1.0 && (z[3] * z[3] + z[4] * z[4] + z[5] * z[5]).sqrt() < 0.5
-    }
-
-    /// Vertical thrust that holds the lander's weight.
-    fn safe_control(&self, _theta: &[f64], z: &[f64], u: &mut [f64]) {
-        u[0] = 0.0;
-        u[1] = 0.0;
-        u[2] = z[6] * self.params.gravity;
-    }
-
-    fn state_scale(&self) -> &'static [f64] {
-        &[100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 0.0]
-    }
-
     /// The fuel: every interval burns at least the minimum thrust, so the lander needs
     /// `T_f T_min / (Isp g0)` (245 kg) above its dry mass. Reported when it lacks more
     /// than [`FUEL_MARGIN_KG`].
@@ -249,33 +227,27 @@ impl Ocp for Pdg {
         true
     }
 
-    fn events(&self) -> &'static [Event] {
-        &[Event::Divert, Event::Kick]
+    fn kkt_static_regularization(&self) -> f64 {
+        1e-8
     }
 
-    /// Divert: the landing site moves 100-300 m in any horizontal direction (so the
-    /// lander's position relative to it moves the other way). Kick: the velocity jumps
-    /// by 2-8 m/s in any direction.
-    fn apply_event(&self, event: Event, rng: &mut Sampler, _plan: &[f64], _theta: &mut [f64], z: &mut [f64]) -> bool {
-        match event {
-            Event::Divert => {
-                let (d, dir) = (rng.uniform(100.0, 300.0), rng.uniform(-PI, PI));
-                z[0] -= d * dir.cos();
-                z[1] -= d * dir.sin();
-                true
-            }
-            Event::Kick => {
-                let (d, dir, up) = (rng.uniform(2.0, 8.0), rng.uniform(-PI, PI), rng.uniform(-1.0, 1.0));
-                let flat = (1.0 - up * up).sqrt();
-                z[3] += d * flat * dir.cos();
-                z[4] += d * flat * dir.sin();
-                z[5] += d * up;
-                true
-            }
-            Event::Goal | Event::Obstacle | Event::Slip => false,
-        }
+    fn mission(&self) -> Option<&dyn Mission> {
+        Some(self)
     }
 
+    /// Altitude against the horizontal distance to the site (the paper's Fig. 8).
+    fn plan_view(&self, _theta: &[f64]) -> Option<PlanView> {
+        Some(PlanView {
+            x_label: "horizontal distance to the site (m)",
+            y_label: "altitude (m)",
+            equal_axes: false,
+            point: |z| [z[0].hypot(z[1]), z[2]],
+            regions: Vec::new(),
+        })
+    }
+
+    /// Positions and velocities linear from `z_init` to zero, thrust `(0, 0, 33 kN)`,
+    /// mass propagated with that thrust.
     fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
         let p = &self.params;
         let layout = self.layout();
@@ -293,6 +265,67 @@ impl Ocp for Pdg {
                 w[layout.controls(t)].copy_from_slice(&[0.0, 0.0, COLD_THRUST]);
                 m -= dt * COLD_THRUST / (p.isp * p.g0);
             }
+        }
+    }
+}
+
+/// The lander's scenario events, in the order a cycle applies those due together.
+const PDG_EVENTS: [EventSpec; 2] = [
+    EventSpec { name: "divert", about: "the landing site moves 100-300 m" },
+    EventSpec { name: "kick", about: "the velocity jumps 2-8 m/s" },
+];
+
+impl Problem for Pdg {
+    fn build(_: &ProblemSettings) -> Result<Self, String> {
+        Ok(Self::default())
+    }
+}
+
+impl Mission for Pdg {
+    fn goal_distance(&self, _theta: &[f64], z: &[f64]) -> f64 {
+        (z[0] * z[0] + z[1] * z[1] + z[2] * z[2]).sqrt()
+    }
+
+    /// Within 1 m of the site at under 0.5 m/s.
+    fn arrived(&self, theta: &[f64], z: &[f64]) -> bool {
+        self.goal_distance(theta, z) < 1.0 && (z[3] * z[3] + z[4] * z[4] + z[5] * z[5]).sqrt() < 0.5
+    }
+
+    /// Vertical thrust that holds the lander's weight.
+    fn safe_control(&self, _theta: &[f64], z: &[f64], u: &mut [f64]) {
+        u[0] = 0.0;
+        u[1] = 0.0;
+        u[2] = z[6] * self.params.gravity;
+    }
+
+    fn state_scale(&self) -> &[f64] {
+        &[100.0, 100.0, 100.0, 10.0, 10.0, 10.0, 0.0]
+    }
+
+    fn events(&self) -> &'static [EventSpec] {
+        &PDG_EVENTS
+    }
+
+    /// Divert: the landing site moves 100-300 m in any horizontal direction (so the
+    /// lander's position relative to it moves the other way). Kick: the velocity jumps
+    /// by 2-8 m/s in any direction.
+    fn apply_event(&self, event: &str, rng: &mut Sampler, _plan: &[f64], _theta: &mut [f64], z: &mut [f64]) -> bool {
+        match event {
+            "divert" => {
+                let (d, dir) = (rng.uniform(100.0, 300.0), rng.uniform(-PI, PI));
+                z[0] -= d * dir.cos();
+                z[1] -= d * dir.sin();
+                true
+            }
+            "kick" => {
+                let (d, dir, up) = (rng.uniform(2.0, 8.0), rng.uniform(-PI, PI), rng.uniform(-1.0, 1.0));
+                let flat = (1.0 - up * up).sqrt();
+                z[3] += d * flat * dir.cos();
+                z[4] += d * flat * dir.sin();
+                z[5] += d * up;
+                true
+            }
+            _ => false,
         }
     }
 }

@@ -1,6 +1,8 @@
 //! `toast-solver dataset`: generate, merge and inspect datasets of solved instances.
 
-use super::{Failure, IpoptArgs, Outcome, parse_problem};
+use super::{Failure, IpoptArgs, Outcome};
+use crate::dataset::{DatasetRequest, Progress, generate, prepare, run_worker};
+use crate::stats::Summary;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -8,9 +10,8 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, InstanceList, Shard, chunk_file_name, plan_chunks};
-use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Ocp, ProblemKind, ProblemTask, SolveStatus};
-use toast_solver::dataset::{DatasetRequest, Progress, generate, prepare, run_worker};
-use toast_solver::stats::Summary;
+use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Problem, ProblemSettings, ProblemTask, Registry, SolveStatus};
+use toast_shared::cli::SetArgs;
 
 /// Generate a dataset: sample theta per SPEC (or read it from --instances, such as the
 /// states a closed loop visited), solve each sample cold, keep every record.
@@ -38,9 +39,9 @@ enum Action {
 
 #[derive(Debug, clap::Args)]
 struct GenerateArgs {
-    /// Problem: rover or pdg.
-    #[arg(long, value_parser = parse_problem, required_unless_present = "instances")]
-    problem: Option<ProblemKind>,
+    /// Problem (`toast-solver problems` lists them).
+    #[arg(long, required_unless_present = "instances")]
+    problem: Option<String>,
     /// Samples of the whole dataset (indices 0..samples, over all shards).
     #[arg(long, required_unless_present = "instances", conflicts_with = "instances")]
     samples: Option<u64>,
@@ -65,9 +66,8 @@ struct GenerateArgs {
     /// Records per chunk file (at most one chunk per worker is lost when killed).
     #[arg(long, default_value_t = 32)]
     chunk_size: u64,
-    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
-    #[arg(long)]
-    r_dist: Option<f64>,
+    #[command(flatten)]
+    set: SetArgs,
     #[command(flatten)]
     ipopt: IpoptArgs,
 }
@@ -120,27 +120,27 @@ fn dataset_failure(e: DatasetError) -> Failure {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     match args.action {
         Some(Action::Merge(m)) => merge(m),
-        Some(Action::Info(i)) => info(i),
-        None => generate_command(args.generate),
+        Some(Action::Info(i)) => info::<R>(i),
+        None => generate_command::<R>(args.generate),
     }
 }
 
 /// Runs a worker process.
-pub fn run_worker_command(args: WorkerArgs) -> Outcome {
+pub fn run_worker_command<R: Registry>(args: WorkerArgs) -> Outcome {
     let stdin = std::io::stdin();
     let stdout = std::io::stdout();
-    match run_worker(&args.dir, &mut stdin.lock(), &mut stdout.lock()) {
+    match run_worker::<R>(&args.dir, &mut stdin.lock(), &mut stdout.lock()) {
         Ok(()) => Ok(()),
         // The coordinator is gone (killed, interrupted): stop quietly.
-        Err(toast_solver::dataset::WorkerError::Coordinator(_)) => Err(Failure { code: 3, message: String::new() }),
+        Err(crate::dataset::WorkerError::Coordinator(_)) => Err(Failure { code: 3, message: String::new() }),
         Err(e) => Err(Failure::internal(e)),
     }
 }
 
-fn generate_command(a: GenerateArgs) -> Outcome {
+fn generate_command<R: Registry>(a: GenerateArgs) -> Outcome {
     let instances = match &a.instances {
         None => None,
         Some(file) => Some((InstanceList::read(file).map_err(Failure::input)?, file.clone())),
@@ -148,27 +148,36 @@ fn generate_command(a: GenerateArgs) -> Outcome {
     // What the list says where the command line does not; a disagreement is refused by
     // the dataset's description (`describe`).
     let listed = instances.as_ref().map(|(list, file)| (list, file.as_path()));
-    let problem = match (a.problem, listed) {
-        (Some(p), _) => Some(p),
-        (None, Some((list, file))) => {
-            Some(list.problem.parse().map_err(|e| Failure::input(format!("{}: {e}", file.display())))?)
-        }
-        (None, None) => None,
+    if let (Some(p), Some((list, file))) = (&a.problem, listed)
+        && *p != list.problem
+    {
+        return Err(Failure::input(format!(
+            "{} lists {} instances, the request is for {p}",
+            file.display(),
+            list.problem
+        )));
+    }
+    let problem = a.problem.clone().or(listed.map(|(list, _)| list.problem.clone()));
+    let given = super::given(&a.set)?;
+    let settings = match listed {
+        Some((list, file)) => list
+            .settings
+            .merged(&file.display().to_string(), &given, "--set")
+            .map_err(|e| Failure::input(format!("--set: {e}")))?,
+        None => given,
     };
-    let r_dist = a.r_dist.or(listed.and_then(|(l, _)| l.r_dist));
     let samples = a.samples.or(listed.map(|(l, _)| l.len() as u64));
     let (Some(problem), Some(samples), Some(out)) = (problem, samples, a.out.clone()) else {
         return Err(Failure::input("dataset needs --problem and --samples (or --instances) and --out"));
     };
-    problem.check(a.r_dist).map_err(|e| Failure::input(format!("--r-dist: {e}")))?;
     if samples == 0 || a.chunk_size == 0 {
         return Err(Failure::input("--samples and --chunk-size must be at least 1"));
     }
     let options = a.ipopt.options();
     options.validate().map_err(Failure::input)?;
     let request = DatasetRequest {
-        problem,
-        r_dist,
+        problem: problem.clone(),
+        settings,
         samples,
         seed: a.seed,
         chunk_size: a.chunk_size,
@@ -176,7 +185,7 @@ fn generate_command(a: GenerateArgs) -> Outcome {
         shard: a.shard,
         instances,
     };
-    let prepared = prepare(&out, &request).map_err(dataset_failure)?;
+    let prepared = prepare::<R>(&out, &request).map_err(dataset_failure)?;
     for why in &prepared.removed {
         eprintln!("dataset: {why}; regenerating it");
     }
@@ -197,7 +206,7 @@ fn generate_command(a: GenerateArgs) -> Outcome {
     if resumed > 0 {
         eprintln!("dataset: resuming {}: {resumed} of {planned} samples already done", out.display());
     }
-    let mut reporter = Reporter::new(prepared.todo.iter().map(|c| c.indices.len() as u64).sum(), problem.name());
+    let mut reporter = Reporter::new(prepared.todo.iter().map(|c| c.indices.len() as u64).sum(), &problem);
     let report = generate(&out, &prepared, jobs, &exe, |p| reporter.update(p)).map_err(dataset_failure)?;
     reporter.finish();
     let p = report.progress;
@@ -387,7 +396,7 @@ struct Check<'a>(&'a Dataset);
 impl ProblemTask for Check<'_> {
     type Output = Result<CheckReport, String>;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Self::Output {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Self::Output {
         let d = self.0;
         let r = &d.records;
         let mut nlp = Nlp::new(problem).map_err(|e| e.to_string())?;
@@ -417,7 +426,7 @@ impl ProblemTask for Check<'_> {
     }
 }
 
-fn info(a: InfoArgs) -> Outcome {
+fn info<R: Registry>(a: InfoArgs) -> Outcome {
     let d = Dataset::open(&a.dir).map_err(dataset_failure)?;
     let r = &d.records;
     let meta = &d.meta;
@@ -433,8 +442,8 @@ fn info(a: InfoArgs) -> Outcome {
     let test_solved = solved.iter().filter(|&&k| d.is_test(r.index[k])).count();
     let planned: u64 = meta.shard_list().iter().map(|s| s.indices(meta.settings.samples).count() as u64).sum();
     let check = if a.check {
-        let kind: ProblemKind = meta.settings.problem.parse().map_err(Failure::input)?;
-        Some(kind.run(meta.settings.r_dist, Check(&d)).map_err(Failure::input)?.map_err(Failure::internal)?)
+        let (problem, settings) = (&meta.settings.problem, &meta.settings.problem_settings);
+        Some(R::run(problem, settings, Check(&d)).map_err(Failure::input)?.map_err(Failure::internal)?)
     } else {
         None
     };

@@ -1,12 +1,13 @@
 //! `toast-solver bench`: iterations and IPOPT time over sampled instances.
 
-use super::{Failure, IpoptArgs, Outcome, parse_problem};
+use super::{Failure, IpoptArgs, Outcome};
+use crate::stats::Summary;
+use crate::{Solution, Solver, WarmStart};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use std::collections::BTreeMap;
-use toast_planner::{Ocp, ProblemKind, ProblemTask, Sampler};
-use toast_solver::stats::Summary;
-use toast_solver::{Solution, Solver, WarmStart};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, Sampler};
+use toast_shared::cli::SetArgs;
 
 /// Solve sampled instances cold (the SPEC's cold start) and report success rate and the
 /// median / mean / p90 / p99 of IPOPT iterations and time.
@@ -19,9 +20,9 @@ use toast_solver::{Solution, Solver, WarmStart};
 /// IPOPT's part; `--ipopt print_timing_statistics=yes` on `solve` splits it).
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Problem: rover or pdg.
-    #[arg(long, value_parser = parse_problem)]
-    problem: ProblemKind,
+    /// Problem (`toast-solver problems` lists them).
+    #[arg(long)]
+    problem: String,
     /// Number of sampled instances.
     #[arg(long, default_value_t = 40)]
     count: u64,
@@ -38,9 +39,8 @@ pub struct Args {
     /// factorizations, solves, the rest of IPOPT).
     #[arg(long)]
     breakdown: bool,
-    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
-    #[arg(long)]
-    r_dist: Option<f64>,
+    #[command(flatten)]
+    set: SetArgs,
     #[command(flatten)]
     ipopt: IpoptArgs,
 }
@@ -81,12 +81,12 @@ struct Breakdown {
 }
 
 impl Breakdown {
-    fn of(solves: &[(f64, toast_solver::SolveWork)]) -> Option<Self> {
+    fn of(solves: &[(f64, crate::SolveWork)]) -> Option<Self> {
         if solves.is_empty() {
             return None;
         }
         let n = solves.len() as f64;
-        let mean = |f: &dyn Fn(&(f64, toast_solver::SolveWork)) -> f64| solves.iter().map(f).sum::<f64>() / n;
+        let mean = |f: &dyn Fn(&(f64, crate::SolveWork)) -> f64| solves.iter().map(f).sum::<f64>() / n;
         let ms = |ns: u64| ns as f64 * 1e-6;
         let total_ms = mean(&|s| s.0 * 1e3);
         let evaluations_ms = mean(&|s| s.1.evaluations.as_secs_f64() * 1e3);
@@ -114,7 +114,7 @@ struct Records {
     statuses: BTreeMap<&'static str, usize>,
     all: Vec<(f64, f64)>,
     solved: Vec<(f64, f64)>,
-    work: Vec<(f64, toast_solver::SolveWork)>,
+    work: Vec<(f64, crate::SolveWork)>,
 }
 
 impl Records {
@@ -152,7 +152,7 @@ struct Report {
     seed: u64,
     solver_threads: usize,
     cores_available: usize,
-    options: toast_solver::SolverOptions,
+    options: crate::SolverOptions,
     cold: StartReport,
     warm_from_optimum: Option<StartReport>,
 }
@@ -162,7 +162,7 @@ struct Bench<'a>(&'a Args);
 impl ProblemTask for Bench<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let args = self.0;
         let options = args.ipopt.options();
         let mut solver = Solver::new(problem.clone(), options.clone()).map_err(Failure::internal)?;
@@ -283,7 +283,8 @@ fn print_breakdown(r: &Report) {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     args.ipopt.options().validate().map_err(Failure::input)?;
-    args.problem.run(args.r_dist, Bench(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
+    let given = super::given(&args.set)?;
+    R::run(&args.problem, &given, Bench(&args)).map_err(super::problem_failure)?
 }

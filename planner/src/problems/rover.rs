@@ -1,7 +1,10 @@
 //! The Lunar surface rover of the paper (SPEC section 2).
 
 use crate::frame::{Frame, PointMut};
-use crate::{BlockSpec, Event, Layout, Ocp, Sampler, Scalar, Stage};
+use crate::{
+    BlockSpec, EventSpec, Layout, Mission, Ocp, PlanView, Problem, ProblemSettings, Region, Sampler, Scalar,
+    SettingSpec, Stage,
+};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, FRAC_PI_8, PI};
 
 /// Constants of the rover problem; [`Default`] is the SPEC's (paper Table 1).
@@ -281,6 +284,66 @@ impl Ocp for Rover {
         p.lambda[goal + 2] = f.signed(p.lambda[goal + 2]);
     }
 
+    fn mission(&self) -> Option<&dyn Mission> {
+        Some(self)
+    }
+
+    /// The ground plane, the obstacles as discs of radius `r_dist`.
+    fn plan_view(&self, theta: &[f64]) -> Option<PlanView> {
+        let r = self.params.r_dist;
+        let regions = (0..self.params.n_obstacles)
+            .filter_map(|i| {
+                Some(Region { center: [*theta.get(9 + 2 * i)?, *theta.get(10 + 2 * i)?], semi_axes: [r, r] })
+            })
+            .collect();
+        Some(PlanView { x_label: "x (m)", y_label: "y (m)", equal_axes: true, point: |z| [z[X], z[Y]], regions })
+    }
+
+    fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
+        let layout = self.layout();
+        let (x0, y0, xi0) = (theta[0], theta[1], theta[2]);
+        let (xg, yg, xig) = (theta[6], theta[7], theta[8]);
+        let v = (xg - x0).hypot(yg - y0) / self.params.final_time;
+        w.fill(0.0);
+        w[layout.states(0)].copy_from_slice(&theta[..6]);
+        let last = (layout.nodes - 1) as f64;
+        for t in 1..layout.nodes {
+            let s = t as f64 / last;
+            let z = &mut w[layout.states(t)];
+            z[X] = x0 + s * (xg - x0);
+            z[Y] = y0 + s * (yg - y0);
+            z[XI] = xi0 + s * (xig - xi0);
+            z[V] = v;
+        }
+    }
+}
+
+/// The rover's scenario events, in the order a cycle applies those due together.
+const ROVER_EVENTS: [EventSpec; 3] = [
+    EventSpec { name: "goal", about: "a new goal 3-6 m ahead" },
+    EventSpec { name: "obstacle", about: "an obstacle appears on the plan, 0.3-1.2 m ahead" },
+    EventSpec { name: "slip", about: "the wheels slip: a jump of 5-20 cm and up to 0.2 rad" },
+];
+
+/// The rover's one setting.
+const ROVER_SETTINGS: [SettingSpec; 1] =
+    [SettingSpec { name: "r_dist", default: 0.075, about: "obstacle clearance radius, m (>= 0)" }];
+
+impl Problem for Rover {
+    fn settings() -> &'static [SettingSpec] {
+        &ROVER_SETTINGS
+    }
+
+    fn build(settings: &ProblemSettings) -> Result<Self, String> {
+        let r = settings.value("r_dist", ROVER_SETTINGS[0].default);
+        if !(r.is_finite() && r >= 0.0) {
+            return Err(format!("r_dist {r} is not a finite length >= 0 (m)"));
+        }
+        Ok(Self::with_r_dist(r))
+    }
+}
+
+impl Mission for Rover {
     fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64 {
         (z[X] - theta[GOAL_X]).hypot(z[Y] - theta[GOAL_X + 1])
     }
@@ -296,12 +359,12 @@ impl Ocp for Rover {
         u[1] = -z[V] / self.dt();
     }
 
-    fn state_scale(&self) -> &'static [f64] {
+    fn state_scale(&self) -> &[f64] {
         &[1.0, 1.0, 1.0, 0.1, 0.1, 0.05]
     }
 
-    fn events(&self) -> &'static [Event] {
-        &[Event::Goal, Event::Obstacle, Event::Slip]
+    fn events(&self) -> &'static [EventSpec] {
+        &ROVER_EVENTS
     }
 
     /// Goal: a new goal pose drawn from the current pose as [`Ocp::sample_theta`] draws
@@ -310,9 +373,9 @@ impl Ocp for Rover {
     /// (the straight line to the goal without one), up to 5 cm off it, never within
     /// 0.25 m of the rover or the goal. Slip: the rover jumps 5-20 cm in any direction
     /// and turns by up to 0.2 rad.
-    fn apply_event(&self, event: Event, rng: &mut Sampler, plan: &[f64], theta: &mut [f64], z: &mut [f64]) -> bool {
+    fn apply_event(&self, event: &str, rng: &mut Sampler, plan: &[f64], theta: &mut [f64], z: &mut [f64]) -> bool {
         match event {
-            Event::Goal => {
+            "goal" => {
                 let d = rng.uniform(3.0, 6.0);
                 let beta = z[XI] + rng.uniform(-FRAC_PI_4, FRAC_PI_4);
                 let xi_g = beta + rng.uniform(-FRAC_PI_8, FRAC_PI_8);
@@ -321,7 +384,7 @@ impl Ocp for Rover {
                 theta[GOAL_X + 2] = xi_g;
                 true
             }
-            Event::Obstacle => {
+            "obstacle" => {
                 let (ahead, cross) = (rng.uniform(0.3, 1.2), rng.uniform(-0.05, 0.05));
                 let nx = self.layout().nx;
                 let goal = [theta[GOAL_X], theta[GOAL_X + 1]];
@@ -351,32 +414,14 @@ impl Ocp for Rover {
                 theta[10 + 2 * behind] = at[1];
                 true
             }
-            Event::Slip => {
+            "slip" => {
                 let (d, dir, turn) = (rng.uniform(0.05, 0.2), rng.uniform(-PI, PI), rng.uniform(-0.2, 0.2));
                 z[X] += d * dir.cos();
                 z[Y] += d * dir.sin();
                 z[XI] += turn;
                 true
             }
-            Event::Divert | Event::Kick => false,
-        }
-    }
-
-    fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
-        let layout = self.layout();
-        let (x0, y0, xi0) = (theta[0], theta[1], theta[2]);
-        let (xg, yg, xig) = (theta[6], theta[7], theta[8]);
-        let v = (xg - x0).hypot(yg - y0) / self.params.final_time;
-        w.fill(0.0);
-        w[layout.states(0)].copy_from_slice(&theta[..6]);
-        let last = (layout.nodes - 1) as f64;
-        for t in 1..layout.nodes {
-            let s = t as f64 / last;
-            let z = &mut w[layout.states(t)];
-            z[X] = x0 + s * (xg - x0);
-            z[Y] = y0 + s * (yg - y0);
-            z[XI] = xi0 + s * (xig - xi0);
-            z[V] = v;
+            _ => false,
         }
     }
 }

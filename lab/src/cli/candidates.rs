@@ -2,11 +2,12 @@
 
 use super::eval::progress_bar;
 use super::{Failure, Outcome};
+use crate::candidates::{Follow, StudyOptions, markdown, study};
 use std::path::PathBuf;
-use toast_lab::candidates::{Follow, StudyOptions, markdown, study};
-use toast_planner::{EventSchedule, Ocp, ProblemKind, ProblemTask};
+use toast_planner::{EventSchedule, Problem, ProblemSettings, ProblemTask, Registry};
 use toast_predictor::infer::Predictor;
 use toast_predictor::model_file::{ModelFile, model_paths};
+use toast_shared::cli::SetArgs;
 use toast_simulator::starts::read_starts;
 use toast_solver::SolverOptions;
 
@@ -47,9 +48,9 @@ pub struct Args {
     /// Scenario starts, as `toast-simulator run --starts` (default: sample i of --seed).
     #[arg(long)]
     starts: Option<PathBuf>,
-    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
-    #[arg(long)]
-    r_dist: Option<f64>,
+    /// The problem's settings (default: the model's).
+    #[command(flatten)]
+    set: SetArgs,
     /// IPOPT's iteration limit per solve (a hopeless candidate costs this much).
     #[arg(long, default_value_t = 500)]
     max_iter: u32,
@@ -71,7 +72,7 @@ struct Run<'a>(&'a Args, PathBuf);
 impl ProblemTask for Run<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Outcome {
         let (a, out) = (self.0, &self.1);
         let model = Predictor::load(&a.model, problem.clone()).map_err(Failure::input)?;
         let opts = StudyOptions {
@@ -92,7 +93,7 @@ impl ProblemTask for Run<'_> {
         let bar = progress_bar("cycles");
         bar.set_length(u64::from(a.scenarios) * u64::from(a.cycles));
         let (cycles, report) =
-            study(problem, model, solver, &opts, |n| bar.inc(u64::from(n))).map_err(Failure::input)?;
+            study(problem, settings, model, solver, &opts, |n| bar.inc(u64::from(n))).map_err(Failure::input)?;
         bar.finish_and_clear();
         std::fs::create_dir_all(out).map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
         let mut lines = String::new();
@@ -128,13 +129,15 @@ impl ProblemTask for Run<'_> {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     if !(args.noise.is_finite() && args.noise >= 0.0) {
         return Err(Failure::input("--noise must be non-negative"));
     }
     let json = model_paths(&args.model).0;
     let file = ModelFile::read(&json).map_err(Failure::input)?;
-    let kind: ProblemKind = file.problem.parse().map_err(Failure::input)?;
+    let given =
+        toast_planner::ProblemSettings::parse(&args.set.set).map_err(|e| Failure::input(format!("--set: {e}")))?;
+    let settings = file.problem_settings.overridden_by(&given);
     let out = args.out.clone().unwrap_or_else(|| args.model.with_extension("candidates"));
-    kind.run(args.r_dist, Run(&args, out)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
+    R::run(&file.problem, &settings, Run(&args, out)).map_err(Failure::input)?
 }

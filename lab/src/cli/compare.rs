@@ -1,13 +1,13 @@
 //! `toast-lab compare`.
 
 use super::{Failure, Outcome};
+use crate::eval::paper;
+use crate::eval::report::{EvalReport, arch_title, num};
+use crate::figures;
 use std::collections::BTreeMap;
 use std::fmt::Write;
 use std::path::PathBuf;
-use toast_lab::eval::paper;
-use toast_lab::eval::report::{EvalReport, arch_title, num};
-use toast_lab::figures;
-use toast_planner::{Ocp, Pdg, Rover};
+use toast_planner::{PlanView, Problem, ProblemSettings, ProblemTask, Registry};
 
 /// Compare evaluations of several models: one table per problem and architecture across
 /// the losses, with the paper's published numbers (Tables 4-6 and its timing claims)
@@ -102,8 +102,19 @@ fn group_table(problem: &str, arch: &str, reports: &[&EvalReport]) -> String {
     s
 }
 
+/// The layout of a problem and the plane of each example, asked of the problem.
+struct Views<'a>(&'a [crate::eval::report::Example]);
+
+impl ProblemTask for Views<'_> {
+    type Output = (toast_planner::Layout, Vec<PlanView>);
+
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Self::Output {
+        (problem.layout(), self.0.iter().filter_map(|x| problem.plan_view(&x.theta)).collect())
+    }
+}
+
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
+pub fn run<R: Registry>(args: Args) -> Outcome {
     let mut reports = Vec::new();
     for path in &args.evals {
         let file = if path.is_dir() { path.join("eval.json") } else { path.clone() };
@@ -140,21 +151,16 @@ pub fn run(args: Args) -> Outcome {
             }
             figures::solve_time_distributions(&series, &title, &file("solve-times")).map_err(Failure::internal)?;
         }
-        if problem == "pdg" {
-            let series: Vec<_> = group.iter().map(|r| (r.loss.clone(), r.examples.clone())).collect();
-            figures::pdg_trajectories(&series, &Pdg::default().layout(), &title, &file("trajectories"))
-                .map_err(Failure::internal)?;
-        } else if let Some(r) = group.iter().rev().find(|r| !r.examples.is_empty()) {
-            let caption = format!("{title}, {}", r.loss);
-            let rover = Rover::default();
-            figures::rover_trajectories(
-                &r.examples,
-                &rover.layout(),
-                rover.params.r_dist,
-                &caption,
-                &file("trajectories"),
-            )
-            .map_err(Failure::internal)?;
+        // The problem at its default settings draws the plane (the paper's problems'
+        // evaluations record none other); a problem this binary does not serve is left out.
+        let series: Vec<_> = group.iter().map(|r| (r.loss.clone(), r.examples.clone())).collect();
+        if let Some((_, first)) = series.iter().find(|s| !s.1.is_empty())
+            && let Ok((layout, views)) = R::run(problem, &ProblemSettings::new(), Views(first))
+            && !views.is_empty()
+            && views.len() == first.len()
+        {
+            let drawn: Vec<_> = series.into_iter().filter(|s| s.1.len() >= views.len()).collect();
+            figures::trajectories(&drawn, &views, &layout, &title, &file("trajectories")).map_err(Failure::internal)?;
         }
     }
     std::fs::write(args.out.join("compare.md"), &md)

@@ -1,12 +1,14 @@
 //! `toast-solver sample`: instance files drawn from a problem's distribution.
 
-use super::{Failure, Outcome, parse_problem};
+use super::{Failure, Outcome};
+use crate::{Solver, SolverOptions};
 use std::path::PathBuf;
 use toast_planner::files::{InstanceFile, write_json};
-use toast_planner::{Ocp, ProblemKind, ProblemTask, Sampler};
-use toast_solver::{Solver, SolverOptions};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, Sampler};
+use toast_shared::cli::SetArgs;
 
-/// Draw problem instances (SPEC.md sections 2-3) and write one JSON file each.
+/// Draw problem instances (each problem's SPEC section) and write one JSON file each,
+/// with the problem's settings.
 ///
 /// Instance i of seed S is a pure function of (S, i): the same command always writes the
 /// same files. Files are named <problem>-s<seed>-<i>.json. With --feasible, draws are
@@ -14,9 +16,9 @@ use toast_solver::{Solver, SolverOptions};
 /// are kept (the closed loop's scenario starts: many raw PDG draws are infeasible).
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Problem: rover or pdg.
-    #[arg(long, value_parser = parse_problem)]
-    problem: ProblemKind,
+    /// Problem (`toast-solver problems` lists them).
+    #[arg(long)]
+    problem: String,
     /// Seed of the sampling.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -29,9 +31,8 @@ pub struct Args {
     /// Output directory (created if missing).
     #[arg(long)]
     out: PathBuf,
-    /// Rover obstacle clearance radius r_dist, m (SPEC default 0.075).
-    #[arg(long)]
-    r_dist: Option<f64>,
+    #[command(flatten)]
+    set: SetArgs,
     /// Keep only draws whose SPEC cold solve converges (at most 100 draws per kept one).
     #[arg(long)]
     feasible: bool,
@@ -42,13 +43,9 @@ struct Write<'a>(&'a Args);
 impl ProblemTask for Write<'_> {
     type Output = Outcome;
 
-    fn run<P: Ocp + Clone + 'static>(self, problem: P) -> Outcome {
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Outcome {
         let a = self.0;
         std::fs::create_dir_all(&a.out).map_err(|e| Failure::internal(format!("{}: {e}", a.out.display())))?;
-        let r_dist = match a.problem {
-            ProblemKind::Rover => Some(a.r_dist.unwrap_or(toast_planner::RoverParams::default().r_dist)),
-            ProblemKind::Pdg => None,
-        };
         let mut solver = if a.feasible {
             Some(Solver::new(problem.clone(), SolverOptions::default()).map_err(Failure::internal)?)
         } else {
@@ -63,7 +60,7 @@ impl ProblemTask for Write<'_> {
                 None => true,
             };
             if keep {
-                let file = InstanceFile { problem: problem.name().into(), theta, r_dist };
+                let file = InstanceFile { problem: problem.name().into(), theta, settings: settings.clone() };
                 let path = a.out.join(format!("{}-s{}-{i:05}.json", problem.name(), a.seed));
                 write_json(&path, &file).map_err(Failure::internal)?;
                 kept += 1;
@@ -81,6 +78,7 @@ impl ProblemTask for Write<'_> {
 }
 
 /// Runs the command.
-pub fn run(args: Args) -> Outcome {
-    args.problem.run(args.r_dist, Write(&args)).map_err(|e| Failure::input(format!("--r-dist: {e}")))?
+pub fn run<R: Registry>(args: Args) -> Outcome {
+    let given = super::given(&args.set)?;
+    R::run(&args.problem, &given, Write(&args)).map_err(super::problem_failure)?
 }

@@ -1,0 +1,54 @@
+//! What a closed loop asks of a problem beyond its NLP: the optional part of a problem.
+//!
+//! A problem without it ([`Ocp::mission`](crate::Ocp::mission) is `None`) runs every
+//! command that does not need it, and the closed loop too, with the defaults each method
+//! documents: no distance to report, no arrival (a scenario runs to its cycle limit),
+//! the zero command clipped to the control bounds when there is no plan, no process
+//! noise and no events. A command that needs a fact it lacks (`--noise`, `--events`)
+//! says so and stops.
+
+use crate::{EventSpec, Sampler};
+
+/// The closed-loop facts of a problem. Object-safe (plain `f64` slices), so that the
+/// simulator asks any problem through `Option<&dyn Mission>`.
+pub trait Mission {
+    /// Distance from state `z` to the goal of instance `theta`, in the problem's length
+    /// unit (rover: metres to the goal position; lander: metres to the landing site). The
+    /// closed loop records it every cycle, and its reports split cycles near the goal.
+    fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64;
+
+    /// Whether a closed-loop run of instance `theta` is over at state `z`. Default:
+    /// never, so that a scenario runs to its cycle limit.
+    fn arrived(&self, _theta: &[f64], _z: &[f64]) -> bool {
+        false
+    }
+
+    /// The command a plant applies at state `z` when it has no plan left, before it is
+    /// clipped to the control bounds (rover: brake, holding the steering; lander: hold its
+    /// weight). Default: zero.
+    fn safe_control(&self, _theta: &[f64], _z: &[f64], u: &mut [f64]) {
+        u.fill(0.0);
+    }
+
+    /// Typical magnitude of each state: the unit of process noise in a closed loop (zero
+    /// for a state that no disturbance moves, such as the lander's mass). Default: empty,
+    /// and a closed loop with noise refuses the problem.
+    fn state_scale(&self) -> &[f64] {
+        &[]
+    }
+
+    /// The scenario events this problem has ([`apply_event`](Mission::apply_event)), in
+    /// the order a cycle applies those due together. Default: none.
+    fn events(&self) -> &'static [EventSpec] {
+        &[]
+    }
+
+    /// Applies the event named `event` (one of [`events`](Mission::events)) to a closed
+    /// loop: changes the instance `theta` and the true state `z` as the event does,
+    /// drawing from `rng`. `plan` holds the states of the plan being followed, from the
+    /// current node on (`nx` numbers a node; empty without a plan). Returns `false`,
+    /// changing nothing, where the event cannot happen now.
+    fn apply_event(&self, _event: &str, _rng: &mut Sampler, _plan: &[f64], _theta: &mut [f64], _z: &mut [f64]) -> bool {
+        false
+    }
+}

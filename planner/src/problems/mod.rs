@@ -1,0 +1,11 @@
+//! The problems this workspace ships, one file each, and the registry its binaries
+//! serve. A user's problem lives in the user's crate instead (docs/your-problem.md).
+
+mod pdg;
+mod rover;
+
+pub use pdg::{FUEL_MARGIN_KG, Pdg, PdgParams};
+pub use rover::{Rover, RoverParams};
+
+/// The problems the binaries of this workspace serve.
+pub type Builtin = crate::problems![Rover, Pdg];

@@ -1,8 +1,0 @@
-//! The subcommands.
-
-pub mod predict;
-pub mod serve;
-#[cfg(feature = "train")]
-pub mod train;
-
-pub use toast_shared::exit::{Failure, Outcome};

@@ -1,0 +1,263 @@
+//! The `toast-simulator` command line (the plant process of the pipeline and its
+//! reports), for any registry of problems: the binary of this crate serves
+//! [`toast_planner::Builtin`]; a user's crate calls [`main`] with its own list
+//! (docs/your-problem.md).
+
+use crate::plant::Plant;
+use crate::record::{class_table, phase_table, phases, read_records, read_summaries, stage_table};
+use crate::run::{Config, marker_stem, rounds, run};
+use crate::starts::read_starts;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Duration;
+use toast_planner::{EventSchedule, Ocp, Problem, ProblemSettings, ProblemTask, Registry};
+use toast_shared::cli::SetArgs;
+use toast_shared::exit::{Failure, Outcome};
+
+/// The plant and receding-horizon loop of toast-rt, talking to `toast-predictor serve`
+/// and `toast-solver serve` over iceoryx2 shared memory (see scripts/run.sh).
+#[derive(Parser)]
+#[command(name = "toast-simulator", version, max_term_width = 100)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    Run(RunArgs),
+    Report(ReportArgs),
+    Rounds(RoundsArgs),
+    /// Remove the iceoryx2 shared-memory resources left by processes that died (every
+    /// toast-rt process also does this at start). Prints how many were removed.
+    Cleanup,
+}
+
+/// Print the order in which `run --phases N` runs its rounds, one line each: round,
+/// phase, first scenario, end scenario (exclusive), and the stem of the round's marker
+/// files (`<stem>.go`, `<stem>.done`). scripts/ab.sh starts each round's predictor by it.
+#[derive(Debug, clap::Args)]
+struct RoundsArgs {
+    /// Phases (as `run --phases`).
+    #[arg(long)]
+    phases: u32,
+    /// Scenarios (as `run --scenarios`).
+    #[arg(long)]
+    scenarios: u32,
+    /// Scenario by scenario (as `run --interleave`).
+    #[arg(long)]
+    interleave: bool,
+}
+
+/// Run seeded scenarios in closed loop: each cycle sends the current state as a
+/// ProblemMsg, applies the first control of the TrajectoryMsg that answers it, steps the
+/// dynamics. Without a trajectory by --solver-deadline-ms the plant follows the rest of
+/// the last good trajectory, else a safe command (rover: brake; lander: hold weight),
+/// and the record says so. Writes OUT/records.jsonl (one line per cycle),
+/// OUT/instances.jsonl (the problem each cycle posed: an instance list for
+/// `toast-solver dataset --instances`) and the simulator's latency histograms.
+#[derive(Debug, clap::Args)]
+struct RunArgs {
+    /// Problem (`toast-solver problems` lists them): rover (drive to the goal among
+    /// obstacles), pdg (land at the origin), or another of this binary's registry.
+    #[arg(long)]
+    problem: String,
+    /// Scenarios (scenario i starts from the problem's sampled instance i of --seed).
+    #[arg(long, default_value_t = 3)]
+    scenarios: u32,
+    /// Seed of the scenarios.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// MPC cycles per scenario at most (a scenario also ends at its goal). Default: one
+    /// horizon, N-1 cycles (rover 60, pdg 20), the plant then having flown the OCP's T_f.
+    /// Past it a fixed-T_f plan only recedes: the lander hovers toward a landing that stays
+    /// 30 s away until none is feasible (docs/closed-loop.md).
+    #[arg(long)]
+    cycles: Option<u32>,
+    /// Cycles per second (default: as fast as the loop goes).
+    #[arg(long)]
+    rate: Option<f64>,
+    /// Process noise: standard deviation per step as a fraction of each state's scale.
+    #[arg(long, default_value_t = 0.0)]
+    noise: f64,
+    /// How long to wait for the solver's trajectory, ms (default: the period with --rate,
+    /// so that a hung solver costs the plant one period per cycle on its last plan, never
+    /// a stall; 5000 without). Sent with each problem: the solver budgets its solve by it.
+    /// Trajectories that come later are dropped and counted.
+    #[arg(long)]
+    solver_deadline_ms: Option<f64>,
+    /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
+    #[arg(long)]
+    spin: bool,
+    /// Service name prefix shared by the processes of one pipeline.
+    #[arg(long, default_value = toast_shared::names::DEFAULT_PREFIX)]
+    prefix: String,
+    /// Output directory.
+    #[arg(long, default_value = "out/run")]
+    out: PathBuf,
+    /// Run the scenario set this many times (A/B runs): after phase k the simulator
+    /// writes OUT/phase-k.done and waits for OUT/phase-(k+1).go.
+    #[arg(long, default_value_t = 1)]
+    phases: u32,
+    /// Run the phases scenario by scenario: scenario 0 in every phase, then scenario 1,
+    /// and so on, so that the machine's drift falls on every phase alike (the time
+    /// ratios of phases run one after the other carry it). The simulator then writes
+    /// OUT/round-r.done after round r (phase r % phases of scenario r / phases) and waits
+    /// for OUT/round-(r+1).go.
+    #[arg(long)]
+    interleave: bool,
+    #[command(flatten)]
+    set: SetArgs,
+    /// Scenario events, each every K cycles of a scenario (0 or absent: never), drawn
+    /// from their own seeded stream so that every phase sees the same; the problem's
+    /// own (`toast-solver problems` lists them): rover `goal` (a new goal 3-6 m ahead),
+    /// `obstacle` (one appears on the plan), `slip` (a jump of position and heading);
+    /// pdg `divert` (the site moves 100-300 m), `kick` (the velocity jumps 2-8 m/s).
+    /// E.g. `goal=10,obstacle=15,slip=0`.
+    #[arg(long, default_value = "none")]
+    events: EventSchedule,
+    /// Scenario starts: a directory of instance files (`toast-solver sample`, e.g. with
+    /// --feasible), scenario i from the i-th by name; at least --scenarios of them.
+    /// Without it scenario i starts from sample i of --seed.
+    #[arg(long)]
+    starts: Option<PathBuf>,
+}
+
+/// Print the tables of a finished run: every process's per-stage latency percentiles
+/// (from DIR/*-summary.json) and the per-phase IPOPT iterations, times, fallbacks and
+/// cycle latency (from DIR/records.jsonl), with the speedup against a cold phase.
+#[derive(Debug, clap::Args)]
+struct ReportArgs {
+    /// The run's output directory.
+    #[arg(long)]
+    dir: PathBuf,
+    /// Problem name, for the paper's claim (rover and pdg have one).
+    #[arg(long)]
+    problem: String,
+    /// Also write the phase numbers as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+    /// Also draw every stage's latency by percentile into this PNG.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+struct Task<'a>(&'a RunArgs);
+
+impl ProblemTask for Task<'_> {
+    type Output = Outcome;
+
+    fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Self::Output {
+        let a = self.0;
+        let cfg = Config {
+            prefix: a.prefix.clone(),
+            scenarios: a.scenarios,
+            seed: a.seed,
+            cycles: a.cycles.unwrap_or_else(|| horizon_cycles(&problem)),
+            rate: a.rate,
+            solver_deadline: Duration::from_secs_f64(solver_deadline_ms(a) / 1e3),
+            spin: a.spin,
+            out: a.out.clone(),
+            phases: a.phases.max(1),
+            interleave: a.interleave,
+            plant: Plant { noise: a.noise },
+            events: a.events.clone(),
+            starts: match &a.starts {
+                Some(dir) => read_starts(dir, problem.name(), a.scenarios).map_err(Failure::input)?,
+                None => Vec::new(),
+            },
+            settings: settings.clone(),
+            run: toast_shared::clock::run_id(),
+        };
+        let name = problem.name();
+        let records = run(problem, &cfg).map_err(Failure::internal)?;
+        let reports = phases(&records);
+        print!("{}", phase_table(&reports, name));
+        print!("{}", class_table(&reports));
+        Ok(())
+    }
+}
+
+/// One horizon of plant steps: the plant moves one OCP interval per cycle.
+fn horizon_cycles<P: Ocp>(problem: &P) -> u32 {
+    u32::try_from(problem.layout().nodes.saturating_sub(1)).unwrap_or(u32::MAX)
+}
+
+/// The solver deadline: as given, else the period at --rate, else 5 s.
+fn solver_deadline_ms(a: &RunArgs) -> f64 {
+    a.solver_deadline_ms.unwrap_or_else(|| a.rate.map_or(5000.0, |r| 1e3 / r))
+}
+
+/// `toast-simulator` for the problems of registry `R`: parses the command line, runs the
+/// command, and exits as every toast-rt binary does (0, 2 for bad input with a one-line
+/// message, 1 otherwise).
+pub fn main<R: Registry>() -> ExitCode {
+    if let Err(e) = R::check() {
+        return toast_shared::exit::finish(
+            "toast-simulator",
+            Err(Failure::internal(format!("the problem registry: {e}"))),
+        );
+    }
+    let result = match Cli::parse().command {
+        Command::Run(a) => (|| {
+            if a.rate.is_some_and(|r| !(r.is_finite() && r > 0.0)) || !(a.noise.is_finite() && a.noise >= 0.0) {
+                return Err(Failure::input("--rate must be positive and --noise non-negative"));
+            }
+            let deadline = solver_deadline_ms(&a);
+            if !(deadline.is_finite() && deadline > 0.0) {
+                return Err(Failure::input(format!("--solver-deadline-ms {deadline} is not a duration")));
+            }
+            let given = ProblemSettings::parse(&a.set.set).map_err(|e| Failure::input(format!("--set: {e}")))?;
+            R::run(&a.problem, &given, Task(&a)).map_err(Failure::input)?
+        })(),
+        Command::Rounds(a) => {
+            for (r, round) in rounds(a.phases, a.scenarios, a.interleave).iter().enumerate() {
+                let (first, end) = (round.scenarios.start, round.scenarios.end);
+                println!("{r} {} {first} {end} {}", round.phase, marker_stem(r, a.interleave));
+            }
+            Ok(())
+        }
+        Command::Cleanup => toast_shared::ipc::remove_dead_nodes()
+            .map(|n| println!("removed the stale resources of {n} dead process(es)"))
+            .map_err(Failure::internal),
+        Command::Report(a) => (|| {
+            let records = read_records(&a.dir.join("records.jsonl")).map_err(Failure::input)?;
+            let summaries = read_summaries(&a.dir).map_err(Failure::input)?;
+            print!("{}", stage_table(&summaries));
+            println!();
+            let reports = phases(&records);
+            print!("{}", phase_table(&reports, &a.problem));
+            println!();
+            print!("{}", class_table(&reports));
+            if let Some(path) = &a.plot {
+                let title = format!("toast-rt pipeline latency by stage, {}", a.problem);
+                // The tables above are the result; a missing font only costs the figure.
+                match crate::plot::latency_figure(&summaries, &title, path) {
+                    Ok(()) => println!("latency figure: {}", path.display()),
+                    Err(e) => eprintln!("toast-simulator: figure not drawn: {e}"),
+                }
+            }
+            if let Some(path) = &a.json {
+                let json = serde_json::to_string_pretty(&reports).map_err(Failure::internal)?;
+                std::fs::write(path, json + "\n").map_err(|e| Failure::internal(format!("{}: {e}", path.display())))?;
+            }
+            Ok(())
+        })(),
+    };
+    toast_shared::exit::finish("toast-simulator", result)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_scenario_lasts_one_horizon_by_default() {
+        assert_eq!(horizon_cycles(&toast_planner::Rover::default()), 60);
+        assert_eq!(horizon_cycles(&toast_planner::Pdg::default()), 20);
+        let a = Cli::try_parse_from(["toast-simulator", "run", "--problem", "pdg"]).unwrap();
+        let Command::Run(a) = a.command else { panic!("not run") };
+        assert_eq!(a.cycles, None);
+    }
+}
