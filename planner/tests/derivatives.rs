@@ -140,6 +140,11 @@ fn rover_derivatives_match_finite_differences() {
 }
 
 #[test]
+fn rendezvous_derivatives_match_finite_differences() {
+    check_all(toast_planner::problems::Rendezvous::default());
+}
+
+#[test]
 fn pdg_derivatives_match_finite_differences() {
     check_all(Pdg::default());
 }
