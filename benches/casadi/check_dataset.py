@@ -26,7 +26,10 @@ def main():
     args = ap.parse_args()
     meta = json.load(open(f"{args.dir}/dataset.json"))
     s = meta["settings"]
-    prob = reference.rover(s["r_dist"]) if s["problem"] == "rover" else reference.pdg()
+    settings = dict(s.get("problem_settings", {}))
+    if "r_dist" in s:  # older datasets
+        settings["r_dist"] = s["r_dist"]
+    prob = reference.make(s["problem"], settings)
     w, p = prob["w"], prob["p"]
     funcs = ca.Function("f", [w, p], [prob["f"], ca.gradient(prob["f"], w), prob["g"], ca.jacobian(prob["g"], w)])
     lbg, ubg = np.array(prob["lbg"], float), np.array(prob["ubg"], float)

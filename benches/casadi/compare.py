@@ -62,9 +62,9 @@ def main():
     problems, solvers, records = {}, {}, []
     for path in files:
         inst = json.load(open(path))
-        key = (inst["problem"], inst.get("r_dist", 0.075))
+        key = (inst["problem"], inst.get("r_dist", 0.075), inst.get("u_max", 1e-4))
         if key not in problems:
-            problems[key] = reference.rover(key[1]) if key[0] == "rover" else reference.pdg()
+            problems[key] = reference.make(inst["problem"], inst)
             solvers[key] = reference.build_solver(problems[key], warm=False)
         prob, solver = problems[key], solvers[key]
         runs_o, runs_c = [], []

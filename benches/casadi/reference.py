@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """An independent implementation of SPEC.md in CasADi + IPOPT (the paper's own stack).
 
-It shares no code with toast-rt: the rover and powered-descent NLPs are written again
-here from the SPEC (sections 1-4, 8), in the same stacking and row order, so that
+It shares no code with toast-rt: the rover, powered-descent and rendezvous NLPs are
+written again here from the SPEC (sections 1-4, 8, 9), in the same stacking and row order, so that
 instance files (and warm-start files) mean the same thing to both. Used to check
 toast-solver's statuses and optimal costs and to compare IPOPT times on the same
 machine in the same run.
@@ -132,6 +132,75 @@ def pdg():
     return dict(w=w, p=p, f=f, g=ca.vertcat(*g), lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx, cold=cold, n_theta=7)
 
 
+def rendezvous(u_max_si):
+    """SPEC section 9: Clohessy-Wiltshire in orbit time, keep-out ellipsoid, approach cone."""
+    N, nx, nu = 101, 6, 3
+    tf = 2 * math.pi
+    dt = tf / (N - 1)
+    mu, r_e = 3.986004415e14, 6.3781363e6
+    n = math.sqrt(mu / (r_e + 416e3) ** 3)
+    umax = u_max_si / n ** 2
+    eps = 0.01 * umax
+    ax, ay, az = 60.0, 94.0, 123.0
+    port, c2 = 74.0, math.cos(math.radians(30.0)) ** 2
+    n_w = N * nx + (N - 1) * nu
+    w = ca.SX.sym("w", n_w)
+    p = ca.SX.sym("p", 8)
+    z, u = stage_vars(w, nx, nu, N)
+    f = sum(dt * (ca.sqrt(ca.dot(u[t], u[t]) + eps ** 2) - eps) for t in range(N - 1))
+    g, lbg, ubg = [z[0] - p[0:6]], [0.0] * 6, [0.0] * 6
+    eta = p[7]
+    for t in range(N - 1):
+        x, y, zz, vx, vy, vz = [z[t][i] for i in range(6)]
+        F = ca.vertcat(vx, vy, vz, 3 * x + 2 * vy + eta * u[t][0], -2 * vx + eta * u[t][1], -zz + eta * u[t][2])
+        g.append(z[t + 1] - z[t] - dt * F)
+        lbg += [0.0] * 6
+        ubg += [0.0] * 6
+    for t in range(1, 91):
+        g.append(1 - (z[t][0] / ax) ** 2 - (z[t][1] / ay) ** 2 - (z[t][2] / az) ** 2)
+        lbg.append(-ca.inf)
+        ubg.append(0.0)
+    for t in range(91, 100):
+        d = ca.vertcat(z[t][0], z[t][1] - port, z[t][2])
+        g.append(c2 * ca.dot(d, d) - d[1] ** 2)
+        g.append(-d[1])
+        lbg += [-ca.inf, -ca.inf]
+        ubg += [0.0, 0.0]
+    g.append(z[N - 1] - ca.vertcat(0.0, port + p[6], 0.0, 0.0, 0.0, 0.0))
+    lbg += [0.0] * 6
+    ubg += [0.0] * 6
+    lbx, ubx = [], []
+    for t in range(N):
+        lbx += [-ca.inf] * 6
+        ubx += [ca.inf] * 6
+        if t < N - 1:
+            lbx += [-umax] * 3
+            ubx += [umax] * 3
+
+    def cold(theta):
+        # Coasting: the natural motion's Euler rollout from z_init, thrust zero.
+        zt, w0 = list(theta[0:6]), []
+        for t in range(N):
+            w0 += zt
+            if t < N - 1:
+                w0 += [0.0, 0.0, 0.0]
+                x, y, zz, vx, vy, vz = zt
+                dz = [vx, vy, vz, 3 * x + 2 * vy, -2 * vx, -zz]
+                zt = [a + dt * b for a, b in zip(zt, dz)]
+        return w0
+
+    return dict(w=w, p=p, f=f, g=ca.vertcat(*g), lbg=lbg, ubg=ubg, lbx=lbx, ubx=ubx, cold=cold, n_theta=8)
+
+
+def make(name, inst):
+    """The problem of an instance file, with its settings (SPEC section 5)."""
+    if name == "rover":
+        return rover(inst.get("r_dist", 0.075))
+    if name == "rendezvous":
+        return rendezvous(inst.get("u_max", 1e-4))
+    return pdg()
+
+
 def build_solver(problem, warm):
     ipopt = {"tol": 1e-8, "max_iter": 3000, "linear_solver": "mumps", "print_level": 0, "sb": "yes"}
     if warm:
@@ -162,9 +231,9 @@ def main():
     for path in files_of(args.paths):
         inst = json.load(open(path))
         name = inst["problem"]
-        key = (name, inst.get("r_dist", 0.075))
+        key = (name, inst.get("r_dist", 0.075), inst.get("u_max", 1e-4))
         if key not in problems:
-            problems[key] = rover(key[1]) if name == "rover" else pdg()
+            problems[key] = make(name, inst)
         prob = problems[key]
         warm = None
         if args.warm_dir:

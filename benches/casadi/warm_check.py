@@ -95,10 +95,11 @@ def summary(name, rows, problem):
     ct, wt = mean("cold", "time_s") * 1e3, mean("warm", "time_s") * 1e3
     warm_ok = sum(r["warm"]["ok"] for r in rows)
     cold_ok = sum(r["cold"]["ok"] for r in rows)
+    claim = f"; paper: {CLAIM[problem]:.0f}%" if problem in CLAIM else ""
     return (
         f"{name}: converged cold {cold_ok}/{len(rows)}, warm {warm_ok}/{len(rows)}; over the {len(both)} both "
         f"converged: iterations {ci:.1f} -> {wi:.1f} ({100 * (1 - wi / ci):.1f}% fewer), "
-        f"time {ct:.1f} -> {wt:.1f} ms ({100 * (1 - wt / ct):.1f}% less); paper: {CLAIM[problem]:.0f}%"
+        f"time {ct:.1f} -> {wt:.1f} ms ({100 * (1 - wt / ct):.1f}% less){claim}"
     )
 
 
@@ -109,8 +110,12 @@ def main():
     ap.add_argument("--seed", type=int, default=100, help="sampling seed (the datasets use 0 and 1)")
     ap.add_argument("--json", help="also write every solve here")
     args = ap.parse_args()
-    problem = json.load(open(args.model + ".json"))["problem"]
-    prob = reference.rover(0.075) if problem == "rover" else reference.pdg()
+    model = json.load(open(args.model + ".json"))
+    problem = model["problem"]
+    settings = dict(model.get("problem_settings", {}))
+    if model.get("r_dist") is not None:  # older models
+        settings["r_dist"] = model["r_dist"]
+    prob = reference.make(problem, settings)
     solvers = {}
     rows_ours, rows_casadi, pairs = [], [], []
     with tempfile.TemporaryDirectory() as tmp:
