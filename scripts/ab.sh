@@ -6,10 +6,11 @@
 #                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE]
 #                 [--events goal=10,obstacle=0,...] [--interleave] A B [C ...]
 #
-# Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse)
-# or `select:STEM`, the selecting predictor over that model (the best by merit of the
+# Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse),
+# `select:STEM`, the selecting predictor over that model (the best by merit of the
 # model's prediction, the shift, the shifted controls' rollout and, for pdg, the re-timed
-# plan). --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg
+# plan), or `race:STEM`, the portfolio (the solver races the model's prediction against
+# its own shift on the two cores; the first to converge answers). --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg
 # 20). --events: scenario events every K cycles, the same in every phase
 # (toast-simulator run --help). The
 # scenarios start from the first N draws of the seed whose SPEC cold solve converges
@@ -43,6 +44,7 @@ if ((${#PREDICTORS[@]} < 1)); then
 fi
 for p in "${PREDICTORS[@]}"; do
   stem=${p#select:}
+  stem=${stem#race:}
   if [[ $p != cold && $p != shift && ! -e "$stem.json" ]]; then
     echo "$p: neither a baseline (cold, shift) nor a model ($stem.json is missing)" >&2
     exit 2
@@ -68,10 +70,10 @@ while read -r R k first _ stem; do
   [ -n "$INTERLEAVE" ] && TAG=$k-s$first
   start_predictor "$p" "$OUT/predictor-$TAG" "$OUT/predictor-$TAG.log"
   if ((R == 0)); then
-    taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" \
+    taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" --exit-with-parent \
       --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
       --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $INTERLEAVE \
-      2>"$OUT/simulator.log" >/dev/null </dev/null &
+      2>"$OUT/simulator.log" >/dev/null </dev/null 9>&- &
     SIM=$!
     PIDS+=("$SIM")
   else

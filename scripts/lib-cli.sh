@@ -21,7 +21,9 @@ OUT_MARK=.toast-rt-output
 
 # Empties output folder $1 for a new run, or makes it, and marks it. Refuses what is no
 # output folder of these scripts: `.`, `/`, the repository root or a folder above it, the
-# home folder, and any folder with files that lacks the mark.
+# home folder, and any folder with files that lacks the mark; and a folder another run of
+# these scripts is using (a lock, `<folder>.lock` beside it, held on fd 9 for the life of
+# the script and released however it ends).
 fresh_out() {
   local dir=$1 real here
   [[ -n $dir ]] || usage_error "--out needs a folder"
@@ -31,6 +33,13 @@ fresh_out() {
     echo "$(basename "$0"): refusing --out $dir: it would delete $real" >&2
     exit 2
   fi
+  mkdir -p -- "$(dirname -- "$real")"
+  exec 9>>"$real.lock"
+  if ! flock -n 9; then
+    echo "$(basename "$0"): --out $dir is in use by another run ($(cat "$real.pid" 2>/dev/null || echo "pid unknown")): wait for it or give another --out" >&2
+    exit 2
+  fi
+  echo $$ >"$real.pid"
   if [[ -e $real ]]; then
     if [[ ! -d $real ]]; then
       echo "$(basename "$0"): --out $dir is a file, not a folder" >&2

@@ -15,11 +15,12 @@ done
 
 PIDS=()
 
-# Starts a process pinned to $CORES, stderr to a log file: start LOG CMD...
+# Starts a process pinned to $CORES, stderr to a log file: start LOG CMD... (the lock on
+# the output folder, fd 9, is not inherited: it is this script's).
 start() {
   local log=$1
   shift
-  taskset -c "$CORES" "$@" 2>"$log" &
+  taskset -c "$CORES" "$@" 2>"$log" 9>&- &
   PIDS+=($!)
   LAST_PID=$!
 }
@@ -57,10 +58,12 @@ stop() {
 }
 
 # On any exit (normal, error, Ctrl-C, a crashed child): stop everything we started and
-# remove what dead processes left in shared memory.
+# remove what dead processes left in shared memory. (A kill -9 of this script runs no
+# trap: then its processes stop by themselves, started with --exit-with-parent.)
 cleanup() {
   local status=$?
   trap - EXIT INT TERM
+  kill "$WATCH" 2>/dev/null || true
   stop "${PIDS[@]}"
   "$BIN/toast-simulator" cleanup >/dev/null 2>&1 || true
   exit "$status"
@@ -68,6 +71,16 @@ cleanup() {
 trap cleanup EXIT
 trap 'exit 130' INT
 trap 'exit 143' TERM
+
+# This run's id, given to all three processes: they serve it alone.
+RUN=$(od -An -N8 -tu8 /dev/urandom | tr -d ' ')
+
+# This script stops with its own launcher too (dagger.sh, a Slurm step, killed with -9):
+# a watch on both, once a second, that sends it SIGTERM when the launcher is gone.
+LAUNCHER=$PPID SELF=$$
+( while kill -0 "$LAUNCHER" 2>/dev/null && kill -0 "$SELF" 2>/dev/null; do sleep 1; done
+  kill -TERM "$SELF" 2>/dev/null ) 9>&- >/dev/null 2>&1 &
+WATCH=$!
 
 # Options both scripts take, with their defaults. common_option parses one (from "$@")
 # and sets TAKEN to the number of words it used (0: not a common option).
@@ -102,21 +115,23 @@ make_starts() {
 # until its ports are open; sets SOLVER to its pid. LINEAR_SOLVER=mumps in the
 # environment picks IPOPT's MUMPS instead of the default faer.
 start_solver() {
-  start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" "${SETS[@]}" \
+  start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" "${SETS[@]}" --exit-with-parent \
     --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN \
     ${LINEAR_SOLVER:+--linear-solver "$LINEAR_SOLVER"}
   SOLVER=$LAST_PID
   wait_for_file "$OUT/solver.ready" "$SOLVER"
 }
 
-# Starts a predictor (a baseline name, a model stem, or select:STEM for the selecting
-# predictor over that model) writing its histograms to $2 and
+# Starts a predictor (a baseline name, a model stem, select:STEM for the selecting
+# predictor over that model, or race:STEM for the portfolio: the solver races the model's
+# prediction against its own shift) writing its histograms to $2 and
 # its log to $3, and waits until it is ready; sets PRED to its pid: start_predictor P DIR LOG
 start_predictor() {
   local which=(--model "$1")
   [[ $1 == cold || $1 == shift ]] && which=(--baseline "$1")
   [[ $1 == select:* ]] && which=(--model "${1#select:}" --select)
-  start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" "${SETS[@]}" \
+  [[ $1 == race:* ]] && which=(--model "${1#race:}" --race)
+  start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" "${SETS[@]}" --exit-with-parent \
     --out "$2" --ready-file "${3%.log}.ready" $SPIN
   PRED=$LAST_PID
   wait_for_file "${3%.log}.ready" "$PRED"

@@ -2,7 +2,7 @@
 # Launch the toast-rt pipeline (solver, predictor, simulator as separate processes over
 # iceoryx2), pinned to at most two cores, run seeded scenarios, print one summary.
 #
-#   scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM]
+#   scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM]
 #                  [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1]
 #                  [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events goal=10,...]
 #                  [-- more toast-simulator run flags]
@@ -12,7 +12,7 @@
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
 set -euo pipefail
-USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
+USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTOR=shift
@@ -27,8 +27,9 @@ while (($#)); do
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
-NAME=$(basename "${PREDICTOR#select:}")
+NAME=$(basename "${PREDICTOR#*:}")
 [[ $PREDICTOR == select:* ]] && NAME=select-$NAME
+[[ $PREDICTOR == race:* ]] && NAME=race-$NAME
 OUT=${OUT:-$ROOT/out/run-$PROBLEM-$NAME}
 fresh_out "$OUT"
 OUT=$(realpath -m -- "$OUT")
@@ -39,8 +40,8 @@ make_starts
 start_solver
 start_predictor "$PREDICTOR" "$OUT" "$OUT/predictor.log"
 
-taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --scenarios "$SCENARIOS" \
-  ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null &
+taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" --exit-with-parent --scenarios "$SCENARIOS" \
+  ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $SPIN "${EXTRA[@]}" 2>"$OUT/simulator.log" >/dev/null 9>&- &
 SIM=$!
 PIDS+=("$SIM")
 wait "$SIM"

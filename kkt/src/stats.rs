@@ -1,20 +1,17 @@
-//! Process-wide counters of the solver's work, for `toast-solver bench --breakdown`:
-//! read before and after a solve and subtract.
+//! Counters of the solver's work on this thread, for `toast-solver bench --breakdown`
+//! and each solve's record: read before and after a solve and subtract.
 
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::cell::Cell;
 use std::time::Duration;
 
-static ANALYSES: AtomicU64 = AtomicU64::new(0);
-static ANALYSIS_HITS: AtomicU64 = AtomicU64::new(0);
-static ANALYSIS_NS: AtomicU64 = AtomicU64::new(0);
-static FACTORIZATIONS: AtomicU64 = AtomicU64::new(0);
-static FACTOR_NS: AtomicU64 = AtomicU64::new(0);
-static REGULARIZED_PIVOTS: AtomicU64 = AtomicU64::new(0);
-static SOLVES: AtomicU64 = AtomicU64::new(0);
-static SOLVE_NS: AtomicU64 = AtomicU64::new(0);
-static REFINEMENTS: AtomicU64 = AtomicU64::new(0);
+thread_local! {
+    /// This thread's totals. Per thread, because IPOPT calls its linear solver on the
+    /// thread that runs the solve: two solves on two threads (the solver's lanes) each
+    /// see their own work.
+    static TOTALS: Cell<Counters> = const { Cell::new(Counters::ZERO) };
+}
 
-/// Totals since the process started.
+/// Totals since this thread started.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Counters {
     /// Structures analyzed (cache misses).
@@ -38,20 +35,21 @@ pub struct Counters {
 }
 
 impl Counters {
-    /// The totals now.
+    const ZERO: Self = Self {
+        analyses: 0,
+        analysis_hits: 0,
+        analysis_ns: 0,
+        factorizations: 0,
+        factor_ns: 0,
+        regularized_pivots: 0,
+        solves: 0,
+        solve_ns: 0,
+        refinements: 0,
+    };
+
+    /// This thread's totals now.
     pub fn now() -> Self {
-        let r = |c: &AtomicU64| c.load(Ordering::Relaxed);
-        Self {
-            analyses: r(&ANALYSES),
-            analysis_hits: r(&ANALYSIS_HITS),
-            analysis_ns: r(&ANALYSIS_NS),
-            factorizations: r(&FACTORIZATIONS),
-            factor_ns: r(&FACTOR_NS),
-            regularized_pivots: r(&REGULARIZED_PIVOTS),
-            solves: r(&SOLVES),
-            solve_ns: r(&SOLVE_NS),
-            refinements: r(&REFINEMENTS),
-        }
+        TOTALS.get()
     }
 
     /// The work done between `earlier` and `self`.
@@ -74,19 +72,33 @@ fn ns(d: Duration) -> u64 {
     u64::try_from(d.as_nanos()).unwrap_or(u64::MAX)
 }
 
+fn add(f: impl FnOnce(&mut Counters)) {
+    TOTALS.with(|t| {
+        let mut c = t.get();
+        f(&mut c);
+        t.set(c);
+    });
+}
+
 pub(crate) fn record_analysis(hit: bool, took: Duration) {
-    if hit { &ANALYSIS_HITS } else { &ANALYSES }.fetch_add(1, Ordering::Relaxed);
-    ANALYSIS_NS.fetch_add(ns(took), Ordering::Relaxed);
+    add(|c| {
+        *if hit { &mut c.analysis_hits } else { &mut c.analyses } += 1;
+        c.analysis_ns += ns(took);
+    });
 }
 
 pub(crate) fn record_factorization(took: Duration, regularized: usize) {
-    FACTORIZATIONS.fetch_add(1, Ordering::Relaxed);
-    FACTOR_NS.fetch_add(ns(took), Ordering::Relaxed);
-    REGULARIZED_PIVOTS.fetch_add(regularized as u64, Ordering::Relaxed);
+    add(|c| {
+        c.factorizations += 1;
+        c.factor_ns += ns(took);
+        c.regularized_pivots += regularized as u64;
+    });
 }
 
 pub(crate) fn record_solve(took: Duration, rhs: usize, refinements: usize) {
-    SOLVES.fetch_add(rhs as u64, Ordering::Relaxed);
-    REFINEMENTS.fetch_add(refinements as u64, Ordering::Relaxed);
-    SOLVE_NS.fetch_add(ns(took), Ordering::Relaxed);
+    add(|c| {
+        c.solves += rhs as u64;
+        c.refinements += refinements as u64;
+        c.solve_ns += ns(took);
+    });
 }

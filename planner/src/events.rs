@@ -51,7 +51,7 @@ impl EventSchedule {
     /// problem of a scenario is its start).
     pub fn is_due(&self, name: &str, step: u32) -> bool {
         let k = self.period(name);
-        k > 0 && step > 0 && step.is_multiple_of(k)
+        k > 0 && step > 0 && step % k == 0
     }
 
     /// The names of the events that ever happen, by name.

@@ -64,7 +64,7 @@ pub use ocp::{BlockSpec, Ocp, Stage};
 pub use plan_view::{PlanView, Region};
 pub use problems::{Builtin, FUEL_MARGIN_KG, Pdg, PdgParams, Rover, RoverParams};
 pub use registry::{Problem, ProblemError, ProblemInfo, ProblemTask, Registry};
-pub use repair::{ACTIVE_TOL, DUAL_FLOOR, MAX_REPAIR_ROWS, RepairWork};
+pub use repair::{ACTIVE_TOL, DUAL_FLOOR, MAX_REPAIR_ROWS, MAX_REPAIR_STEPS, RepairWork};
 pub use sampling::Sampler;
 pub use scalar::Scalar;
 pub use settings::{ProblemSettings, RESERVED_NAMES, SettingSpec, SettingsError};

@@ -394,18 +394,29 @@ impl<P: Ocp> Nlp<P> {
     /// violation (0.01 relative), or the problem's own condition ([`Ocp::infeasibility`]).
     /// `None` proves nothing.
     pub fn infeasibility(&self, theta: &[f64]) -> Option<String> {
-        let z0 = self.problem.initial_state(theta);
+        if let Some(why) = self.state_outside_bounds(self.problem.initial_state(theta)) {
+            return Some(format!("initial {why}"));
+        }
+        self.problem.infeasibility(theta)
+    }
+
+    /// Why the state `z` cannot start a problem: a value not finite, or outside the
+    /// bounds of node 0 by more than IPOPT's tolerances could hide. `None` otherwise.
+    pub fn state_outside_bounds(&self, z: &[f64]) -> Option<String> {
         let range = self.layout.states(0);
         let (lower, upper) = (&self.w_lower[range.clone()], &self.w_upper[range]);
         let names = self.problem.state_names();
-        for (i, (&z, (&lo, &hi))) in z0.iter().zip(lower.iter().zip(upper)).enumerate() {
+        for (i, (&z, (&lo, &hi))) in z.iter().zip(lower.iter().zip(upper)).enumerate() {
             let slack = |b: f64| ACCEPTABLE_VIOLATION * b.abs().max(1.0);
+            let name = names.get(i).copied().unwrap_or("?");
+            if !z.is_finite() {
+                return Some(format!("{name} = {z} is not finite"));
+            }
             if z < lo - slack(lo) || z > hi + slack(hi) {
-                let name = names.get(i).copied().unwrap_or("?");
-                return Some(format!("initial {name} = {z} outside its bounds [{lo}, {hi}]"));
+                return Some(format!("{name} = {z} outside its bounds [{lo}, {hi}]"));
             }
         }
-        self.problem.infeasibility(theta)
+        None
     }
 
     /// Targets the NLP at new parameters: recomputes the cold start and the Jacobian

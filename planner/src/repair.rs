@@ -19,6 +19,10 @@
 use crate::nlp::Scratch;
 use crate::{BlockKind, Nlp, Ocp};
 
+/// The most Gauss-Newton repair steps a predictor takes (a file or flag asking for more
+/// is refused: each step is a sparse solve on the critical path).
+pub const MAX_REPAIR_STEPS: usize = 50;
+
 /// Most rows corrected at once (the most violated first).
 pub const MAX_REPAIR_ROWS: usize = 24;
 

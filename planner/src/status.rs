@@ -7,9 +7,11 @@ use std::str::FromStr;
 
 macro_rules! statuses {
     ($($variant:ident = $code:expr, $name:literal;)*) => {
-        /// How a solve ended: IPOPT's `ApplicationReturnStatus`, and one of toast-rt's own
-        /// (`Screened_Infeasible`: not solved, a necessary condition of feasibility
-        /// failed, [`Nlp::infeasibility`](crate::Nlp::infeasibility)).
+        /// How a solve ended: IPOPT's `ApplicationReturnStatus`, and toast-rt's own:
+        /// `Screened_Infeasible` (not solved, a necessary condition of feasibility failed,
+        /// [`Nlp::infeasibility`](crate::Nlp::infeasibility)) and `Outrun_By_Another_Start`
+        /// (stopped because a solve of the same problem from another start converged
+        /// first: a portfolio's loser).
         #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
         pub enum SolveStatus {
             $(
@@ -62,6 +64,7 @@ statuses! {
     InsufficientMemory = -102, "Insufficient_Memory";
     InternalError = -199, "Internal_Error";
     ScreenedInfeasible = 100, "Screened_Infeasible";
+    Outrun = 101, "Outrun_By_Another_Start";
 }
 
 impl SolveStatus {

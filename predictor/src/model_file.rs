@@ -230,6 +230,9 @@ impl ModelFile {
             ("net.steps", self.net.steps, map.steps),
             ("net.width", self.net.width, map.width),
         ];
+        if self.repair > toast_planner::MAX_REPAIR_STEPS {
+            return Err(format!("repair is {}, more than {} steps", self.repair, toast_planner::MAX_REPAIR_STEPS));
+        }
         for (what, got, expected) in lengths {
             if got != expected {
                 return Err(format!("{what} is {got}, the layout needs {expected}"));

@@ -5,7 +5,7 @@
 use crate::infer::Predictor;
 use toast_planner::{Merit, MeritWork, Nlp, Ocp, ProblemSettings, Scratch, SolveStatus, ThetaError};
 use toast_shared::msg::{Dims, Malformed, ProblemRef, TrajectoryRef, WarmStartMut};
-use toast_shared::{TrajectoryHeader, WarmSource, write_name};
+use toast_shared::{TrajectoryHeader, WarmSource, warm_flags, write_name};
 
 /// What produces the warm starts.
 pub enum Source<P: Ocp> {
@@ -113,6 +113,10 @@ pub struct WarmStarter<P: Ocp> {
     count: usize,
     scratch: Scratch,
     merit_work: MeritWork,
+    /// [`warm_flags`] sent with every warm start.
+    flags: u32,
+    /// The run of the last problem answered: only its trajectories are observed.
+    run: u64,
 }
 
 impl<P: Ocp + Clone> WarmStarter<P> {
@@ -139,6 +143,8 @@ impl<P: Ocp + Clone> WarmStarter<P> {
             scratch: nlp.scratch(),
             merit_work: nlp.merit_work(),
             nlp,
+            flags: 0,
+            run: 0,
         })
     }
 }
@@ -159,6 +165,25 @@ impl<P: Ocp> WarmStarter<P> {
         &self.name
     }
 
+    /// The same starter asking the solver to race its warm starts against the solver's
+    /// own start ([`warm_flags::RACE`]: the portfolio), or not.
+    pub fn racing(mut self, race: bool) -> Self {
+        self.flags = if race { warm_flags::RACE } else { 0 };
+        self
+    }
+
+    /// The flags its warm starts carry.
+    pub fn flags(&self) -> u32 {
+        self.flags
+    }
+
+    /// Writes the announcement a predictor sends when it starts ([`warm_flags::HELLO`]):
+    /// its flags and name, so that the solver serves the first problem as asked.
+    pub fn hello(&self, m: WarmStartMut<'_>) {
+        m.header.flags = self.flags | warm_flags::HELLO;
+        write_name(&mut m.header.predictor, &self.name);
+    }
+
     /// Whether this source reads the solver's trajectories.
     pub fn wants_trajectories(&self) -> bool {
         matches!(self.source, Source::Shift | Source::Select(_))
@@ -169,7 +194,8 @@ impl<P: Ocp> WarmStarter<P> {
     /// anything else is ignored, so a failed or cut-short solve never seeds a warm start.
     pub fn observe(&mut self, header: &TrajectoryHeader, numbers: &[f64]) {
         let Ok(t) = TrajectoryRef::new(header, numbers, &self.dims) else { return };
-        if !SolveStatus::code_is_success(header.status) {
+        // Another run's (another pipeline on this prefix, a rogue) is never a plan here.
+        if !SolveStatus::code_is_success(header.status) || header.run != self.run {
             return;
         }
         self.last.w.copy_from_slice(t.w);
@@ -239,6 +265,10 @@ impl<P: Ocp> WarmStarter<P> {
     /// [`selected`] picks.
     pub fn answer(&mut self, p: &ProblemRef<'_>, m: WarmStartMut<'_>) -> Result<WarmSource, Refusal> {
         let h = p.header;
+        if h.run != self.run {
+            // A new run: the last plan is another run's.
+            (self.run, self.last.seq) = (h.run, None);
+        }
         self.candidates(h.seq, h.mpc_step, p.theta)?;
         // The other sources give one candidate, which `selected` returns.
         let best = selected(&self.candidates[..self.count]);
@@ -250,6 +280,7 @@ impl<P: Ocp> WarmStarter<P> {
         m.lambda.copy_from_slice(&c.lambda);
         m.nu.copy_from_slice(&c.nu);
         m.header.source = c.source as u32;
+        m.header.flags = self.flags;
         Ok(c.source)
     }
 }

@@ -10,3 +10,41 @@ pub struct SetArgs {
     #[arg(long = "set", value_name = "NAME=VALUE")]
     pub set: Vec<String>,
 }
+
+/// The longest duration a flag takes, ms: a day. Longer ones are refused at the command
+/// line (a longer deadline is no deadline; `Duration` would overflow at 1e300).
+pub const MAX_MS: f64 = 86_400_000.0;
+
+/// Parses a duration flag in milliseconds: a finite number in `[0, MAX_MS]`.
+pub fn parse_ms(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number of milliseconds"))?;
+    if v.is_finite() && (0.0..=MAX_MS).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{s} ms is not a duration between 0 and {MAX_MS} ms (a day)"))
+    }
+}
+
+/// Parses a positive duration flag in milliseconds: as [`parse_ms`], above 0.
+pub fn parse_positive_ms(s: &str) -> Result<f64, String> {
+    match parse_ms(s)? {
+        v if v > 0.0 => Ok(v),
+        _ => Err(format!("{s} ms: the duration must be above 0")),
+    }
+}
+
+/// Parses a rate in Hz: finite, at least one cycle a day (1.16e-5 Hz) and at most 1e6 Hz.
+pub fn parse_rate(s: &str) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a rate in Hz"))?;
+    if v.is_finite() && (1e3 / MAX_MS..=1e6).contains(&v) {
+        Ok(v)
+    } else {
+        Err(format!("{s} Hz is not a rate between one cycle a day and 1e6 Hz"))
+    }
+}
+
+/// Parses a fraction-like factor: finite, in `[0, max]`.
+pub fn parse_unit(s: &str, max: f64) -> Result<f64, String> {
+    let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
+    if v.is_finite() && (0.0..=max).contains(&v) { Ok(v) } else { Err(format!("{s} is not between 0 and {max}")) }
+}

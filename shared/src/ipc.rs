@@ -17,15 +17,20 @@ use iceoryx2::sample::Sample;
 use std::fmt::Debug;
 use std::time::{Duration, Instant};
 
-/// The iceoryx2 service flavour of every hop (inter-process, shared memory).
-pub type Ipc = ipc::Service;
+/// The iceoryx2 service flavour of every hop: inter-process, shared memory, its ports
+/// usable from several threads of a process (the solver's lanes send from their own).
+pub type Ipc = ipc_threadsafe::Service;
 
 /// A received message, read in place in shared memory until dropped: its header is
 /// `user_header()`, its numbers `payload()`.
 pub type Received<H> = Sample<Ipc, [f64], H>;
 
-/// Publishers a service admits: one live writer plus restarts not yet cleaned up.
-const MAX_PUBLISHERS: usize = 4;
+/// Publishers a service admits: one. A second writer on a hop (a second predictor, a
+/// second simulator on the prefix, a rogue) is refused when it opens the service; a
+/// killed writer's place is freed by the next process's start-up cleanup.
+const MAX_PUBLISHERS: usize = 1;
+/// Notifiers an event service admits: the writer, and the solver's wake-up of its own lane.
+const MAX_NOTIFIERS: usize = 4;
 /// Subscribers a service admits (problem: predictor, solver, monitors).
 const MAX_SUBSCRIBERS: usize = 8;
 /// Samples a subscriber buffers; a reader that falls behind sees the newest ones.
@@ -89,7 +94,7 @@ fn event(node: &Node<Ipc>, name: &str) -> Result<iceoryx2::service::port_factory
     let service: ServiceName = name.try_into().map_err(err("service name"))?;
     node.service_builder(&service)
         .event()
-        .max_notifiers(MAX_PUBLISHERS)
+        .max_notifiers(MAX_NOTIFIERS)
         .max_listeners(MAX_SUBSCRIBERS)
         .open_or_create()
         .map_err(err("opening event service"))
@@ -125,11 +130,17 @@ pub struct Sender<H: Header> {
 impl<H: Header> Sender<H> {
     /// Opens (or creates) service `name` for writing messages of `len` numbers.
     pub fn open(node: &Node<Ipc>, name: &str, len: usize) -> Result<Self, IpcError> {
-        let publisher = pubsub::<H>(node, name)?
-            .publisher_builder()
-            .initial_max_slice_len(len.max(1))
-            .create()
-            .map_err(err("creating publisher"))?;
+        let publisher =
+            pubsub::<H>(node, name)?.publisher_builder().initial_max_slice_len(len.max(1)).create().map_err(|e| {
+                IpcError {
+                    what: "creating publisher",
+                    detail: if format!("{e:?}").contains("ExceedsMaxSupportedPublishers") {
+                        format!("{name} has a writer already (a second predictor or simulator on this prefix?)")
+                    } else {
+                        format!("{e:?}")
+                    },
+                }
+            })?;
         let notifier = event(node, name)?.notifier_builder().create().map_err(err("creating notifier"))?;
         Ok(Self { publisher, notifier, len })
     }
@@ -146,6 +157,24 @@ impl<H: Header> Sender<H> {
         sample.send().map_err(err("sending"))?;
         self.notifier.notify().map_err(err("notifying"))?;
         Ok(r)
+    }
+}
+
+/// Wakes the readers of a hop without sending (a reader of another thread of the same
+/// process re-checks what it holds).
+pub struct Waker {
+    notifier: Notifier<Ipc>,
+}
+
+impl Waker {
+    /// Opens (or creates) the event service of hop `name`.
+    pub fn open(node: &Node<Ipc>, name: &str) -> Result<Self, IpcError> {
+        Ok(Self { notifier: event(node, name)?.notifier_builder().create().map_err(err("creating notifier"))? })
+    }
+
+    /// Wakes the hop's readers (a failure only costs the reader its wake-up).
+    pub fn wake(&self) {
+        let _ = self.notifier.notify();
     }
 }
 

@@ -135,20 +135,30 @@ impl Stages {
         }
     }
 
-    /// Writes `<process>-<stage>.hgrm` for each stage and `<process>-summary.json` into `dir`.
+    /// Writes the files of [`write`](Self::write) without printing the table: what a
+    /// process does every few seconds, so that a kill loses at most those seconds.
+    pub fn finish_quietly(&self, dir: &Path) -> Result<(), String> {
+        self.write(dir).map_err(|e| format!("{}: {e}", dir.display()))
+    }
+
+    /// Writes `<process>-<stage>.hgrm` for each stage and `<process>-summary.json` into
+    /// `dir`, each to a temporary name and renamed: a reader (or a kill) never sees half
+    /// a file.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
         std::fs::create_dir_all(dir)?;
-        for (name, h) in &self.stages {
-            let mut f = std::io::BufWriter::new(std::fs::File::create(dir.join(format!(
-                "{}-{}.hgrm",
-                self.process,
-                slug(name)
-            )))?);
-            write_percentile_distribution(h, &mut f)?;
+        let atomic = |name: String, fill: &dyn Fn(&mut dyn Write) -> std::io::Result<()>| -> std::io::Result<()> {
+            let (path, tmp) = (dir.join(&name), dir.join(format!("{name}.tmp")));
+            let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp)?);
+            fill(&mut f)?;
             f.flush()?;
+            drop(f);
+            std::fs::rename(&tmp, &path)
+        };
+        for (name, h) in &self.stages {
+            atomic(format!("{}-{}.hgrm", self.process, slug(name)), &|f| write_percentile_distribution(h, f))?;
         }
         let json = serde_json::to_string_pretty(&self.summary()).map_err(std::io::Error::other)?;
-        std::fs::write(dir.join(format!("{}-summary.json", self.process)), json + "\n")
+        atomic(format!("{}-summary.json", self.process), &|f| f.write_all((json.clone() + "\n").as_bytes()))
     }
 }
 
@@ -158,7 +168,7 @@ pub fn slug(stage: &str) -> String {
 }
 
 /// HdrHistogram's classic percentile-distribution text (values in microseconds).
-pub fn write_percentile_distribution(h: &Histogram<u64>, out: &mut impl Write) -> std::io::Result<()> {
+pub fn write_percentile_distribution(h: &Histogram<u64>, out: &mut dyn Write) -> std::io::Result<()> {
     writeln!(out, "{:>12} {:>14} {:>10} {:>14}\n", "Value", "Percentile", "TotalCount", "1/(1-Percentile)")?;
     if !h.is_empty() {
         for v in h.iter_quantiles(1) {

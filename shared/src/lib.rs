@@ -5,7 +5,8 @@
 //! served), the service names, and what every process needs to use them the same way: a
 //! monotonic clock all processes read alike, the start-up cleanup of dead peers, the
 //! per-stage latency histograms, and the rules every binary applies alike ([`exit`]:
-//! failures and exit statuses; [`stats`]: percentiles; [`cli`]: the problem flags).
+//! failures and exit statuses; [`stats`]: percentiles; [`cli`]: the problem flags and
+//! bounded durations; [`process`]: stopping with the launcher, directory locks).
 //!
 //! ```text
 //! simulator --problem--> predictor --warm start--> solver --trajectory--> simulator
@@ -20,9 +21,12 @@ pub mod ipc;
 pub mod latency;
 pub mod msg;
 pub mod names;
+pub mod process;
 pub mod stats;
 
-pub use msg::{Dims, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed};
+pub use msg::{
+    Dims, LaneReport, LaneState, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags,
+};
 pub use names::Services;
 
 /// Bytes of a predictor's name in a message (UTF-8, zero-padded).

@@ -109,8 +109,24 @@ pub struct WarmStartHeader {
     pub n_g: u32,
     /// [`WarmSource`] code.
     pub source: u32,
+    /// [`warm_flags`]: what the solver is asked to do with it.
+    pub flags: u32,
+    /// Zero.
+    pub reserved: u32,
     /// Which model or baseline ([`crate::write_name`]).
     pub predictor: [u8; NAME_LEN],
+}
+
+/// The flags of a warm start ([`WarmStartHeader::flags`]).
+pub mod warm_flags {
+    /// Race: the solver starts from its own start (the shift of its last answer, or the
+    /// cold start) at once, solves from this warm start as it arrives, and answers with
+    /// the first to converge (the portfolio). Without it the solver waits for the warm
+    /// start and solves from it alone.
+    pub const RACE: u32 = 1;
+    /// Not a warm start but a predictor's announcement of its flags, sent when it starts
+    /// (`seq` 0, no numbers read): the solver learns the mode before the first problem.
+    pub const HELLO: u32 = 2;
 }
 
 impl Default for WarmStartHeader {
@@ -129,12 +145,15 @@ pub enum WarmUsed {
     FallbackLate = 2,
     /// Its own cold start: the warm start was malformed.
     FallbackInvalid = 3,
+    /// Its own start in a race (the shift of its last answer, or the cold start), which
+    /// converged first.
+    Own = 4,
 }
 
 impl WarmUsed {
     /// The value of a wire code.
     pub fn from_code(code: u32) -> Option<Self> {
-        [Self::Predictor, Self::FallbackLate, Self::FallbackInvalid].into_iter().find(|s| *s as u32 == code)
+        [Self::Predictor, Self::FallbackLate, Self::FallbackInvalid, Self::Own].into_iter().find(|s| *s as u32 == code)
     }
 
     /// Lower-case name for records.
@@ -143,6 +162,65 @@ impl WarmUsed {
             Self::Predictor => "predictor",
             Self::FallbackLate => "fallback-late",
             Self::FallbackInvalid => "fallback-invalid",
+            Self::Own => "own",
+        }
+    }
+}
+
+/// Lanes a trajectory reports on ([`TrajectoryHeader::lanes`]).
+pub const LANES: usize = 4;
+
+/// What one lane of the solver did for a problem: the start it solved from, how it ended
+/// (or how far it got when the answer went out), in iterations and time.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Zeroable, Pod)]
+#[type_name("toast::LaneReport")]
+pub struct LaneReport {
+    /// [`WarmSource`] code of its start (0: the lane did not run).
+    pub source: u32,
+    /// [`LaneState`] code.
+    pub state: u32,
+    /// IPOPT iterations (so far, where still running).
+    pub iterations: u32,
+    /// IPOPT wall time, microseconds (so far, where still running).
+    pub us: u32,
+}
+
+/// How a lane's solve of a problem went.
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LaneState {
+    /// Not run for this problem.
+    Idle = 0,
+    /// Still solving when the answer went out (stopped at its next iteration).
+    Running = 1,
+    /// Converged.
+    Converged = 2,
+    /// Ended without converging (infeasible, out of time, iteration limit).
+    Failed = 3,
+    /// Stopped because another lane converged first.
+    Outrun = 4,
+    /// Its start was refused (malformed).
+    Refused = 5,
+}
+
+impl LaneState {
+    /// The state of a wire code.
+    pub fn from_code(code: u32) -> Option<Self> {
+        [Self::Idle, Self::Running, Self::Converged, Self::Failed, Self::Outrun, Self::Refused]
+            .into_iter()
+            .find(|s| *s as u32 == code)
+    }
+
+    /// Lower-case name for records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Idle => "idle",
+            Self::Running => "running",
+            Self::Converged => "converged",
+            Self::Failed => "failed",
+            Self::Outrun => "outrun",
+            Self::Refused => "refused",
         }
     }
 }
@@ -190,10 +268,12 @@ pub struct TrajectoryHeader {
     pub warm_source: u32,
     /// The solve's wall-time budget, microseconds (0: none; saturates at `u32::MAX`).
     pub budget_us: u32,
-    /// Zero.
-    pub reserved: u32,
+    /// The lane whose solve this is (0: the solver's own, 1: the predictor's).
+    pub lane: u32,
     /// The predictor whose warm start was used (empty if none).
     pub predictor: [u8; NAME_LEN],
+    /// What each lane did for this problem, when the answer went out.
+    pub lanes: [LaneReport; LANES],
 }
 
 impl Default for TrajectoryHeader {

@@ -18,26 +18,29 @@ fn problem_header_layout() {
 
 #[test]
 fn warm_start_header_layout() {
-    assert_eq!((size_of::<WarmStartHeader>(), align_of::<WarmStartHeader>()), (136, 8));
+    assert_eq!((size_of::<WarmStartHeader>(), align_of::<WarmStartHeader>()), (144, 8));
     assert_eq!(offset_of!(WarmStartHeader, run), 0);
     assert_eq!(offset_of!(WarmStartHeader, seq), 8);
     assert_eq!(offset_of!(WarmStartHeader, compute_ns), 40);
     assert_eq!(offset_of!(WarmStartHeader, problem), 48);
     assert_eq!(offset_of!(WarmStartHeader, n_theta), 56);
     assert_eq!(offset_of!(WarmStartHeader, source), 68);
-    assert_eq!(offset_of!(WarmStartHeader, predictor), 72);
+    assert_eq!(offset_of!(WarmStartHeader, flags), 72);
+    assert_eq!(offset_of!(WarmStartHeader, predictor), 80);
 }
 
 #[test]
 fn trajectory_header_layout() {
-    assert_eq!((size_of::<TrajectoryHeader>(), align_of::<TrajectoryHeader>()), (192, 8));
+    assert_eq!((size_of::<TrajectoryHeader>(), align_of::<TrajectoryHeader>()), (256, 8));
     assert_eq!(offset_of!(TrajectoryHeader, run), 0);
     assert_eq!(offset_of!(TrajectoryHeader, ipopt_ns), 64);
     assert_eq!(offset_of!(TrajectoryHeader, cost), 80);
     assert_eq!(offset_of!(TrajectoryHeader, problem), 88);
     assert_eq!(offset_of!(TrajectoryHeader, status), 96);
     assert_eq!(offset_of!(TrajectoryHeader, budget_us), 120);
+    assert_eq!(offset_of!(TrajectoryHeader, lane), 124);
     assert_eq!(offset_of!(TrajectoryHeader, predictor), 128);
+    assert_eq!(offset_of!(TrajectoryHeader, lanes), 192);
 }
 
 #[test]

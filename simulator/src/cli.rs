@@ -76,20 +76,30 @@ struct RunArgs {
     #[arg(long)]
     cycles: Option<u32>,
     /// Cycles per second (default: as fast as the loop goes).
-    #[arg(long)]
+    #[arg(long, value_parser = toast_shared::cli::parse_rate)]
     rate: Option<f64>,
-    /// Process noise: standard deviation per step as a fraction of each state's scale.
-    #[arg(long, default_value_t = 0.0)]
+    /// Process noise: standard deviation per step as a fraction of each state's scale
+    /// (at most 10).
+    #[arg(long, default_value_t = 0.0, value_parser = |s: &str| toast_shared::cli::parse_unit(s, 10.0))]
     noise: f64,
     /// How long to wait for the solver's trajectory, ms (default: the period with --rate,
     /// so that a hung solver costs the plant one period per cycle on its last plan, never
     /// a stall; 5000 without). Sent with each problem: the solver budgets its solve by it.
     /// Trajectories that come later are dropped and counted.
-    #[arg(long)]
+    #[arg(long, value_parser = toast_shared::cli::parse_positive_ms)]
     solver_deadline_ms: Option<f64>,
     /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
     #[arg(long)]
     spin: bool,
+    /// Stop (as on SIGTERM: the run is then incomplete) when the process that started
+    /// this one exits: what the launch scripts pass.
+    #[arg(long)]
+    exit_with_parent: bool,
+    /// This run's id, sent with every problem (default: drawn at random): the solver and
+    /// predictor given the same --run serve it alone, and trajectories of other runs are
+    /// dropped.
+    #[arg(long)]
+    run: Option<u64>,
     /// Service name prefix shared by the processes of one pipeline.
     #[arg(long, default_value = toast_shared::names::DEFAULT_PREFIX)]
     prefix: String,
@@ -168,10 +178,17 @@ impl ProblemTask for Task<'_> {
                 None => Vec::new(),
             },
             settings: settings.clone(),
-            run: toast_shared::clock::run_id(),
+            run: a.run.unwrap_or_else(toast_shared::clock::run_id),
         };
         let name = problem.name();
-        let records = run(problem, &cfg).map_err(Failure::internal)?;
+        let records = match run(problem, &cfg) {
+            Ok(r) => r,
+            // Stopped by a signal: not a success, and not a crash either.
+            Err(e @ crate::run::RunError::Interrupted { .. }) => {
+                return Err(Failure { code: 130, message: e.to_string() });
+            }
+            Err(e) => return Err(Failure::internal(e)),
+        };
         let reports = phases(&records);
         print!("{}", phase_table(&reports, name));
         print!("{}", class_table(&reports));
@@ -201,6 +218,9 @@ pub fn main<R: Registry>() -> ExitCode {
     }
     let result = match Cli::parse().command {
         Command::Run(a) => (|| {
+            if a.exit_with_parent {
+                toast_shared::process::exit_with_parent().map_err(Failure::internal)?;
+            }
             if a.rate.is_some_and(|r| !(r.is_finite() && r > 0.0)) || !(a.noise.is_finite() && a.noise >= 0.0) {
                 return Err(Failure::input("--rate must be positive and --noise non-negative"));
             }
@@ -223,6 +243,9 @@ pub fn main<R: Registry>() -> ExitCode {
             .map_err(Failure::internal),
         Command::Report(a) => (|| {
             let records = read_records(&a.dir.join("records.jsonl")).map_err(Failure::input)?;
+            if let Ok(why) = std::fs::read_to_string(a.dir.join(crate::run::INCOMPLETE)) {
+                println!("INCOMPLETE RUN: {} ({} cycles recorded)\n", why.trim(), records.len());
+            }
             let summaries = read_summaries(&a.dir).map_err(Failure::input)?;
             print!("{}", stage_table(&summaries));
             println!();

@@ -3,10 +3,10 @@
 //! moves. The adapter in [`crate::run`] only carries its messages and keeps the time.
 
 use crate::plant::Plant;
-use crate::record::CycleRecord;
+use crate::record::{CycleRecord, LaneRecord};
 use toast_planner::{EventSchedule, Mission, Nlp, Ocp, ProblemSettings, Sampler, SolveStatus};
 use toast_shared::msg::{Dims, ProblemMut, TrajectoryRef};
-use toast_shared::{WarmSource, WarmUsed, read_name};
+use toast_shared::{LaneState, WarmSource, WarmUsed, read_name};
 
 /// The status of a cycle without a trajectory.
 pub const NO_STATUS: i32 = i32::MIN;
@@ -74,6 +74,8 @@ pub struct ClosedLoop<P: Ocp> {
     scenario: u32,
     step: u32,
     reached: bool,
+    /// The scenario was stopped by a fault of the plant.
+    halted: bool,
 }
 
 impl<P: Ocp> ClosedLoop<P> {
@@ -115,6 +117,7 @@ impl<P: Ocp> ClosedLoop<P> {
             scenario: 0,
             step: 0,
             reached: false,
+            halted: false,
             nlp,
         })
     }
@@ -160,7 +163,7 @@ impl<P: Ocp> ClosedLoop<P> {
         let nx = self.z.len();
         self.z.copy_from_slice(&self.theta[..nx]);
         self.plan.used = None;
-        (self.phase, self.scenario, self.step, self.reached) = (phase, scenario, 0, false);
+        (self.phase, self.scenario, self.step, self.reached, self.halted) = (phase, scenario, 0, false, false);
     }
 
     /// The problem's name (`"rover"`, `"pdg"`).
@@ -177,9 +180,18 @@ impl<P: Ocp> ClosedLoop<P> {
         self.step
     }
 
-    /// Whether the plant has arrived at the goal ([`Ocp::arrived`]).
+    /// Whether the plant has arrived at the goal ([`Mission::arrived`]), or its scenario
+    /// was stopped by a fault ([`CycleRecord::fault`]): either way the scenario is over.
     pub fn reached(&self) -> bool {
-        self.reached
+        self.reached || self.halted
+    }
+
+    /// The command without a plan: the problem's safe command, or zero.
+    fn safe_command(&mut self) {
+        match self.nlp.problem().mission() {
+            Some(m) => m.safe_control(&self.theta, &self.z, &mut self.u),
+            None => self.u.fill(0.0),
+        }
     }
 
     /// The current instance: `theta` with the plant's state as its initial state.
@@ -252,6 +264,10 @@ impl<P: Ocp> ClosedLoop<P> {
             timed_out: false,
             late: 0,
             event: (!self.event.is_empty()).then(|| self.event.clone()),
+            lane: None,
+            lanes: Vec::new(),
+            clamped: 0,
+            fault: None,
         };
         if let Some(a) = answer {
             let t = a.header;
@@ -267,6 +283,23 @@ impl<P: Ocp> ClosedLoop<P> {
             rec.cost = Some(t.cost);
             rec.budget_ms = f64::from(t.budget_us) / 1e3;
             rec.timed_out = SolveStatus::from_code(t.status).is_out_of_time();
+            rec.lane = Some(t.lane);
+            let ran: Vec<LaneRecord> = t
+                .lanes
+                .iter()
+                .enumerate()
+                .filter(|(_, l)| l.state != LaneState::Idle as u32)
+                .map(|(k, l)| LaneRecord {
+                    lane: k as u32,
+                    source: WarmSource::from_code(l.source).map_or("none", |s| s.name()).into(),
+                    state: LaneState::from_code(l.state).map_or("?", |s| s.name()).into(),
+                    iterations: l.iterations,
+                    ipopt_us: f64::from(l.us),
+                })
+                .collect();
+            if ran.len() > 1 {
+                rec.lanes = ran;
+            }
             if rec.solved {
                 self.plan.w.copy_from_slice(a.w);
                 self.plan.used = Some(0);
@@ -280,21 +313,34 @@ impl<P: Ocp> ClosedLoop<P> {
                 self.plan.used = Some(k + 1);
             }
             _ => {
-                match self.nlp.problem().mission() {
-                    Some(m) => m.safe_control(&self.theta, &self.z, &mut self.u),
-                    None => self.u.fill(0.0),
-                }
-                for ((u, lo), hi) in self.u.iter_mut().zip(&self.u_lo).zip(&self.u_hi) {
-                    *u = u.clamp(*lo, *hi);
-                }
+                self.safe_command();
                 rec.applied = "stop".into();
             }
+        }
+        // Limits at the actuator: no command outside its bounds, none not finite.
+        if self.u.iter().any(|u| !u.is_finite()) {
+            self.safe_command();
+            rec.applied = "stop".into();
+        }
+        for ((u, lo), hi) in self.u.iter_mut().zip(&self.u_lo).zip(&self.u_hi) {
+            let c = u.clamp(*lo, *hi);
+            rec.clamped += u32::from(c != *u);
+            *u = c;
         }
         self.nlp.set_theta(&self.theta).map_err(|e| LoopError::Problem(e.to_string()))?;
         self.nlp.step(&self.z, &self.u, &mut self.next);
         self.z.copy_from_slice(&self.next);
         if let Some(m) = self.nlp.problem().mission() {
             self.plant.disturb(&mut self.noise, m.state_scale(), &mut self.z);
+        }
+        // A state no problem can start from stops the scenario, recorded; the run goes on.
+        if let Some(why) = self.nlp.state_outside_bounds(&self.z) {
+            rec.fault = Some(format!("the plant stopped: {why}"));
+            self.halted = true;
+        }
+        if let Some(m) = self.nlp.problem().mission()
+            && rec.fault.is_none()
+        {
             rec.distance = Some(m.goal_distance(&self.theta, &self.z));
             self.reached = m.arrived(&self.theta, &self.z);
         }
@@ -350,7 +396,7 @@ mod tests {
         let mut w = vec![0.0; lp.dims.n_w];
         lp.nlp.problem().cold_start(&theta, &mut w);
         let layout = lp.nlp.layout();
-        for (k, u) in [[0.1, 0.2], [0.3, -0.4]].iter().enumerate() {
+        for (k, u) in [[0.1, 0.2], [0.3, -0.2]].iter().enumerate() {
             w[layout.controls(k)].copy_from_slice(u);
         }
         let t = trajectory(&lp, &w, 0);
@@ -361,7 +407,7 @@ mod tests {
         pose(&mut lp, 2, &mut m);
         let rec = lp.apply(2, None).unwrap();
         assert_eq!((rec.applied.as_str(), rec.answered, rec.status), ("last-plan", false, NO_STATUS));
-        assert_eq!(lp.u, [0.3, -0.4]);
+        assert_eq!(lp.u, [0.3, -0.2]);
         pose(&mut lp, 3, &mut m);
         let t = trajectory(&lp, &vec![9.0; lp.dims.n_w], -1);
         let rec = answer(&mut lp, 3, &t);

@@ -67,6 +67,38 @@ pub struct CycleRecord {
     /// steady cycle, or the first of its scenario; absent in older records).
     #[serde(default)]
     pub event: Option<String>,
+    /// Control components clamped into their bounds before the plant applied them (a plan
+    /// may hold values outside them; absent in older records).
+    #[serde(default)]
+    pub clamped: u32,
+    /// Why the plant stopped the scenario at this step (a state not finite or outside its
+    /// bounds): the scenario ends here, the run goes on.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fault: Option<String>,
+    /// The solver's lane whose solve answered (0: its own start, 1: the predictor's warm
+    /// start; absent without a trajectory, and in older records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lane: Option<u32>,
+    /// What each lane of the solver did for this problem where more than one ran (a
+    /// race), as the trajectory reported it when it went out.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub lanes: Vec<LaneRecord>,
+}
+
+/// One lane of the solver in a cycle: its start, how it ended (or how far it was when
+/// the answer went out), its iterations and IPOPT time.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+pub struct LaneRecord {
+    /// The lane (0: the solver's own start, 1: the predictor's).
+    pub lane: u32,
+    /// Its start's source (`shift`, `cold`, `network`, ...).
+    pub source: String,
+    /// `converged`, `failed`, `outrun`, `running`, `refused`.
+    pub state: String,
+    /// IPOPT iterations (so far, where running).
+    pub iterations: u32,
+    /// IPOPT wall time, microseconds (so far, where running).
+    pub ipopt_us: f64,
 }
 
 /// Reads `records.jsonl`.
@@ -97,7 +129,7 @@ pub fn read_summaries(dir: &Path) -> Result<Vec<Summary>, String> {
 
 /// Mean, median and p99 of some values (percentiles by
 /// [`toast_shared::stats::PERCENTILE_METHOD`]).
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq)]
 pub struct Stats {
     /// Mean.
     pub mean: f64,
@@ -156,6 +188,13 @@ pub struct PhaseReport {
     /// The same phase by kind of cycle ([`CycleClass`]).
     #[serde(default)]
     pub classes: Vec<ClassReport>,
+    /// Cycles both of the solver's lanes solved (a race: the portfolio, or a late warm
+    /// start against the cold start), and those the solver's own start answered.
+    #[serde(default)]
+    pub raced: usize,
+    /// See [`raced`](Self::raced).
+    #[serde(default)]
+    pub own_won: usize,
 }
 
 /// Cycles that start nearer the goal than this, m, form the `near-goal` class: nearer
@@ -229,6 +268,9 @@ pub struct ClassReport {
     pub iterations: Stats,
     /// IPOPT time over answered cycles, ms.
     pub ipopt_ms: Stats,
+    /// Whole cycle latency over answered cycles, ms (absent in older reports).
+    #[serde(default)]
+    pub cycle_ms: Stats,
 }
 
 impl ClassReport {
@@ -241,6 +283,7 @@ impl ClassReport {
             missed: rs.iter().filter(|r| r.applied != "solver").count(),
             iterations: Stats::of(answered.iter().map(|r| r.iterations as f64).collect()),
             ipopt_ms: Stats::of(answered.iter().map(|r| r.ipopt_us / 1e3).collect()),
+            cycle_ms: Stats::of(answered.iter().map(|r| r.cycle_us / 1e3).collect()),
         }
     }
 
@@ -325,6 +368,8 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
                 overhead_percent: if cycle > 0.0 { 100.0 * (cycle - busy).max(0.0) / cycle } else { f64::NAN },
                 classes: ClassReport::split(&rs, &solvable),
+                raced: rs.iter().filter(|r| r.lanes.len() > 1).count(),
+                own_won: rs.iter().filter(|r| r.warm == "own").count(),
             }
         })
         .collect()
@@ -344,7 +389,7 @@ pub fn paper_claim(problem: &str) -> Option<f64> {
 pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
-        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
+        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
         "phase",
         "predictor",
         "cycles",
@@ -360,8 +405,10 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
         "ms p50",
         "ms p99",
         "ms max",
+        "cyc mean",
         "cyc p50",
         "cyc p99",
+        "cyc max",
         "speedup",
         "ovh %"
     );
@@ -370,7 +417,7 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             .filter(|c| c.phase != r.phase)
             .map_or("-".to_string(), |c| format!("{:.0}%", 100.0 * (1.0 - r.ipopt_ms.mean / c.ipopt_ms.mean)));
         out += &format!(
-            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
+            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
             r.phase,
             r.label(),
             r.cycles,
@@ -386,8 +433,10 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             r.ipopt_ms.p50,
             r.ipopt_ms.p99,
             r.ipopt_ms.max,
+            r.cycle_ms.mean,
             r.cycle_ms.p50,
             r.cycle_ms.p99,
+            r.cycle_ms.max,
             speedup,
             r.overhead_percent
         );
@@ -398,8 +447,19 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
              (against its cold start, on its own hardware)\n"
         );
     }
+    for r in reports.iter().filter(|r| r.raced > 0) {
+        out += &format!(
+            "phase {}: {} of {} cycles solved on both of the solver's lanes; its own start answered {}, the predictor's {}\n",
+            r.phase,
+            r.raced,
+            r.cycles,
+            r.own_won,
+            r.raced.saturating_sub(r.own_won)
+        );
+    }
     out += "fall: solved from the solver's own cold start; miss: the plant moved without a new plan; \
-            out: the solve ran out of its time budget; late: trajectories dropped after their deadline\n";
+            out: the solve ran out of its time budget; late: trajectories dropped after their deadline; \
+            cyc: the cycle, problem sent to trajectory received, ms\n";
     out += &format!("percentiles: {}\n", toast_shared::stats::PERCENTILE_METHOD);
     out
 }
@@ -411,7 +471,7 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
     let shift = PhaseReport::find(reports, "shift");
     let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
-        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>9} {:>9} {:>8}\n",
+        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>8}\n",
         "phase",
         "predictor",
         "class",
@@ -424,6 +484,9 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
         "ms mean",
         "ms p50",
         "ms p99",
+        "cyc p50",
+        "cyc p99",
+        "cyc max",
         "ms/shift",
         "it/shift",
         "it/cold"
@@ -438,7 +501,7 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
             let (base, base_cold) = (same(shift), same(cold));
             let ratio = |a: f64, b: Option<f64>| b.map_or("-".to_string(), |b| format!("{:.2}x", a / b));
             out += &format!(
-                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9} {:>8}\n",
+                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9} {:>8}\n",
                 r.phase,
                 r.label(),
                 c.class,
@@ -451,6 +514,9 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
                 c.ipopt_ms.mean,
                 c.ipopt_ms.p50,
                 c.ipopt_ms.p99,
+                c.cycle_ms.p50,
+                c.cycle_ms.p99,
+                c.cycle_ms.max,
                 ratio(c.ipopt_ms.mean, base.map(|b| b.0)),
                 ratio(c.iterations.mean, base.map(|b| b.1)),
                 ratio(c.iterations.mean, base_cold.map(|b| b.1)),
@@ -513,6 +579,10 @@ mod tests {
             timed_out: false,
             late: 0,
             event: event.map(String::from),
+            lane: Some(0),
+            lanes: Vec::new(),
+            clamped: 0,
+            fault: None,
         }
     }
 

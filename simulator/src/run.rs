@@ -72,7 +72,26 @@ pub enum RunError {
     /// Problem setup.
     #[error("{0}")]
     Problem(String),
+    /// SIGINT or SIGTERM stopped the run before its end.
+    #[error("interrupted after {cycles} cycles: the run is incomplete ({marker} written, no last .done)")]
+    Interrupted {
+        /// Cycles recorded.
+        cycles: usize,
+        /// The marker file.
+        marker: String,
+    },
 }
+
+/// The marker an interrupted run leaves in its output folder; every reader of the
+/// folder (report, scripts) says that the run is incomplete.
+pub const INCOMPLETE: &str = "INCOMPLETE";
+
+/// Where the instances of a run go while it runs; renamed to `instances.jsonl` when it
+/// ends, so that an interrupted run's partial list is never taken for a whole one.
+pub const PARTIAL_INSTANCES: &str = "instances.partial.jsonl";
+
+/// How often the histograms and summary are written during a run.
+const SAVE_EVERY: Duration = Duration::from_secs(10);
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
     move |e| RunError::Io(format!("{}: {e}", path.display()))
@@ -120,9 +139,13 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     std::fs::create_dir_all(&cfg.out).map_err(io(&cfg.out))?;
     let records_path = cfg.out.join("records.jsonl");
     let mut records_file = std::io::BufWriter::new(std::fs::File::create(&records_path).map_err(io(&records_path))?);
-    let instances_path = cfg.out.join("instances.jsonl");
+    let instances_path = cfg.out.join(PARTIAL_INSTANCES);
     let mut instances_file =
         std::io::BufWriter::new(std::fs::File::create(&instances_path).map_err(io(&instances_path))?);
+    let _ = std::fs::remove_file(cfg.out.join(INCOMPLETE));
+    let _ = std::fs::remove_file(cfg.out.join("instances.jsonl"));
+    let mut saved = Instant::now();
+    let mut interrupted = false;
     let problem_name = lp.problem_name();
     let node = ipc::node("toast-simulator")?;
     let problems = Sender::<ProblemHeader>::open(&node, &services.problem, dims.problem_len())?;
@@ -144,6 +167,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
             eprintln!("toast-simulator: {} written; waiting for {}", done.display(), go.display());
             while !go.exists() {
                 if ipc::stop_requested(&node) {
+                    interrupted = true;
                     break 'rounds;
                 }
                 std::thread::sleep(Duration::from_millis(20));
@@ -154,6 +178,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
             lp.start(phase, scenario);
             while lp.step() < cfg.cycles && !lp.reached() {
                 if ipc::stop_requested(&node) {
+                    interrupted = true;
                     break 'rounds;
                 }
                 let started = Instant::now();
@@ -178,6 +203,8 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 };
                 serde_json::to_writer(&mut instances_file, &visited).map_err(|e| RunError::Io(e.to_string()))?;
                 instances_file.write_all(b"\n").map_err(io(&instances_path))?;
+                // Whole lines reach the file every cycle: a kill leaves no torn one.
+                instances_file.flush().map_err(io(&instances_path))?;
                 // This cycle's trajectory, until the deadline; older ones are dropped.
                 let mut answer = None;
                 let mut latency = (0.0, 0.0);
@@ -215,6 +242,10 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 // Each cycle reaches the file at once: a watcher (or a crash) sees it.
                 records_file.flush().map_err(io(&records_path))?;
                 records.push(rec);
+                if saved.elapsed() >= SAVE_EVERY {
+                    stages.finish_quietly(&cfg.out).map_err(RunError::Io)?;
+                    saved = Instant::now();
+                }
                 if let Some(rate) = cfg.rate {
                     let period = Duration::from_secs_f64(1.0 / rate);
                     if let Some(rest) = period.checked_sub(started.elapsed()) {
@@ -226,8 +257,20 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     }
     records_file.flush().map_err(io(&records_path))?;
     instances_file.flush().map_err(io(&instances_path))?;
+    drop(instances_file);
+    if interrupted {
+        let path = cfg.out.join(INCOMPLETE);
+        let text = format!("interrupted by a signal after {} cycles; records.jsonl holds them\n", records.len());
+        std::fs::write(&path, text).map_err(io(&path))?;
+        stages.note("complete", "no: interrupted");
+        stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;
+        return Err(RunError::Interrupted { cycles: records.len(), marker: path.display().to_string() });
+    }
+    let whole = cfg.out.join("instances.jsonl");
+    std::fs::rename(&instances_path, &whole).map_err(io(&whole))?;
     let last = marker(order.len().saturating_sub(1), "done");
     std::fs::write(&last, "done\n").map_err(io(&last))?;
+    stages.note("complete", "yes");
     stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;
     Ok(records)
 }

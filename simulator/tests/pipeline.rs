@@ -473,3 +473,38 @@ fn interleaved_phases_run_scenario_by_scenario_behind_round_markers() {
     let planned: Vec<(u32, u32)> = plan.iter().flat_map(|&(phase, s, _)| [(phase, s), (phase, s)]).collect();
     assert_eq!(order, planned, "the rounds ran in the printed order");
 }
+
+/// The portfolio: the predictor asks for a race, the solver starts its own shift at once
+/// and the network's prediction as it arrives, and answers with the first to converge;
+/// the records say which lane won and what each did.
+#[test]
+fn a_race_answers_every_cycle_from_the_first_lane_to_converge() {
+    let pl = Pipeline::new("race");
+    let solver = pl.solver("solver.ready", 2000);
+    let model = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rover-ff-lagrangian-mse-dagger2");
+    let predictor = pl.serve("toast-predictor", "predictor.ready", &["--model", model.to_str().unwrap(), "--race"]);
+    pl.run_simulator(&["--problem", "rover", "--scenarios", "2", "--cycles", "12", "--events", "goal=5"]);
+    let recs = records(pl.dir.path());
+    assert_eq!(recs.len(), 24);
+    assert!(recs.iter().all(|r| r.answered && r.solved && r.lane.is_some()), "{recs:?}");
+    // Both lanes ran where the network's start came before the own lane converged (on a
+    // loaded machine it may come after): the own lane from the cold start at a scenario's
+    // start and from the shift after, the predictor's from the network.
+    let both: Vec<_> = recs.iter().filter(|r| !r.lanes.is_empty()).collect();
+    assert!(both.len() * 2 >= recs.len(), "both lanes ran in {} of {} cycles", both.len(), recs.len());
+    for r in both {
+        assert_eq!(r.lanes.len(), 2, "cycle {}: {:?}", r.seq, r.lanes);
+        let own = if r.step == 0 { "cold" } else { "shift" };
+        assert_eq!((r.lanes[0].source.as_str(), r.lanes[1].source.as_str()), (own, "network"), "{r:?}");
+        let winner = &r.lanes[r.lane.unwrap() as usize];
+        assert_eq!(winner.state, "converged");
+        assert_eq!(winner.iterations, r.iterations);
+    }
+    for r in &recs {
+        assert_eq!(r.warm, if r.lane == Some(0) { "own" } else { "predictor" }, "{r:?}");
+    }
+    assert!(recs.iter().any(|r| r.lane == Some(0)), "the shift wins some steady cycles");
+    assert!(predictor.terminate().success() && solver.terminate().success());
+    let log = std::fs::read_to_string(pl.log_of("solver.ready")).unwrap();
+    assert!(log.contains("24 raced"), "{log}");
+}

@@ -19,6 +19,21 @@ pub(crate) struct Adapter<P: Ocp> {
     pub ran_out: bool,
     /// Time in the NLP's function and derivative evaluations in the running solve.
     pub evaluation_time: Duration,
+    /// Another thread's request to stop the running solve ([`Interrupt`]).
+    pub interrupt: Option<Interrupt>,
+    /// Whether the running solve was stopped by it.
+    pub interrupted: bool,
+}
+
+/// A way for another thread to stop a solve at its next iteration: the solve of job
+/// `job` stops once `flag` exceeds `job` (a portfolio's coordinator raises it past the
+/// jobs it no longer needs; job numbers only grow).
+#[derive(Debug, Clone)]
+pub struct Interrupt {
+    /// Jobs below it stop.
+    pub flag: std::sync::Arc<std::sync::atomic::AtomicU64>,
+    /// The running job's number.
+    pub job: u64,
 }
 
 impl<P: Ocp> Adapter<P> {
@@ -34,6 +49,8 @@ impl<P: Ocp> Adapter<P> {
             deadline: None,
             ran_out: false,
             evaluation_time: Duration::ZERO,
+            interrupt: None,
+            interrupted: false,
         }
     }
 
@@ -134,6 +151,8 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     fn iteration(&mut self, iteration: usize) -> bool {
         self.iterations = iteration;
         self.ran_out = self.deadline.is_some_and(|d| Instant::now() >= d);
-        !self.ran_out
+        self.interrupted =
+            self.interrupt.as_ref().is_some_and(|i| i.flag.load(std::sync::atomic::Ordering::Acquire) > i.job);
+        !(self.ran_out || self.interrupted)
     }
 }

@@ -14,10 +14,14 @@
 //! 4. No panic unwinds into C++: every trampoline runs its callback inside
 //!    `catch_unwind`; a panic makes the callback report failure, IPOPT stops, and the
 //!    solve reports it.
-//! 5. At most one IPOPT call that can reach MUMPS (a solve, a free) runs at a time in the
-//!    process: Debian's sequential MUMPS keeps global state, and two solves on two threads
-//!    corrupt it (seen here: "PB allocation in DMUMPS_LOAD_INIT", then SIGSEGV). Those
-//!    calls hold [`MUMPS_LOCK`]; parallel solving uses processes, not threads.
+//! 5. At most one IPOPT call that can reach MUMPS (a solve with `linear_solver mumps`, a
+//!    free) runs at a time in the process: Debian's sequential MUMPS keeps global state,
+//!    and two solves on two threads corrupt it (seen here: "PB allocation in
+//!    DMUMPS_LOAD_INIT", then SIGSEGV). Those calls hold [`MUMPS_LOCK`]. Solves with
+//!    `linear_solver faer` do not reach MUMPS and run on several threads at once, one
+//!    application per thread (a portfolio's lanes): IPOPT's algorithm objects belong to
+//!    their application, toast-kkt's solvers to theirs, and reference BLAS/LAPACK keep no
+//!    state (tests/threads.rs checks the answers against one thread's, bit for bit).
 
 use ipopt_sys as sys;
 use std::ffi::{CString, c_void};
@@ -485,8 +489,9 @@ impl<C: Callbacks> IpoptApp<C> {
 
     /// Runs IPOPT on `callbacks` and copies the final point into `out`, whose slices
     /// must have the lengths of `callbacks.sizes()`. The first call optimizes, later
-    /// calls re-optimize the same structure (IPOPT keeps its allocations).
-    pub fn solve(&mut self, callbacks: &mut C, out: Outputs<'_>) -> RawOutcome {
+    /// calls re-optimize the same structure (IPOPT keeps its allocations). `exclusive`:
+    /// the solve may reach MUMPS, and holds the lock of invariant 5.
+    pub fn solve(&mut self, callbacks: &mut C, out: Outputs<'_>, exclusive: bool) -> RawOutcome {
         let sizes = callbacks.sizes();
         assert!(
             out.x.len() == sizes.n
@@ -497,13 +502,13 @@ impl<C: Callbacks> IpoptApp<C> {
         );
         let mut session = Session { callbacks, sizes, panicked: false, queried: false };
         let user_data = &mut session as *mut Session<'_, C> as *mut c_void;
-        let mumps = mumps_lock();
-        // Read under the lock: no other solve of the process runs meanwhile, so the
-        // difference is this solve's own KKT work.
+        let mumps = exclusive.then(mumps_lock);
+        // Under the lock no other solve of the process runs meanwhile, so the difference
+        // is this solve's own KKT work; solves on several threads count each other's.
         let kkt_before = toast_kkt::Counters::now();
         // SAFETY: valid application (invariant 1); `user_data` points to `session`, which
         // lives until after the call and is not otherwise touched during it (invariant 2);
-        // the MUMPS lock is held (invariant 5).
+        // the MUMPS lock is held where the solve can reach MUMPS (invariant 5).
         let result = unsafe { sys::cnlp_solve(self.ptr, user_data) };
         let kkt = toast_kkt::Counters::now().since(&kkt_before);
         drop(mumps);

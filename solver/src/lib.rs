@@ -29,6 +29,7 @@ pub mod serving;
 mod solver;
 pub mod stats;
 
+pub use adapter::Interrupt;
 pub use options::{DEFAULT_LINEAR_SOLVER, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions};
 pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart};
 pub use toast_planner::{SolveStatus, UnknownStatus};

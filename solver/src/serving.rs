@@ -1,82 +1,378 @@
-//! The solver process's policy, without IPC: which warm start answers a problem, what to
-//! solve from when none does, and the trajectory sent back. The `serve` command only
-//! carries the messages and keeps the warm-start deadline.
+//! The solver process's policy, without IPC: what each problem is solved from, on which
+//! lane, and what is answered. The `serve` command carries the messages.
+//!
+//! Two lanes, each an IPOPT of its own on a thread of its own (solves with faer run
+//! concurrently; the FFI's invariant 5):
+//! - the **own lane**, on the caller's thread, solves from the solver's own start: the
+//!   shift of its last converged answer to the cycle before (prepared as soon as that
+//!   answer went out, off the critical path), or the cold start;
+//! - the **predictor's lane**, on a thread of its own, solves from each warm start the
+//!   predictor sends the moment it arrives ([`Inbox`]).
+//!
+//! A predictor that asks for a race ([`warm_flags::RACE`]: the portfolio) has both start
+//! at once: the first lane to converge answers ([`Outbox`]) and the other stops at its
+//! next iteration. Otherwise the own lane waits for the predictor's lane, at most half
+//! the problem's budget and the warm-start deadline, and solves from the cold start only
+//! if no warm start came (a late one still races it). No solve outlives the problem's
+//! budget; a problem the planner finds infeasible without solving is answered at once.
 
-use crate::{SolveStatus, Solver, SolverError, SolverOptions, WarmStart};
-use std::time::Duration;
+use crate::{Interrupt, Solution, SolveStatus, Solver, SolverError, SolverOptions, WarmStart};
+use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
+use parking_lot::Mutex;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
 use thiserror::Error;
-use toast_planner::{Ocp, ProblemSettings};
-use toast_shared::msg::{Dims, Malformed, ProblemRef, TrajectoryMut, WarmStartRef};
-use toast_shared::{WarmStartHeader, WarmUsed, write_name};
+use toast_planner::{Nlp, Ocp, ProblemSettings};
+use toast_shared::msg::{Dims, LANES, Malformed, Owned, ProblemRef, TrajectoryMut, WarmStartRef};
+use toast_shared::{
+    LaneReport, LaneState, ProblemHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags, write_name,
+};
 
-/// What to do with a warm start received while waiting for a problem's.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Verdict {
-    /// It answers the problem: solve from it.
-    Use,
-    /// An earlier cycle's, arrived late: drop it and keep waiting.
-    Stale,
-    /// Meant for this problem but malformed: solve from the cold start.
-    Refuse(Malformed),
+/// The own lane's index in [`LaneReport`]s.
+pub const OWN_LANE: usize = 0;
+/// The predictor's lane's index.
+pub const PREDICTOR_LANE: usize = 1;
+
+/// One answer, as a lane hands it to the [`Outbox`]: everything of the trajectory but the
+/// process's clock readings of receipt and send.
+#[derive(Debug)]
+pub struct Answer<'a> {
+    /// The problem answered.
+    pub problem: &'a ProblemHeader,
+    /// The solve (for a screened problem: no solve, `status` says so).
+    pub solution: Option<&'a Solution>,
+    /// How it ended.
+    pub status: SolveStatus,
+    /// The lane whose solve it is.
+    pub lane: usize,
+    /// What it started from.
+    pub used: WarmUsed,
+    /// Its start's source.
+    pub source: Option<WarmSource>,
+    /// The warm start's header, where the predictor's lane answers.
+    pub warm: Option<&'a WarmStartHeader>,
+    /// Clock reading (the shared clock) when the warm start was taken, 0 if none.
+    pub warm_received_ns: u64,
+    /// The solve's budget.
+    pub budget: Option<Duration>,
+    /// What every lane did, at the time of the answer.
+    pub lanes: [LaneReport; LANES],
 }
+
+impl Answer<'_> {
+    /// Writes the trajectory of this answer into `t`: everything but the process's clock
+    /// readings (`problem_received_ns`, `warm_received_ns` is the lane's, `sent_ns`, and
+    /// `wait_ns`).
+    pub fn write(&self, t: TrajectoryMut<'_>) {
+        let (p, h) = (self.problem, t.header);
+        (h.run, h.seq, h.problem_sent_ns) = (p.run, p.seq, p.sent_ns);
+        h.warm = self.used as u32;
+        h.lane = self.lane as u32;
+        h.budget_us = self.budget.map_or(0, |b| u32::try_from(b.as_micros()).unwrap_or(u32::MAX));
+        h.warm_source = self.source.map_or(0, |s| s as u32);
+        h.lanes = self.lanes;
+        match self.warm {
+            Some(w) => {
+                (h.warm_sent_ns, h.warm_received_ns, h.predictor_compute_ns) =
+                    (w.sent_ns, self.warm_received_ns, w.compute_ns);
+                h.predictor = w.predictor;
+            }
+            None => {
+                (h.warm_sent_ns, h.warm_received_ns, h.predictor_compute_ns) = (0, 0, 0);
+                write_name(&mut h.predictor, "");
+            }
+        }
+        h.status = self.status.code();
+        match self.solution {
+            Some(s) => {
+                (h.cost, h.iterations, h.ipopt_ns) = (s.cost, s.iterations as u32, s.solve_time.as_nanos() as u64);
+                t.w.copy_from_slice(&s.w);
+                t.lambda.copy_from_slice(&s.lambda);
+                t.nu.copy_from_slice(&s.nu);
+            }
+            None => (h.cost, h.iterations, h.ipopt_ns) = (0.0, 0, 0),
+        }
+    }
+}
+
+/// Where answers go: the adapter's trajectory publisher. Called from either lane's thread.
+pub trait Outbox: Send + Sync {
+    /// Sends `answer`; an error is the transport's.
+    fn send(&self, answer: &Answer<'_>) -> Result<(), String>;
+}
+
+/// Where the predictor's warm starts come from: the adapter's subscriber, read by the
+/// predictor's lane only.
+pub trait Inbox: Send {
+    /// Waits at most `timeout` for the next warm start and hands its header and numbers to
+    /// `take` (in place, in shared memory); `Ok(false)` when none came.
+    fn next(&mut self, timeout: Duration, take: &mut dyn FnMut(&WarmStartHeader, &[f64])) -> Result<bool, String>;
+}
+
+/// Wakes the predictor's lane from its wait on the [`Inbox`] (the adapter notifies the
+/// warm-start event the lane waits on): a warm start that came before its problem is
+/// judged the moment the problem opens.
+pub type Waker = Box<dyn Fn() + Send + Sync>;
 
 /// How one problem was answered, for the process's tallies and latency table.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Answered {
-    /// What the solve started from.
+    /// The answering lane.
+    pub lane: usize,
+    /// What the answer started from.
     pub used: WarmUsed,
-    /// How it ended ([`SolveStatus::InternalError`] if IPOPT could not run).
+    /// How it ended.
     pub status: SolveStatus,
-    /// IPOPT's wall time, nanoseconds (0 if it could not run).
+    /// IPOPT's wall time of the answering solve, nanoseconds (0 if none ran).
     pub ipopt_ns: u64,
+    /// Whether the problem was a race.
+    pub raced: bool,
+    /// Time spent waiting for the predictor's warm start before solving cold, ns.
+    pub waited_ns: u64,
 }
 
-/// Why a [`SolveServer`] cannot be built.
+/// Why a [`SolveServer`] cannot be built, or stopped.
 #[derive(Debug, Error)]
 pub enum ServeError {
     /// IPOPT could not be set up for the problem.
     #[error(transparent)]
     Solver(#[from] SolverError),
+    /// A lane's thread could not be started or died.
+    #[error("lane: {0}")]
+    Lane(String),
+    /// The outbox failed.
+    #[error("sending: {0}")]
+    Send(String),
 }
 
-/// The solver process's algorithm: IPOPT built once for the problem and re-solved for
-/// each cycle from the predictor's warm start, or from the SPEC cold start when the warm
-/// start is late or malformed, so that the loop never stalls on the predictor.
-///
-/// No solve outlives its cycle: each gets a wall-time budget, what is left until the
-/// problem's deadline less the reply margin, or the fixed budget of the options
-/// ([`SolverOptions::max_wall_time_s`]) when one is set. A solve that runs out returns
-/// its last iterate under its own status ([`SolveStatus::is_out_of_time`]), which no
-/// one takes for a plan.
-///
-/// A problem that cannot be feasible ([`Nlp::infeasibility`](toast_planner::Nlp::infeasibility):
-/// the lander short of fuel) is not solved where the server screens: it is answered at
-/// once as [`SolveStatus::ScreenedInfeasible`], as a solve that failed, instead of a
-/// solve that runs to its budget to fail.
-pub struct SolveServer<P: Ocp> {
-    solver: Solver<P>,
-    dims: Dims,
+/// The problem being solved, as the predictor's lane needs it to judge a warm start.
+#[derive(Debug, Clone, Default)]
+struct Current {
+    /// Job number (one per problem; 0: none yet).
+    job: u64,
+    /// Whether warm starts are still taken for it.
+    open: bool,
+    header: ProblemHeader,
     theta: Vec<f64>,
-    margin: Duration,
-    screen: bool,
+    deadline: Option<Instant>,
+    budget: Option<Duration>,
+    /// The predictor's lane may answer without converging (no race, nobody else solves).
+    predictor_answers_failures: bool,
 }
 
-impl<P: Ocp> SolveServer<P> {
-    /// The server of `problem` (built with `settings`) with IPOPT's `options`, keeping
-    /// `margin` of each cycle for the reply.
+/// What a lane tells the coordinator.
+#[derive(Debug, Clone, Copy)]
+enum LaneEvent {
+    /// The predictor's lane took a warm start for `job` (or refused one).
+    Started { job: u64, refused: bool },
+    /// It finished `job`: how, and whether its solve was the answer.
+    Done { job: u64, status: SolveStatus, ipopt_ns: u64, answered: bool },
+}
+
+/// Where the server's messages come from and go to.
+pub struct Mailboxes {
+    /// The predictor's warm starts, read by the predictor lane.
+    pub inbox: Box<dyn Inbox>,
+    /// Where answers go.
+    pub outbox: Box<dyn Outbox>,
+    /// Wakes the predictor lane out of [`Inbox`]'s wait (at shutdown).
+    pub waker: Waker,
+}
+
+/// State both lanes share.
+struct Shared {
+    /// The last job answered: a lane answers job `k` only if it raises this to `k` first.
+    answered: AtomicU64,
+    /// Solves of jobs below it stop ([`Interrupt`]).
+    stop_below: Arc<AtomicU64>,
+    current: Mutex<Current>,
+    lanes: Mutex<[LaneReport; LANES]>,
+    /// The flags of the last warm start seen ([`warm_flags`]): whether to race.
+    flags: AtomicU32,
+    shutdown: AtomicBool,
+    outbox: Box<dyn Outbox>,
+    /// The last converged answer (either lane's), for the own lane's shift.
+    last: Mutex<Plan>,
+    /// Warm starts refused as malformed, and taken for a problem no longer open.
+    refused: AtomicU64,
+    stale: AtomicU64,
+}
+
+/// A converged answer: which problem it answered and its point.
+#[derive(Debug, Clone, Default)]
+struct Plan {
+    run: u64,
+    seq: u64,
+    scenario: u32,
+    valid: bool,
+    w: Vec<f64>,
+    lambda: Vec<f64>,
+    nu: Vec<f64>,
+}
+
+impl Shared {
+    /// Records lane `lane`'s state for job `job` (ignored if the job is over).
+    fn report(&self, job: u64, lane: usize, r: LaneReport) {
+        if self.current.lock().job == job {
+            self.lanes.lock()[lane] = r;
+        }
+    }
+
+    /// Lane `lane` finished `job` with `s`: answers if it is the first to converge (or,
+    /// where it may, the first to end), and keeps a converged point as the plan to shift.
+    #[allow(clippy::too_many_arguments)]
+    fn finish(
+        &self,
+        job: u64,
+        lane: usize,
+        s: &Solution,
+        used: WarmUsed,
+        source: WarmSource,
+        warm: Option<&WarmStartHeader>,
+        warm_received_ns: u64,
+        may_answer_failure: bool,
+    ) -> Result<bool, String> {
+        let converged = s.status.is_success();
+        let state = match s.status {
+            st if st.is_success() => LaneState::Converged,
+            SolveStatus::Outrun => LaneState::Outrun,
+            _ => LaneState::Failed,
+        };
+        self.report(job, lane, lane_report(source, state, s));
+        if !(converged || may_answer_failure) || self.answered.fetch_max(job, Ordering::AcqRel) >= job {
+            return Ok(false);
+        }
+        // First: the others stop at their next iteration.
+        self.stop_below.fetch_max(job + 1, Ordering::AcqRel);
+        let (problem, budget, lanes) = {
+            let c = self.current.lock();
+            (c.header, c.budget, *self.lanes.lock())
+        };
+        if converged {
+            let mut last = self.last.lock();
+            (last.run, last.seq, last.scenario, last.valid) = (problem.run, problem.seq, problem.scenario, true);
+            last.w.clone_from(&s.w);
+            last.lambda.clone_from(&s.lambda);
+            last.nu.clone_from(&s.nu);
+        }
+        let answer = Answer {
+            problem: &problem,
+            solution: Some(s),
+            status: s.status,
+            lane,
+            used,
+            source: Some(source),
+            warm,
+            warm_received_ns,
+            budget,
+            lanes,
+        };
+        self.outbox.send(&answer)?;
+        Ok(true)
+    }
+}
+
+fn lane_report(source: WarmSource, state: LaneState, s: &Solution) -> LaneReport {
+    LaneReport {
+        source: source as u32,
+        state: state as u32,
+        iterations: u32::try_from(s.iterations).unwrap_or(u32::MAX),
+        us: u32::try_from(s.solve_time.as_micros()).unwrap_or(u32::MAX),
+    }
+}
+
+/// The own lane's start buffers and the shift prepared in them.
+struct OwnStart {
+    w: Vec<f64>,
+    lambda: Vec<f64>,
+    nu: Vec<f64>,
+    /// The shift of the plan of problem (run, seq, scenario) is in the buffers.
+    shift_of: Option<(u64, u64, u32)>,
+}
+
+/// The solver process's algorithm: IPOPT on two lanes for each problem, from the solver's
+/// own start and from the predictor's warm starts, within each problem's budget.
+///
+/// No solve outlives its problem's budget: what is left until the problem's deadline less
+/// the reply margin, or the fixed budget of the options
+/// ([`SolverOptions::max_wall_time_s`]). A solve that runs out returns its last iterate
+/// under its own status ([`SolveStatus::is_out_of_time`]), which no one takes for a plan.
+/// A problem that cannot be feasible ([`Nlp::infeasibility`]: the lander short of fuel)
+/// is answered at once as [`SolveStatus::ScreenedInfeasible`] where the server screens.
+pub struct SolveServer<P: Ocp> {
+    own: Solver<P>,
+    nlp: Nlp<P>,
+    dims: Dims,
+    margin: Duration,
+    warm_deadline: Duration,
+    screen: bool,
+    shared: Arc<Shared>,
+    events: Receiver<LaneEvent>,
+    predictor_lane: Option<JoinHandle<()>>,
+    waker: Waker,
+    start: OwnStart,
+    theta: Vec<f64>,
+    next_job: u64,
+}
+
+impl<P: Ocp + Clone + 'static> SolveServer<P> {
+    /// The server of `problem` (built with `settings`) with IPOPT's `options`: its own
+    /// lane here, the predictor's on a new thread reading the inbox of `mail`.
+    /// `margin` of each cycle is kept for the reply; the solver waits at most
+    /// `warm_deadline` for a warm start where the predictor does not race.
     pub fn new(
         problem: P,
         settings: &ProblemSettings,
         options: SolverOptions,
         margin: Duration,
+        warm_deadline: Duration,
+        mail: Mailboxes,
     ) -> Result<Self, ServeError> {
-        let solver = Solver::new(problem, options)?;
-        let nlp = solver.nlp();
+        let Mailboxes { inbox, outbox, waker } = mail;
+        let own = Solver::new(problem.clone(), options.clone())?;
+        let lane = Solver::new(problem.clone(), options)?;
+        let nlp = own.nlp().clone();
         let dims = Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g());
-        let theta = vec![0.0; dims.n_theta];
-        Ok(Self { solver, dims, theta, margin, screen: true })
+        let (n, m) = (dims.n_w, dims.n_g);
+        let shared = Arc::new(Shared {
+            answered: AtomicU64::new(0),
+            stop_below: Arc::new(AtomicU64::new(0)),
+            current: Mutex::new(Current { theta: vec![0.0; dims.n_theta], ..Current::default() }),
+            lanes: Mutex::new([LaneReport::default(); LANES]),
+            flags: AtomicU32::new(0),
+            shutdown: AtomicBool::new(false),
+            outbox,
+            last: Mutex::new(Plan { w: vec![0.0; n], lambda: vec![0.0; m], nu: vec![0.0; n], ..Plan::default() }),
+            refused: AtomicU64::new(0),
+            stale: AtomicU64::new(0),
+        });
+        let (tx, events) = crossbeam_channel::unbounded();
+        let lane_shared = shared.clone();
+        let predictor_lane = std::thread::Builder::new()
+            .name("predictor-lane".into())
+            .spawn(move || predictor_lane(lane, dims, lane_shared, inbox, tx))
+            .map_err(|e| ServeError::Lane(e.to_string()))?;
+        Ok(Self {
+            own,
+            nlp,
+            dims,
+            margin,
+            warm_deadline,
+            screen: true,
+            shared,
+            events,
+            predictor_lane: Some(predictor_lane),
+            waker,
+            start: OwnStart { w: vec![0.0; n], lambda: vec![0.0; m], nu: vec![0.0; n], shift_of: None },
+            theta: vec![0.0; dims.n_theta],
+            next_job: 0,
+        })
     }
+}
 
+impl<P: Ocp> SolveServer<P> {
     /// Whether problems that cannot be feasible are answered without a solve (the
     /// default) or solved like any other.
     pub fn with_screen(mut self, screen: bool) -> Self {
@@ -84,159 +380,540 @@ impl<P: Ocp> SolveServer<P> {
         self
     }
 
+    /// The message sizes of this problem.
+    pub fn dims(&self) -> &Dims {
+        &self.dims
+    }
+
+    /// Warm starts refused as malformed, and warm starts of problems no longer open.
+    pub fn warm_tallies(&self) -> (u64, u64) {
+        (self.shared.refused.load(Ordering::Relaxed), self.shared.stale.load(Ordering::Relaxed))
+    }
+
     /// The budget of a solve of `problem` starting at `now_ns` (the shared clock): the
     /// options' fixed budget if set, else what is left until the problem's deadline less
     /// the margin (zero if nothing is left), else none.
     pub fn budget(&self, problem: &ProblemRef<'_>, now_ns: u64) -> Option<Duration> {
-        if let Some(s) = self.solver.options().max_wall_time_s {
+        if let Some(s) = self.own.options().max_wall_time_s {
             return Some(Duration::from_secs_f64(s));
         }
         let deadline = problem.header.deadline_ns;
         (deadline > 0).then(|| Duration::from_nanos(deadline.saturating_sub(now_ns)).saturating_sub(self.margin))
     }
 
-    /// The message sizes of this problem.
-    pub fn dims(&self) -> &Dims {
-        &self.dims
-    }
-
-    /// What to do with the warm start of `header` and `numbers`, received while waiting
-    /// for the warm start of `problem`: another run's, or an earlier cycle's, is dropped.
-    pub fn judge(&self, problem: &ProblemRef<'_>, header: &WarmStartHeader, numbers: &[f64]) -> Verdict {
-        if header.run != problem.header.run || header.seq < problem.header.seq {
-            return Verdict::Stale;
-        }
-        match WarmStartRef::new(header, numbers, problem, &self.dims) {
-            Ok(_) => Verdict::Use,
-            Err(e) => Verdict::Refuse(e),
+    /// Prepares the own lane's next start off the critical path: the shift of the last
+    /// converged answer, if it has not been shifted yet. Call it while waiting for the
+    /// next problem.
+    pub fn prepare(&mut self) {
+        let last = self.shared.last.lock();
+        let key = (last.run, last.seq, last.scenario);
+        if last.valid && self.start.shift_of != Some(key) {
+            let s = &mut self.start;
+            self.nlp.shift(&last.w, &last.lambda, &last.nu, &mut s.w, &mut s.lambda, &mut s.nu);
+            s.shift_of = Some(key);
         }
     }
 
-    /// Solves `problem` (checked) from `warm` (judged [`Verdict::Use`]) or, without one,
-    /// from the cold start for the reason `fallback`, within `budget`
-    /// ([`budget`](Self::budget)), and writes the answer into `t`: everything but the
-    /// process's clock readings (`*_ns` of receipt, wait and send).
-    pub fn answer(
-        &mut self,
-        problem: &ProblemRef<'_>,
-        warm: Option<&WarmStartRef<'_>>,
-        fallback: WarmUsed,
-        budget: Option<Duration>,
-        t: TrajectoryMut<'_>,
-    ) -> Answered {
+    /// Answers `problem` (checked: [`ProblemRef::new`]), received at `received_ns` (the
+    /// shared clock): sets it up for the predictor's lane, races or waits as the
+    /// predictor asked, and returns once it is answered (through the outbox).
+    pub fn serve(&mut self, problem: &ProblemRef<'_>, received_ns: u64) -> Result<Answered, ServeError> {
+        self.next_job += 1;
+        let job = self.next_job;
+        let h = *problem.header;
         self.theta.copy_from_slice(problem.theta);
-        let seq = problem.header.seq;
-        let used = if warm.is_some() { WarmUsed::Predictor } else { fallback };
-        let h = t.header;
-        h.budget_us = budget.map_or(0, |b| u32::try_from(b.as_micros()).unwrap_or(u32::MAX));
-        self.solver.set_time_budget(budget);
-        let screened = if self.screen { self.solver.nlp().infeasibility(&self.theta) } else { None };
-        if let Some(why) = &screened {
-            eprintln!("toast-solver: problem {seq}: not solved, cannot be feasible: {why}");
+        let budget = self.budget(problem, received_ns);
+        let started = Instant::now();
+        let deadline = budget.map(|b| started + b);
+        let raced = self.shared.flags.load(Ordering::Acquire) & warm_flags::RACE != 0;
+        {
+            let mut c = self.shared.current.lock();
+            (c.job, c.open, c.header, c.deadline, c.budget) = (job, true, h, deadline, budget);
+            c.theta.copy_from_slice(problem.theta);
+            c.predictor_answers_failures = !raced;
+            *self.shared.lanes.lock() = [LaneReport::default(); LANES];
         }
-        let result = match warm {
-            _ if screened.is_some() => Err(None),
-            Some(w) => {
-                self.solver.solve_warm(&self.theta, WarmStart { w: w.w, lambda: w.lambda, nu: w.nu }).map_err(Some)
+        // Jobs before this one stop (a lane still on an old one); a warm start that came
+        // ahead of this problem is judged now.
+        self.shared.stop_below.fetch_max(job, Ordering::AcqRel);
+        (self.waker)();
+        let screened = if self.screen { self.nlp.infeasibility(&self.theta) } else { None };
+        if let Some(why) = screened {
+            eprintln!("toast-solver: problem {}: not solved, cannot be feasible: {why}", h.seq);
+            self.close(job);
+            return self.answer_screened(job, &h, budget);
+        }
+        let interrupt = Some(Interrupt { flag: self.shared.stop_below.clone(), job });
+        self.own.set_interrupt(interrupt);
+        let mut waited_ns = 0;
+        let own_start = if raced {
+            self.own_start(&h)
+        } else {
+            // Wait for the predictor's lane to take a warm start: at most the deadline,
+            // and at most half the budget, so that a cold solve still fits.
+            let cap = budget.map_or(self.warm_deadline, |b| self.warm_deadline.min(b / 2));
+            let taken = self.wait_started(job, started + cap);
+            waited_ns = started.elapsed().as_nanos() as u64;
+            match taken {
+                Some(false) => match self.wait_for_predictor(job, deadline, waited_ns, false)? {
+                    Some(theirs) => return Ok(theirs),
+                    // It ended without an answer (an error): the cold start.
+                    None => Some((WarmUsed::FallbackInvalid, WarmSource::Cold)),
+                },
+                Some(true) => Some((WarmUsed::FallbackInvalid, WarmSource::Cold)),
+                None => Some((WarmUsed::FallbackLate, WarmSource::Cold)),
             }
-            None => self.solver.solve_cold(&self.theta).map_err(Some),
         };
-        (h.run, h.seq, h.problem_sent_ns) = (problem.header.run, seq, problem.header.sent_ns);
-        h.warm = used as u32;
-        match warm {
-            Some(w) => {
-                h.warm_sent_ns = w.header.sent_ns;
-                h.warm_source = w.header.source;
-                h.predictor_compute_ns = w.header.compute_ns;
-                h.predictor = w.header.predictor;
+        let (used, source) = own_start.unwrap_or((WarmUsed::FallbackLate, WarmSource::Cold));
+        self.own.set_time_budget(deadline.map(|d| d.saturating_duration_since(Instant::now())));
+        self.shared.lanes.lock()[OWN_LANE] =
+            LaneReport { source: source as u32, state: LaneState::Running as u32, ..LaneReport::default() };
+        let solved = match source {
+            WarmSource::Shift => {
+                let s = &self.start;
+                self.own.solve_warm(&self.theta, WarmStart { w: &s.w, lambda: &s.lambda, nu: &s.nu })
             }
-            None => {
-                (h.warm_sent_ns, h.warm_source, h.predictor_compute_ns) = (0, 0, 0);
-                write_name(&mut h.predictor, "");
+            _ => self.own.solve_cold(&self.theta),
+        };
+        let own_used = if raced { WarmUsed::Own } else { used };
+        let (status, ipopt_ns, answered) = match solved {
+            // The own lane answers a failure only once no warm start is solving.
+            Ok(s) => (
+                s.status,
+                s.solve_time.as_nanos() as u64,
+                self.shared.finish(job, OWN_LANE, s, own_used, source, None, 0, false).map_err(ServeError::Send)?,
+            ),
+            Err(e) => {
+                eprintln!("toast-solver: problem {}: {e}", h.seq);
+                self.close(job);
+                return self.answer_failed(job, &h, budget, waited_ns);
+            }
+        };
+        let ours = Answered { lane: OWN_LANE, used: own_used, status, ipopt_ns, raced, waited_ns };
+        if answered {
+            self.close(job);
+            return Ok(ours);
+        }
+        // Not converged, or the predictor's lane converged first: its answer, or ours.
+        if let Some(theirs) = self.wait_for_predictor(job, deadline, waited_ns, raced)? {
+            return Ok(theirs);
+        }
+        let s = self.own.solution();
+        let answered =
+            self.shared.finish(job, OWN_LANE, s, own_used, source, None, 0, true).map_err(ServeError::Send)?;
+        self.close(job);
+        Ok(if answered { ours } else { Answered { status: SolveStatus::Outrun, ..ours } })
+    }
+
+    /// The own lane's start in a race: the shift of the plan that answered the cycle
+    /// just before in the same scenario, prepared already; else the cold start.
+    fn own_start(&mut self, h: &ProblemHeader) -> Option<(WarmUsed, WarmSource)> {
+        self.prepare();
+        let fresh = h.mpc_step > 0
+            && h.seq > 0
+            && self
+                .start
+                .shift_of
+                .is_some_and(|(run, seq, scenario)| run == h.run && seq + 1 == h.seq && scenario == h.scenario);
+        Some((WarmUsed::Own, if fresh { WarmSource::Shift } else { WarmSource::Cold }))
+    }
+
+    /// Waits until `until` for the predictor's lane to take a warm start of `job`:
+    /// `Some(false)` taken, `Some(true)` refused (malformed), `None` none came.
+    fn wait_started(&mut self, job: u64, until: Instant) -> Option<bool> {
+        loop {
+            let left = until.saturating_duration_since(Instant::now());
+            match self.events.recv_timeout(left) {
+                Ok(LaneEvent::Started { job: j, refused }) if j == job => return Some(refused),
+                Ok(LaneEvent::Done { job: j, .. }) if j == job => return Some(false),
+                Ok(_) => continue,
+                Err(_) => return None,
             }
         }
-        match result {
-            Ok(s) => {
-                h.status = s.status.code();
-                h.cost = s.cost;
-                h.iterations = s.iterations as u32;
-                h.ipopt_ns = s.solve_time.as_nanos() as u64;
-                t.w.copy_from_slice(&s.w);
-                t.lambda.copy_from_slice(&s.lambda);
-                t.nu.copy_from_slice(&s.nu);
-                Answered { used, status: s.status, ipopt_ns: h.ipopt_ns }
-            }
-            Err(error) => {
-                let status = match error {
-                    // Said above; the plant keeps its last plan.
-                    None => SolveStatus::ScreenedInfeasible,
-                    Some(e) => {
-                        eprintln!("toast-solver: problem {seq}: {e}");
-                        SolveStatus::InternalError
+    }
+
+    /// Waits for the predictor's lane to finish `job`, if it is solving it (until the
+    /// deadline and a grace of one iteration); its answer, if it gave one.
+    fn wait_for_predictor(
+        &mut self,
+        job: u64,
+        deadline: Option<Instant>,
+        waited_ns: u64,
+        raced: bool,
+    ) -> Result<Option<Answered>, ServeError> {
+        // The lane took a warm start of this job if it reported on it (its Done event may
+        // be waiting already).
+        let state = self.shared.lanes.lock()[PREDICTOR_LANE].state;
+        if state == LaneState::Idle as u32 || state == LaneState::Refused as u32 {
+            return Ok(None);
+        }
+        let until = deadline.map(|d| d + Duration::from_millis(50));
+        loop {
+            let left = until.map_or(Duration::from_secs(3600), |u| u.saturating_duration_since(Instant::now()));
+            match self.events.recv_timeout(left) {
+                Ok(LaneEvent::Done { job: j, status, ipopt_ns, answered }) if j == job => {
+                    if !answered {
+                        return Ok(None);
                     }
-                };
-                h.status = status.code();
-                (h.cost, h.iterations, h.ipopt_ns) = (0.0, 0, 0);
-                Answered { used, status, ipopt_ns: 0 }
+                    self.close(job);
+                    return Ok(Some(Answered {
+                        lane: PREDICTOR_LANE,
+                        used: WarmUsed::Predictor,
+                        status,
+                        ipopt_ns,
+                        raced,
+                        waited_ns,
+                    }));
+                }
+                Ok(_) => continue,
+                Err(RecvTimeoutError::Timeout) => return Ok(None),
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(ServeError::Lane("the predictor's lane died".into()));
+                }
             }
         }
+    }
+
+    /// No more warm starts for `job`; lanes still on it stop.
+    fn close(&self, job: u64) {
+        self.shared.current.lock().open = false;
+        self.shared.stop_below.fetch_max(job + 1, Ordering::AcqRel);
+    }
+
+    fn answer_screened(&self, job: u64, h: &ProblemHeader, budget: Option<Duration>) -> Result<Answered, ServeError> {
+        self.answer_without_solve(job, h, budget, SolveStatus::ScreenedInfeasible, 0)
+    }
+
+    fn answer_failed(
+        &self,
+        job: u64,
+        h: &ProblemHeader,
+        budget: Option<Duration>,
+        waited_ns: u64,
+    ) -> Result<Answered, ServeError> {
+        self.answer_without_solve(job, h, budget, SolveStatus::InternalError, waited_ns)
+    }
+
+    fn answer_without_solve(
+        &self,
+        job: u64,
+        h: &ProblemHeader,
+        budget: Option<Duration>,
+        status: SolveStatus,
+        waited_ns: u64,
+    ) -> Result<Answered, ServeError> {
+        if self.shared.answered.fetch_max(job, Ordering::AcqRel) < job {
+            let answer = Answer {
+                problem: h,
+                solution: None,
+                status,
+                lane: OWN_LANE,
+                used: WarmUsed::FallbackLate,
+                source: None,
+                warm: None,
+                warm_received_ns: 0,
+                budget,
+                lanes: *self.shared.lanes.lock(),
+            };
+            self.shared.outbox.send(&answer).map_err(ServeError::Send)?;
+        }
+        Ok(Answered { lane: OWN_LANE, used: WarmUsed::FallbackLate, status, ipopt_ns: 0, raced: false, waited_ns })
+    }
+}
+
+impl<P: Ocp> Drop for SolveServer<P> {
+    fn drop(&mut self) {
+        self.shared.shutdown.store(true, Ordering::Release);
+        self.shared.stop_below.store(u64::MAX, Ordering::Release);
+        if let Some(t) = self.predictor_lane.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// Where a warm start stands against the problem being solved.
+enum Fit {
+    /// For the open problem, not answered yet.
+    Current,
+    /// For a problem the coordinator has not opened yet (it came before the problem was
+    /// taken: a fast predictor), or of another run: kept until the next problem opens.
+    Ahead,
+    /// For a problem already closed or answered.
+    Stale,
+}
+
+fn fit(h: &WarmStartHeader, c: &Current, answered: u64) -> Fit {
+    if h.run == c.header.run && h.seq == c.header.seq {
+        if c.open && answered < c.job { Fit::Current } else { Fit::Stale }
+    } else if h.run != c.header.run || h.seq > c.header.seq {
+        Fit::Ahead
+    } else {
+        Fit::Stale
+    }
+}
+
+/// The predictor's lane's start, copied out of shared memory.
+struct LaneStart {
+    w: Vec<f64>,
+    lambda: Vec<f64>,
+    nu: Vec<f64>,
+    theta: Vec<f64>,
+}
+
+/// What became of a warm start.
+enum Judged {
+    /// Dropped: its problem is over.
+    Stale,
+    /// Kept: its problem has not opened yet.
+    Ahead,
+    /// Copied into the lane's start: job, header, deadline, whether the lane answers
+    /// failures too.
+    Taken(u64, WarmStartHeader, Option<Instant>, bool),
+    /// For the open problem, but malformed.
+    Refused(u64, Malformed),
+}
+
+fn judge(shared: &Shared, dims: &Dims, h: &WarmStartHeader, numbers: &[f64], into: &mut LaneStart) -> Judged {
+    let c = shared.current.lock();
+    match fit(h, &c, shared.answered.load(Ordering::Acquire)) {
+        Fit::Stale => Judged::Stale,
+        Fit::Ahead => Judged::Ahead,
+        Fit::Current => {
+            let problem = ProblemRef { header: &c.header, theta: &c.theta };
+            match WarmStartRef::new(h, numbers, &problem, dims) {
+                Ok(v) => {
+                    into.w.copy_from_slice(v.w);
+                    into.lambda.copy_from_slice(v.lambda);
+                    into.nu.copy_from_slice(v.nu);
+                    into.theta.copy_from_slice(&c.theta);
+                    Judged::Taken(c.job, *h, c.deadline, c.predictor_answers_failures)
+                }
+                Err(e) => Judged::Refused(c.job, e),
+            }
+        }
+    }
+}
+
+/// The predictor's lane: takes each warm start for the problem being solved the moment it
+/// arrives (or, where it came before the problem was taken, the moment the problem is)
+/// and solves from it; records the flags of every warm start it sees.
+fn predictor_lane<P: Ocp>(
+    mut solver: Solver<P>,
+    dims: Dims,
+    shared: Arc<Shared>,
+    mut inbox: Box<dyn Inbox>,
+    events: Sender<LaneEvent>,
+) {
+    let (n, m) = (dims.n_w, dims.n_g);
+    let mut start =
+        LaneStart { w: vec![0.0; n], lambda: vec![0.0; m], nu: vec![0.0; n], theta: vec![0.0; dims.n_theta] };
+    let mut pending: Owned<WarmStartHeader> = Owned::new(WarmStartHeader::default(), dims.warm_len());
+    let mut pending_since: Option<Instant> = None;
+    while !shared.shutdown.load(Ordering::Acquire) {
+        let mut judged = Judged::Stale;
+        // A warm start that came ahead of its problem: judged again once it opens (the
+        // coordinator wakes this lane), dropped after a second.
+        if let Some(since) = pending_since {
+            judged = judge(&shared, &dims, &pending.header, &pending.numbers, &mut start);
+            pending_since = match judged {
+                Judged::Ahead if since.elapsed() < Duration::from_secs(1) => Some(since),
+                _ => None,
+            };
+        }
+        if matches!(judged, Judged::Stale | Judged::Ahead) {
+            let timeout = if pending_since.is_some() { Duration::from_millis(1) } else { Duration::from_millis(100) };
+            let got = inbox.next(timeout, &mut |h, numbers| {
+                // How the predictor wants to be served: its announcement (of this problem,
+                // before any cycle), or a warm start it sent for the open problem.
+                if h.flags & warm_flags::HELLO != 0 {
+                    if h.problem == dims.problem && h.seq == 0 {
+                        shared.flags.store(h.flags & !warm_flags::HELLO, Ordering::Release);
+                    }
+                    return;
+                }
+                judged = judge(&shared, &dims, h, numbers, &mut start);
+                if matches!(judged, Judged::Taken(..)) {
+                    shared.flags.store(h.flags, Ordering::Release);
+                }
+                match judged {
+                    Judged::Ahead => {
+                        pending.copy_from(h, numbers);
+                        pending_since = Some(Instant::now());
+                    }
+                    Judged::Stale => {
+                        shared.stale.fetch_add(1, Ordering::Relaxed);
+                    }
+                    _ => {}
+                }
+            });
+            if let Err(e) = got {
+                eprintln!("toast-solver: predictor's lane: {e}");
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
+            }
+        }
+        let (job, header, deadline, may_answer_failure) = match judged {
+            Judged::Taken(job, h, deadline, may) => (job, h, deadline, may),
+            Judged::Refused(job, e) => {
+                shared.refused.fetch_add(1, Ordering::Relaxed);
+                eprintln!("toast-solver: refused warm start: {e}");
+                shared.report(
+                    job,
+                    PREDICTOR_LANE,
+                    LaneReport { state: LaneState::Refused as u32, ..LaneReport::default() },
+                );
+                let _ = events.send(LaneEvent::Started { job, refused: true });
+                continue;
+            }
+            Judged::Stale | Judged::Ahead => continue,
+        };
+        let received_ns = toast_shared::clock::now_ns();
+        let source = WarmSource::from_code(header.source).unwrap_or(WarmSource::Network);
+        shared.report(
+            job,
+            PREDICTOR_LANE,
+            LaneReport { source: source as u32, state: LaneState::Running as u32, ..LaneReport::default() },
+        );
+        let _ = events.send(LaneEvent::Started { job, refused: false });
+        solver.set_interrupt(Some(Interrupt { flag: shared.stop_below.clone(), job }));
+        solver.set_time_budget(deadline.map(|d| d.saturating_duration_since(Instant::now())));
+        let s = &start;
+        let solved = solver.solve_warm(&s.theta, WarmStart { w: &s.w, lambda: &s.lambda, nu: &s.nu });
+        let (status, ipopt_ns, answered) = match solved {
+            Ok(s) => {
+                let answered = shared
+                    .finish(
+                        job,
+                        PREDICTOR_LANE,
+                        s,
+                        WarmUsed::Predictor,
+                        source,
+                        Some(&header),
+                        received_ns,
+                        may_answer_failure,
+                    )
+                    .unwrap_or_else(|e| {
+                        eprintln!("toast-solver: sending: {e}");
+                        false
+                    });
+                (s.status, s.solve_time.as_nanos() as u64, answered)
+            }
+            Err(e) => {
+                eprintln!("toast-solver: problem {}: {e}", header.seq);
+                (SolveStatus::InternalError, 0, false)
+            }
+        };
+        let _ = events.send(LaneEvent::Done { job, status, ipopt_ns, answered });
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use toast_planner::{Ocp, Pdg, Sampler};
-    use toast_shared::msg::Owned;
-    use toast_shared::{ProblemHeader, TrajectoryHeader, WarmSource};
+    use toast_planner::{Pdg, Sampler};
+    use toast_shared::TrajectoryHeader;
 
     const MARGIN: Duration = Duration::from_millis(5);
 
-    fn server(options: SolverOptions) -> SolveServer<Pdg> {
-        SolveServer::new(Pdg::default(), &ProblemSettings::new(), options, MARGIN).unwrap()
+    /// Warm starts pushed by the test, read by the predictor's lane.
+    struct Queue(Receiver<Owned<WarmStartHeader>>);
+
+    impl Inbox for Queue {
+        fn next(&mut self, timeout: Duration, take: &mut dyn FnMut(&WarmStartHeader, &[f64])) -> Result<bool, String> {
+            match self.0.recv_timeout(timeout) {
+                Ok(m) => {
+                    take(&m.header, &m.numbers);
+                    Ok(true)
+                }
+                Err(_) => Ok(false),
+            }
+        }
     }
 
-    fn problem(server: &SolveServer<Pdg>, seq: u64, index: u64) -> Owned<ProblemHeader> {
+    /// Every answer, as the simulator would receive it.
+    #[derive(Clone)]
+    struct Sent(Arc<Mutex<Vec<Owned<TrajectoryHeader>>>>, Dims);
+
+    impl Outbox for Sent {
+        fn send(&self, a: &Answer<'_>) -> Result<(), String> {
+            let mut t: Owned<TrajectoryHeader> = Owned::default();
+            a.write(t.view_mut(&self.1));
+            self.0.lock().push(t);
+            Ok(())
+        }
+    }
+
+    struct Rig {
+        server: SolveServer<Pdg>,
+        warm: Sender<Owned<WarmStartHeader>>,
+        sent: Sent,
+    }
+
+    fn rig(options: SolverOptions, warm_deadline: Duration) -> Rig {
+        let (warm, rx) = crossbeam_channel::unbounded();
+        let p = Pdg::default();
+        let nlp = Nlp::new(p.clone()).unwrap();
+        let dims = Dims::new("pdg", [], nlp.n_theta(), nlp.n_w(), nlp.n_g());
+        let sent = Sent(Arc::default(), dims);
+        let server = SolveServer::new(
+            p,
+            &ProblemSettings::new(),
+            options,
+            MARGIN,
+            warm_deadline,
+            Mailboxes { inbox: Box::new(Queue(rx)), outbox: Box::new(sent.clone()), waker: Box::new(|| {}) },
+        )
+        .unwrap();
+        Rig { server, warm, sent }
+    }
+
+    fn problem(d: &Dims, seq: u64, index: u64, step: u32) -> Owned<ProblemHeader> {
         let theta = Pdg::default().sample_theta(&mut Sampler::for_sample(11, index));
         let mut p: Owned<ProblemHeader> = Owned::default();
-        let v = p.view_mut(&server.dims);
-        (v.header.run, v.header.seq) = (77, seq);
+        let v = p.view_mut(d);
+        (v.header.run, v.header.seq, v.header.mpc_step) = (77, seq, step);
         v.theta.copy_from_slice(&theta);
         p
     }
 
-    /// A warm start for `p` echoing what the solver checks, with the given primal guess.
-    fn warm_for(server: &SolveServer<Pdg>, p: &Owned<ProblemHeader>, w: &[f64]) -> Owned<WarmStartHeader> {
+    /// A warm start for `p` with the given point and flags.
+    fn warm_for(
+        d: &Dims,
+        p: &Owned<ProblemHeader>,
+        point: Option<(&[f64], &[f64], &[f64])>,
+        flags: u32,
+    ) -> Owned<WarmStartHeader> {
         let mut m: Owned<WarmStartHeader> = Owned::default();
-        let v = m.view_mut(&server.dims);
-        (v.header.run, v.header.seq) = (p.header.run, p.header.seq);
+        let v = m.view_mut(d);
+        (v.header.run, v.header.seq, v.header.flags) = (p.header.run, p.header.seq, flags);
         v.header.source = WarmSource::Network as u32;
         v.theta.copy_from_slice(&p.numbers);
-        v.w.copy_from_slice(w);
+        if let Some((w, l, n)) = point {
+            v.w.copy_from_slice(w);
+            v.lambda.copy_from_slice(l);
+            v.nu.copy_from_slice(n);
+        }
         write_name(&mut v.header.predictor, "test");
         m
     }
 
-    fn answer(
-        server: &mut SolveServer<Pdg>,
-        p: &Owned<ProblemHeader>,
-        warm: Option<&Owned<WarmStartHeader>>,
-        budget: Option<Duration>,
-        t: &mut Owned<TrajectoryHeader>,
-    ) -> Answered {
-        let dims = server.dims;
-        let pv = p.view(&dims).unwrap();
-        let wv = warm.map(|w| w.view(&pv, &dims).unwrap());
-        server.answer(&pv, wv.as_ref(), WarmUsed::FallbackLate, budget, t.view_mut(&dims))
+    fn serve(r: &mut Rig, p: &Owned<ProblemHeader>) -> (Answered, Owned<TrajectoryHeader>) {
+        let d = *r.server.dims();
+        let a = r.server.serve(&p.view(&d).unwrap(), toast_shared::clock::now_ns()).unwrap();
+        let t = r.sent.0.lock().pop().expect("an answer");
+        assert!(r.sent.0.lock().is_empty(), "one answer per problem");
+        (a, t)
     }
 
-    /// The first sampled instance that converges from the cold start (about 40% of raw
-    /// PDG draws are infeasible).
-    fn solvable(server: &mut SolveServer<Pdg>) -> (Owned<ProblemHeader>, Owned<TrajectoryHeader>) {
-        let mut t = Owned::default();
+    /// The first sampled instance that converges from the cold start, and its answer
+    /// (about 40% of raw PDG draws are infeasible). No predictor: the solver waits its
+    /// short warm deadline, then solves cold.
+    fn solvable(r: &mut Rig, seq: u64) -> (Owned<ProblemHeader>, Owned<TrajectoryHeader>) {
+        let d = *r.server.dims();
         for index in 0..20 {
-            let p = problem(server, 5, index);
-            if answer(server, &p, None, None, &mut t).status.is_success() {
+            let p = problem(&d, seq, index, 0);
+            let (a, t) = serve(r, &p);
+            if a.status.is_success() {
                 return (p, t);
             }
         }
@@ -244,33 +921,93 @@ mod tests {
     }
 
     #[test]
-    fn a_warm_start_of_the_optimum_is_used_and_converges_at_once() {
-        let mut server = server(SolverOptions::default());
-        let (p, cold) = solvable(&mut server);
-        assert_eq!(cold.header.warm, WarmUsed::FallbackLate as u32);
-        assert_eq!((cold.header.seq, cold.header.run, cold.header.warm_source), (5, 77, 0));
-        let d = server.dims;
+    fn without_a_warm_start_the_solver_solves_cold_after_its_wait() {
+        let mut r = rig(SolverOptions::default(), Duration::from_millis(20));
+        let (_, t) = solvable(&mut r, 5);
+        assert_eq!((t.header.warm, t.header.warm_source), (WarmUsed::FallbackLate as u32, WarmSource::Cold as u32));
+        assert_eq!((t.header.seq, t.header.run, t.header.lane), (5, 77, OWN_LANE as u32));
+    }
+
+    #[test]
+    fn a_warm_start_of_the_optimum_is_taken_even_before_its_problem_and_converges_at_once() {
+        let mut r = rig(SolverOptions::default(), Duration::from_secs(5));
+        let d = *r.server.dims();
+        let (p, cold) = {
+            let mut r2 = rig(SolverOptions::default(), Duration::from_millis(10));
+            solvable(&mut r2, 6)
+        };
         let c = cold.view(&d).unwrap();
-        let mut warm = warm_for(&server, &p, c.w);
-        let v = warm.view_mut(&d);
-        v.lambda.copy_from_slice(c.lambda);
-        v.nu.copy_from_slice(c.nu);
-        let pv = p.view(&d).unwrap();
-        assert_eq!(server.judge(&pv, &warm.header, &warm.numbers), Verdict::Use);
-        let mut t = Owned::default();
-        let a = answer(&mut server, &p, Some(&warm), None, &mut t);
-        assert_eq!(a.used, WarmUsed::Predictor);
-        assert!(a.status.is_success());
-        assert!(
-            t.header.iterations < cold.header.iterations / 2,
-            "{} vs cold {}",
-            t.header.iterations,
-            cold.header.iterations
-        );
+        // The warm start is there before the problem is served (a fast predictor).
+        r.warm.send(warm_for(&d, &p, Some((c.w, c.lambda, c.nu)), 0)).unwrap();
+        let (a, t) = serve(&mut r, &p);
+        assert_eq!((a.lane, a.used), (PREDICTOR_LANE, WarmUsed::Predictor));
+        assert!(a.status.is_success() && t.header.iterations < cold.header.iterations / 2, "{}", t.header.iterations);
         assert!((t.header.cost - cold.header.cost).abs() <= 1e-6 * cold.header.cost.abs());
         assert_eq!(
             (t.header.warm_source, toast_shared::read_name(&t.header.predictor)),
             (WarmSource::Network as u32, "test")
+        );
+        assert_eq!(t.header.lanes[PREDICTOR_LANE].state, LaneState::Converged as u32);
+    }
+
+    #[test]
+    fn garbage_and_foreign_warm_starts_never_answer() {
+        let mut r = rig(SolverOptions::default(), Duration::from_millis(50));
+        let d = *r.server.dims();
+        let (p, _) = solvable(&mut r, 1);
+        let p = {
+            let mut p = p;
+            p.header.seq = 9;
+            p
+        };
+        // Another run's warm start is kept aside and then dropped; a NaN is refused.
+        let mut foreign = warm_for(&d, &p, None, 0);
+        foreign.header.run = 78;
+        r.warm.send(foreign).unwrap();
+        let mut nan = warm_for(&d, &p, None, 0);
+        nan.numbers[d.n_theta + 3] = f64::NAN;
+        r.warm.send(nan).unwrap();
+        let (a, t) = serve(&mut r, &p);
+        assert_eq!(a.lane, OWN_LANE);
+        assert_eq!(t.header.warm, WarmUsed::FallbackInvalid as u32, "the NaN warm start is named");
+        let (bad, _) = r.server.warm_tallies();
+        assert_eq!(bad, 1);
+    }
+
+    #[test]
+    fn a_race_answers_from_the_first_to_converge_and_shifts_its_own_last_answer() {
+        let mut r = rig(SolverOptions::default(), Duration::from_secs(5));
+        let d = *r.server.dims();
+        let (first, _) = solvable(&mut r, 1);
+        // A racing predictor announces itself; it then sends nothing: the own lane answers.
+        let mut hello = warm_for(&d, &first, None, warm_flags::RACE | warm_flags::HELLO);
+        hello.header.seq = 0;
+        r.warm.send(hello).unwrap();
+        std::thread::sleep(Duration::from_millis(50));
+        let mut p = first.clone();
+        (p.header.seq, p.header.mpc_step) = (2, 0);
+        let (a, t) = serve(&mut r, &p);
+        assert!(a.raced && a.lane == OWN_LANE && a.used == WarmUsed::Own);
+        assert_eq!(t.header.warm_source, WarmSource::Cold as u32, "a scenario's first cycle races from the cold start");
+        // The next cycle of the same scenario: its own start is the shift of that answer.
+        r.server.prepare();
+        (p.header.seq, p.header.mpc_step) = (3, 1);
+        let (a, t) = serve(&mut r, &p);
+        assert!(a.raced && a.lane == OWN_LANE && a.status.is_success());
+        assert_eq!(t.header.warm_source, WarmSource::Shift as u32);
+        // A warm start of the optimum for the next cycle wins against the shift, or ties.
+        let c = t.view(&d).unwrap();
+        (p.header.seq, p.header.mpc_step) = (4, 2);
+        r.warm.send(warm_for(&d, &p, Some((c.w, c.lambda, c.nu)), warm_flags::RACE)).unwrap();
+        let (a, t) = serve(&mut r, &p);
+        assert!(a.raced && a.status.is_success());
+        let other = 1 - a.lane;
+        let loser = t.header.lanes[other].state;
+        assert!(
+            [LaneState::Running, LaneState::Outrun, LaneState::Converged, LaneState::Idle]
+                .iter()
+                .any(|s| *s as u32 == loser),
+            "{loser}"
         );
     }
 
@@ -278,87 +1015,50 @@ mod tests {
     fn a_lander_short_of_fuel_is_screened_and_ipopt_agrees_that_it_is_infeasible() {
         // An iteration limit that keeps the unscreened solve short (it would run
         // to 3000 or declare infeasibility).
-        let mut server = server(SolverOptions { max_iter: 300, ..SolverOptions::default() });
-        let (mut p, _) = solvable(&mut server);
+        let options = SolverOptions { max_iter: 300, ..SolverOptions::default() };
+        let mut r = rig(options.clone(), Duration::from_millis(10));
+        let (mut p, _) = solvable(&mut r, 1);
+        p.header.seq = 2;
         // 240 kg of propellant, where the minimum thrust burns 244.7 over the horizon.
         p.numbers[6] = Pdg::default().params.dry_mass + 240.0;
-        let mut t = Owned::default();
-        let a = answer(&mut server, &p, None, None, &mut t);
+        let (a, t) = serve(&mut r, &p);
         assert_eq!((a.status, a.ipopt_ns, t.header.iterations), (SolveStatus::ScreenedInfeasible, 0, 0));
-        assert_eq!(SolveStatus::from_code(t.header.status), SolveStatus::ScreenedInfeasible);
         assert!(!SolveStatus::code_is_success(t.header.status));
         // Unscreened, IPOPT solves it and cannot converge.
-        let mut server = server.with_screen(false);
-        let a = answer(&mut server, &p, None, None, &mut t);
+        let mut r = rig(options, Duration::from_millis(10));
+        r.server = r.server.with_screen(false);
+        let (a, t) = serve(&mut r, &p);
         assert!(!a.status.is_success() && a.status != SolveStatus::ScreenedInfeasible, "{:?}", a.status);
-        assert!(a.ipopt_ns > 0 && t.header.iterations > 0);
-    }
-
-    #[test]
-    fn late_foreign_wrong_and_garbage_warm_starts_are_told_apart() {
-        let server = server(SolverOptions::default());
-        let d = server.dims;
-        let p = problem(&server, 9, 0);
-        let pv = p.view(&d).unwrap();
-        let w = vec![0.0; d.n_w];
-        let judge = |m: &Owned<WarmStartHeader>| server.judge(&pv, &m.header, &m.numbers);
-        let mut old = warm_for(&server, &p, &w);
-        old.header.seq = 8;
-        assert_eq!(judge(&old), Verdict::Stale);
-        let mut foreign = warm_for(&server, &p, &w);
-        foreign.header.run = 78;
-        assert_eq!(judge(&foreign), Verdict::Stale);
-        let mut nan = warm_for(&server, &p, &w);
-        nan.numbers[d.n_theta + 3] = f64::NAN;
-        assert!(matches!(judge(&nan), Verdict::Refuse(_)));
-        let mut other = warm_for(&server, &p, &w);
-        other.numbers[0] += 1.0;
-        assert!(matches!(judge(&other), Verdict::Refuse(_)));
-        let mut short = warm_for(&server, &p, &w);
-        short.numbers.pop();
-        assert!(matches!(judge(&short), Verdict::Refuse(_)));
+        assert!(t.header.iterations > 0);
     }
 
     #[test]
     fn the_budget_is_what_is_left_of_the_cycle_or_the_fixed_one() {
-        let server = server(SolverOptions::default());
-        let mut p = problem(&server, 1, 0);
-        let d = server.dims;
-        assert_eq!(server.budget(&p.view(&d).unwrap(), 1_000), None);
+        let r = rig(SolverOptions::default(), Duration::from_millis(10));
+        let d = *r.server.dims();
+        let mut p = problem(&d, 1, 0, 0);
+        assert_eq!(r.server.budget(&p.view(&d).unwrap(), 1_000), None);
         p.header.deadline_ns = 100_000_000;
         let pv = p.view(&d).unwrap();
-        assert_eq!(server.budget(&pv, 20_000_000), Some(Duration::from_millis(75)));
-        assert_eq!(server.budget(&pv, 99_000_000), Some(Duration::ZERO));
-        assert_eq!(server.budget(&pv, 200_000_000), Some(Duration::ZERO));
-        let fixed = self::server(SolverOptions { max_wall_time_s: Some(0.05), ..SolverOptions::default() });
-        assert_eq!(fixed.budget(&pv, 99_000_000), Some(Duration::from_millis(50)));
+        assert_eq!(r.server.budget(&pv, 20_000_000), Some(Duration::from_millis(75)));
+        assert_eq!(r.server.budget(&pv, 99_000_000), Some(Duration::ZERO));
+        assert_eq!(r.server.budget(&pv, 200_000_000), Some(Duration::ZERO));
+        let fixed =
+            rig(SolverOptions { max_wall_time_s: Some(0.05), ..SolverOptions::default() }, Duration::from_millis(10));
+        assert_eq!(fixed.server.budget(&pv, 99_000_000), Some(Duration::from_millis(50)));
     }
 
     #[test]
-    fn a_solve_that_cannot_converge_stops_at_its_budget_and_the_next_one_converges() {
-        let mut server = server(SolverOptions::default());
-        let mut t = Owned::default();
-        // The first sampled instance that does not converge within a 5 ms budget (a
-        // short one: the budget must cut the solve well before its end).
-        let (p, a) = (0..40)
-            .map(|index| {
-                let p = problem(&server, 3, index);
-                let a = answer(&mut server, &p, None, Some(Duration::from_millis(5)), &mut t);
-                (p, a)
-            })
-            .find(|(_, a)| a.status.is_out_of_time())
-            .expect("an instance that runs out of 5 ms");
-        assert_eq!(SolveStatus::from_code(t.header.status), SolveStatus::MaximumWallTimeExceeded);
-        assert_eq!(t.header.budget_us, 5_000);
-        assert!(!SolveStatus::code_is_success(t.header.status) && a.ipopt_ns > 0);
-        let cut_at = t.header.iterations;
-        // Without a budget the same solve runs on, past where the budget stopped it.
-        let unbounded = answer(&mut server, &p, None, None, &mut t);
-        assert!(!unbounded.status.is_out_of_time());
-        assert!(t.header.iterations > cut_at, "{} vs {cut_at}", t.header.iterations);
-        assert_eq!(t.header.budget_us, 0);
-        // The budget does not stay with the server: a solvable instance converges after it.
-        let (_, solved) = solvable(&mut server);
-        assert!(SolveStatus::code_is_success(solved.header.status));
+    fn the_wait_for_a_warm_start_leaves_half_the_budget_to_the_cold_solve() {
+        // A 40 ms budget and a 1 s warm deadline: the solver waits 20 ms, not 1 s.
+        let mut r = rig(SolverOptions::default(), Duration::from_secs(1));
+        let d = *r.server.dims();
+        let mut p = problem(&d, 1, 0, 0);
+        let now = toast_shared::clock::now_ns();
+        p.header.deadline_ns = now + 45_000_000;
+        let started = Instant::now();
+        let a = r.server.serve(&p.view(&d).unwrap(), now).unwrap();
+        assert!(a.waited_ns >= 19_000_000 && a.waited_ns < 30_000_000, "{}", a.waited_ns);
+        assert!(started.elapsed() < Duration::from_millis(200));
     }
 }

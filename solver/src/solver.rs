@@ -1,6 +1,6 @@
 //! The reusable IPOPT solver of one problem: built once, re-solved for each new `theta`.
 
-use crate::adapter::Adapter;
+use crate::adapter::{Adapter, Interrupt};
 use crate::ipopt::{CreateError, IpoptApp, Outputs};
 use crate::{OptionsError, SolveStatus, SolverOptions};
 use std::time::{Duration, Instant};
@@ -292,6 +292,13 @@ impl<P: Ocp> Solver<P> {
         self.budget = budget;
     }
 
+    /// Lets another thread stop the solves that follow at their next iteration
+    /// ([`Interrupt`]; `None`: nothing but the budget stops them). A solve stopped so ends
+    /// as [`SolveStatus::Outrun`] with its last iterate.
+    pub fn set_interrupt(&mut self, interrupt: Option<Interrupt>) {
+        self.adapter.interrupt = interrupt;
+    }
+
     /// Solves for `theta` from the problem's cold start (multipliers zero).
     pub fn solve_cold(&mut self, theta: &[f64]) -> Result<&Solution, SolveError> {
         self.adapter.nlp.set_theta(theta)?;
@@ -343,11 +350,13 @@ impl<P: Ocp> Solver<P> {
         let budget = self.budget.or(self.options.max_wall_time_s.map(Duration::from_secs_f64));
         self.adapter.deadline = budget.map(|b| started + b);
         self.adapter.ran_out = false;
+        self.adapter.interrupted = false;
         self.adapter.evaluation_time = Duration::ZERO;
         let outputs =
             Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u };
         let (app, adapter) = (&mut self.app, &mut self.adapter);
-        let outcome = crate::kkt_ffi::with_settings(self.kkt, || app.solve(adapter, outputs));
+        let exclusive = self.options.linear_solver != "faer";
+        let outcome = crate::kkt_ffi::with_settings(self.kkt, || app.solve(adapter, outputs, exclusive));
         s.solve_time = started.elapsed();
         s.work = SolveWork { evaluations: self.adapter.evaluation_time, kkt: outcome.kkt };
         if outcome.panicked {
@@ -366,6 +375,7 @@ impl<P: Ocp> Solver<P> {
         }
         s.status = match SolveStatus::from_code(outcome.status) {
             SolveStatus::UserRequestedStop if self.adapter.ran_out => SolveStatus::MaximumWallTimeExceeded,
+            SolveStatus::UserRequestedStop if self.adapter.interrupted => SolveStatus::Outrun,
             status => status,
         };
         s.iterations = self.adapter.iterations;

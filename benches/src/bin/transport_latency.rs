@@ -109,10 +109,10 @@ impl<H: Seq> End for Hop<H> {
 }
 
 struct Bare {
-    publisher: iceoryx2::port::publisher::Publisher<ipc::Service, [f64], ()>,
-    subscriber: iceoryx2::port::subscriber::Subscriber<ipc::Service, [f64], ()>,
-    notifier: iceoryx2::port::notifier::Notifier<ipc::Service>,
-    listener: iceoryx2::port::listener::Listener<ipc::Service>,
+    publisher: iceoryx2::port::publisher::Publisher<toast_shared::ipc::Ipc, [f64], ()>,
+    subscriber: iceoryx2::port::subscriber::Subscriber<toast_shared::ipc::Ipc, [f64], ()>,
+    notifier: iceoryx2::port::notifier::Notifier<toast_shared::ipc::Ipc>,
+    listener: iceoryx2::port::listener::Listener<toast_shared::ipc::Ipc>,
     value: Vec<f64>,
     spin: bool,
 }
@@ -141,12 +141,12 @@ impl End for Bare {
     }
 }
 
-fn hop<H: Seq>(node: &Node<ipc::Service>, tx: &str, rx: &str, len: usize, spin: bool) -> Box<dyn End> {
+fn hop<H: Seq>(node: &Node<toast_shared::ipc::Ipc>, tx: &str, rx: &str, len: usize, spin: bool) -> Box<dyn End> {
     Box::new(Hop::<H> { tx: Sender::open(node, tx, len).expect("tx"), rx: Receiver::open(node, rx, spin).expect("rx") })
 }
 
 fn open(
-    node: &Node<ipc::Service>,
+    node: &Node<toast_shared::ipc::Ipc>,
     kind: usize,
     len: usize,
     bare: bool,

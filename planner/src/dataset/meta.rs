@@ -6,6 +6,13 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
+/// The most samples a dataset holds (its split and plans are allocated up front).
+pub const MAX_SAMPLES: u64 = 1_000_000_000;
+/// The most records a chunk file holds.
+pub const MAX_CHUNK: u64 = 1_000_000;
+/// The most shards a dataset is divided into.
+pub const MAX_SHARDS: u64 = 1_000_000;
+
 /// Format tag written in every `dataset.json`.
 pub const FORMAT: &str = "toast-rt dataset 1";
 
@@ -187,8 +194,17 @@ impl DatasetMeta {
     /// Whether the description is one that the readers can walk without panicking:
     /// shards that exist, chunks of at least one record, test indices inside the samples.
     pub fn check(&self) -> Result<(), String> {
-        if self.shard_count == 0 {
-            return Err("shard_count is 0".into());
+        if self.shard_count == 0 || self.shard_count > MAX_SHARDS {
+            return Err(format!("shard_count is {}, not 1..={MAX_SHARDS}", self.shard_count));
+        }
+        if self.settings.samples > MAX_SAMPLES {
+            return Err(format!("settings.samples is {}, more than {MAX_SAMPLES}", self.settings.samples));
+        }
+        if self.settings.chunk_size > MAX_CHUNK {
+            return Err(format!("settings.chunk_size is {}, more than {MAX_CHUNK}", self.settings.chunk_size));
+        }
+        if self.split.test_indices.len() as u64 > self.settings.samples || self.shards.len() as u64 > self.shard_count {
+            return Err("more test indices than samples, or more shards than shard_count".into());
         }
         if let Some(s) = self.shards.iter().find(|&&s| s >= self.shard_count) {
             return Err(format!("shard {s} is not one of the {} shards", self.shard_count));

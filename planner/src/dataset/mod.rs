@@ -28,7 +28,7 @@ mod synthetic;
 
 pub use instances::{InstanceList, InstanceSource, LIST_FILE, ListedInstance, copy_instance_list};
 pub use loader::Dataset;
-pub use meta::{DatasetMeta, FORMAT, LayoutInfo, Relabeling, Settings, Split};
+pub use meta::{DatasetMeta, FORMAT, LayoutInfo, MAX_CHUNK, MAX_SAMPLES, MAX_SHARDS, Relabeling, Settings, Split};
 pub use plan::{ChunkPlan, Shard, chunk_file_name, plan_chunks, test_indices};
 pub use records::{Record, Records};
 pub use synthetic::write_synthetic;

@@ -9,8 +9,8 @@ pub struct ConditioningArgs {
     /// Gauss-Newton repair steps on the predicted controls so that their rollout meets
     /// the terminal, path and state-bound constraints it misses (default: the model's
     /// own setting, its JSON's `repair`; 0: the paper's plain rollout).
-    #[arg(long)]
-    repair: Option<usize>,
+    #[arg(long, value_parser = clap::value_parser!(u16).range(0..=toast_planner::MAX_REPAIR_STEPS as i64))]
+    repair: Option<u16>,
     /// Raise the multipliers of the inequality rows and state bounds that the predicted
     /// point touches (within 1e-3) to at least 1e-2, so that IPOPT's first barrier steps
     /// are not blown up by near-zero slack/multiplier pairs (default: the model's own
@@ -22,6 +22,6 @@ pub struct ConditioningArgs {
 impl ConditioningArgs {
     /// The overrides given.
     pub fn get(&self) -> Conditioning {
-        Conditioning { repair: self.repair, floor_duals: self.floor_duals }
+        Conditioning { repair: self.repair.map(usize::from), floor_duals: self.floor_duals }
     }
 }

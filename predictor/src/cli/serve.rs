@@ -27,7 +27,9 @@ use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader};
 /// scored by its merit (IPOPT's optimality error at the new theta, its dual part after a
 /// least-squares correction of the equality multipliers); of the plans the one of least
 /// primal part is taken, ties to the shift, and the prediction is sent instead where its
-/// merit is below a fifth of that plan's. Any number of predictors may be swapped in and
+/// merit is below a fifth of that plan's. With --race (the portfolio) the model's
+/// prediction is sent as it is and the solver races it against its own shift, on the
+/// other core; the first to converge answers. Any number of predictors may be swapped in and
 /// out while the simulator and solver run: the solver falls back to its own cold start
 /// meanwhile.
 /// Stops on SIGINT/SIGTERM, then prints its latency table and writes the histograms.
@@ -43,6 +45,12 @@ pub struct Args {
     /// rollout (needs --model; default name: select:<model>).
     #[arg(long, requires = "model", conflicts_with = "baseline")]
     select: bool,
+    /// Race: ask the solver to start from its own start (the shift of its last answer,
+    /// or the cold start) at once and to race this predictor's warm starts against it,
+    /// answering with the first to converge (the portfolio; needs --model, and no
+    /// merit is computed here; default name: race:<model>).
+    #[arg(long, requires = "model", conflicts_with_all = ["baseline", "select"])]
+    race: bool,
     /// Problem (with --model, taken from the model file; `toast-solver problems` lists
     /// them).
     #[arg(long)]
@@ -56,6 +64,14 @@ pub struct Args {
     /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
     #[arg(long)]
     spin: bool,
+    /// Stop (as on SIGTERM) when the process that started this one exits, however it
+    /// exits: what the launch scripts pass, so that a killed script leaves nothing running.
+    #[arg(long)]
+    exit_with_parent: bool,
+    /// Serve only the problems of this run (the simulator's --run): any other's, from
+    /// another pipeline on the prefix or a rogue, are dropped and counted.
+    #[arg(long)]
+    run: Option<u64>,
     /// Directory for the latency histograms (predictor-*.hgrm, predictor-summary.json).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -74,6 +90,9 @@ const STAGES: [&str; 3] = ["simulator->predictor transport", "predictor compute"
 
 /// Runs the command.
 pub fn run<R: Registry>(args: Args) -> Outcome {
+    if args.exit_with_parent {
+        toast_shared::process::exit_with_parent().map_err(Failure::internal)?;
+    }
     let mut problem = args.problem.clone();
     let mut settings = super::given(&args.set)?;
     if let Some(model) = &args.model {
@@ -109,6 +128,8 @@ impl ProblemTask for Serve<'_> {
                 let name = m.file_name().map_or_else(|| m.display().to_string(), |n| n.to_string_lossy().into_owned());
                 if args.select {
                     (Source::Select(Box::new(p)), format!("select:{name}"))
+                } else if args.race {
+                    (Source::Network(Box::new(p)), format!("race:{name}"))
                 } else {
                     (Source::Network(Box::new(p)), name)
                 }
@@ -117,7 +138,8 @@ impl ProblemTask for Serve<'_> {
             _ => (Source::Cold, "cold".to_string()),
         };
         let name = args.name.clone().unwrap_or(default_name);
-        let mut starter = WarmStarter::new(problem, settings, source, &name).map_err(Failure::internal)?;
+        let mut starter =
+            WarmStarter::new(problem, settings, source, &name).map_err(Failure::internal)?.racing(args.race);
         let dims = *starter.dims();
         let node = ipc::node("toast-predictor").map_err(Failure::internal)?;
         let problems =
@@ -129,11 +151,21 @@ impl ProblemTask for Serve<'_> {
         };
         let out =
             Sender::<WarmStartHeader>::open(&node, &services.warm_start, dims.warm_len()).map_err(Failure::internal)?;
+        // The solver learns how to serve this predictor before its first problem.
+        out.send(|h, numbers| starter.hello(WarmStartMut::new(h, numbers, &dims))).map_err(Failure::internal)?;
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
         eprintln!("toast-predictor: serving {name} for {} ({settings})", starter.problem().name());
         let mut stages = Stages::new("predictor", &STAGES);
-        let (mut answered, mut refused) = (0u64, 0u64);
+        let (mut answered, mut refused, mut foreign) = (0u64, 0u64, 0u64);
+        let mut saved = Instant::now();
         while !ipc::stop_requested(&node) {
+            // Every few seconds the histograms reach the disk: a kill loses at most those.
+            if let Some(dir) = args.out.as_deref()
+                && saved.elapsed() >= Duration::from_secs(10)
+            {
+                stages.finish_quietly(dir).map_err(Failure::internal)?;
+                saved = Instant::now();
+            }
             let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
             };
@@ -143,6 +175,10 @@ impl ProblemTask for Serve<'_> {
                 while let Some(t) = rx.try_receive().map_err(Failure::internal)? {
                     starter.observe(t.user_header(), t.payload());
                 }
+            }
+            if args.run.is_some_and(|r| r != p.user_header().run) {
+                foreign += 1;
+                continue;
             }
             let problem = match ProblemRef::new(p.user_header(), p.payload(), &dims) {
                 Ok(problem) => problem,
@@ -172,7 +208,7 @@ impl ProblemTask for Serve<'_> {
             stages.record(STAGES[1], compute);
             stages.record(STAGES[2], since(received, now_ns()).saturating_sub(compute));
         }
-        eprintln!("toast-predictor: answered {answered} problems, refused {refused}");
+        eprintln!("toast-predictor: answered {answered} problems, refused {refused}, dropped {foreign} of other runs");
         stages.finish(args.out.as_deref()).map_err(Failure::internal)
     }
 }

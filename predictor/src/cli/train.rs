@@ -112,8 +112,8 @@ pub struct Args {
     /// Gauss-Newton repair steps of the rollout that the model's users (predict, serve,
     /// eval) take by default, recorded in its JSON; training itself sees the plain
     /// rollout. Measured on PDG (3 steps, 100 test instances): warm iterations 19.0 -> 15.7.
-    #[arg(long, default_value_t = 0)]
-    repair: usize,
+    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=toast_planner::MAX_REPAIR_STEPS as i64))]
+    repair: u16,
     /// Record the dual floor (see `eval --floor-duals`) as the model's default.
     /// Measured on the rover feedforward network (300 test instances): warm iterations
     /// 20.9 -> 19.8.
@@ -164,7 +164,7 @@ impl ProblemTask for Run<'_> {
             beta_warmup: a.beta_warmup,
             lagrangian_spread: a.lagrangian_unit == "spread",
             dual_feasible: !a.free_duals,
-            repair: a.repair,
+            repair: usize::from(a.repair),
             floor_duals: a.floor_duals,
             patience: a.patience,
             clip_grad: a.clip_grad,

@@ -43,7 +43,8 @@ struct GenerateArgs {
     #[arg(long, required_unless_present = "instances")]
     problem: Option<String>,
     /// Samples of the whole dataset (indices 0..samples, over all shards).
-    #[arg(long, required_unless_present = "instances", conflicts_with = "instances")]
+    #[arg(long, required_unless_present = "instances", conflicts_with = "instances",
+          value_parser = clap::value_parser!(u64).range(1..=toast_planner::dataset::MAX_SAMPLES))]
     samples: Option<u64>,
     /// Solve the instances of this list instead of sampling: JSON lines, one SPEC
     /// instance object each (`{"problem": ..., "theta": [...]}`, optionally `"group"`),
@@ -58,13 +59,13 @@ struct GenerateArgs {
     #[arg(long, required = true)]
     out: Option<PathBuf>,
     /// Worker processes (one IPOPT each); default: every core this process may use.
-    #[arg(long)]
-    jobs: Option<usize>,
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    jobs: Option<u16>,
     /// Generate only shard i of n: the sample indices with index % n == i.
     #[arg(long, default_value = "0/1", value_parser = parse_shard)]
     shard: Shard,
     /// Records per chunk file (at most one chunk per worker is lost when killed).
-    #[arg(long, default_value_t = 32)]
+    #[arg(long, default_value_t = 32, value_parser = clap::value_parser!(u64).range(1..=toast_planner::dataset::MAX_CHUNK))]
     chunk_size: u64,
     #[command(flatten)]
     set: SetArgs,
@@ -185,6 +186,8 @@ fn generate_command<R: Registry>(a: GenerateArgs) -> Outcome {
         shard: a.shard,
         instances,
     };
+    // One generator per directory: another one's chunks and temporary files are left alone.
+    let _lock = toast_shared::process::DirLock::acquire(&out).map_err(Failure::input)?;
     let prepared = prepare::<R>(&out, &request).map_err(dataset_failure)?;
     for why in &prepared.removed {
         eprintln!("dataset: {why}; regenerating it");
@@ -200,7 +203,7 @@ fn generate_command<R: Registry>(a: GenerateArgs) -> Outcome {
         return Ok(());
     }
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = a.jobs.unwrap_or(cores).max(1);
+    let jobs = a.jobs.map_or(cores, usize::from).max(1);
     let exe = std::env::current_exe().map_err(|e| Failure::internal(format!("cannot find my own executable: {e}")))?;
     let resumed: u64 = prepared.done.iter().map(|c| c.indices.len() as u64).sum();
     if resumed > 0 {

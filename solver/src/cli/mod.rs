@@ -102,7 +102,7 @@ pub struct IpoptArgs {
     /// Wall-time budget of each solve, ms (default: none). A solve that runs out returns
     /// its last iterate as `Maximum_WallTime_Exceeded` (checked once per IPOPT
     /// iteration). In `serve` it replaces the budget taken from each cycle's deadline.
-    #[arg(long, value_name = "MS")]
+    #[arg(long, value_name = "MS", value_parser = toast_shared::cli::parse_positive_ms)]
     pub max_solve_ms: Option<f64>,
     /// Any other IPOPT option, as NAME=VALUE (repeatable), e.g. --ipopt mumps_pivot_order=5.
     /// Write Number options with a decimal point (1.0, 1e-6).

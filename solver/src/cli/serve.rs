@@ -3,28 +3,37 @@
 
 use super::{Failure, IpoptArgs, Outcome};
 use crate::SolveStatus;
-use crate::serving::{SolveServer, Verdict};
+use crate::serving::{Answer, Inbox, Mailboxes, OWN_LANE, Outbox, SolveServer};
+use parking_lot::Mutex;
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Duration;
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 use toast_shared::cli::SetArgs;
 use toast_shared::clock::{now_ns, since};
 use toast_shared::ipc::{self, Receiver, Sender};
 use toast_shared::latency::Stages;
-use toast_shared::msg::{Owned, ProblemRef, TrajectoryMut, WarmStartRef};
+use toast_shared::msg::{Dims, Owned, ProblemRef, TrajectoryMut};
 use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader, WarmUsed};
 
-/// Answer each ProblemMsg with a TrajectoryMsg, solved from the predictor's warm start.
+/// Answer each problem with a trajectory, solved on two lanes (two IPOPTs, one thread
+/// each): the solver's own start, and the predictor's warm start as it arrives.
 ///
-/// For every problem the solver waits for the WarmStartMsg of the same sequence number
-/// for at most --warm-deadline-ms (counted from the problem's arrival). If none comes,
-/// or it is malformed (other sequence, lengths, theta echo, NaN), it solves from its own
-/// cold start and says so in the trajectory (`fallback-late` / `fallback-invalid`): the
-/// loop never stalls on the predictor. Nor on IPOPT: each solve gets what is left of its
-/// cycle (see --reply-margin-ms, --max-solve-ms) and one that runs out answers with its
-/// last iterate as `Maximum_WallTime_Exceeded`, which the simulator does not follow.
-/// A problem that cannot be feasible (the lander short of the fuel the minimum thrust
-/// burns over the horizon, an initial state outside its bounds) is answered at once as
+/// A predictor that asks for a race (the portfolio: `toast-predictor serve --race`) has
+/// both start at once: the solver's own from the shift of its last converged answer (or
+/// the cold start at a scenario's start), the predictor's the moment its warm start
+/// arrives; the first to converge answers and the other stops at its next iteration,
+/// and the trajectory says which won and what each cost. Otherwise the solver waits for
+/// the warm start of the same problem, at most --warm-deadline-ms and half the solve's
+/// budget (so that a cold solve still fits), and solves from its own cold start if none
+/// came or it is malformed (other run or sequence, lengths, theta echo, NaN), saying so
+/// in the trajectory (`fallback-late` / `fallback-invalid`): the loop never stalls on the
+/// predictor. Nor on IPOPT: each solve gets what is left of its cycle (see
+/// --reply-margin-ms, --max-solve-ms) and one that runs out answers with its last iterate
+/// as `Maximum_WallTime_Exceeded`, which the simulator does not follow. A problem that
+/// cannot be feasible (the lander short of the fuel the minimum thrust burns over the
+/// horizon, an initial state outside its bounds) is answered at once as
 /// `Screened_Infeasible`, without IPOPT, unless --no-screen.
 /// Stops on SIGINT/SIGTERM (or after --cycles problems), then prints its per-stage
 /// latency table and writes the histograms.
@@ -37,17 +46,25 @@ pub struct Args {
     #[arg(long, default_value = toast_shared::names::DEFAULT_PREFIX)]
     prefix: String,
     /// How long to wait for the warm start after the problem arrives, ms.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, value_parser = toast_shared::cli::parse_ms)]
     warm_deadline_ms: f64,
     /// Of each cycle, what to keep for the reply, ms: a solve's budget is what is left
     /// until the problem's deadline (the simulator's solver deadline) less this margin,
     /// unless --max-solve-ms fixes it. IPOPT checks its clock once per iteration, so a
     /// solve can overrun its budget by up to one iteration.
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, default_value_t = 5.0, value_parser = toast_shared::cli::parse_ms)]
     reply_margin_ms: f64,
     /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
     #[arg(long)]
     spin: bool,
+    /// Stop (as on SIGTERM) when the process that started this one exits, however it
+    /// exits: what the launch scripts pass, so that a killed script leaves nothing running.
+    #[arg(long)]
+    exit_with_parent: bool,
+    /// Serve only the problems of this run (the simulator's --run): any other's, from
+    /// another pipeline on the prefix or a rogue, are dropped and counted.
+    #[arg(long)]
+    run: Option<u64>,
     /// Stop after this many problems (default: until SIGINT/SIGTERM).
     #[arg(long)]
     cycles: Option<u64>,
@@ -76,6 +93,9 @@ const STAGES: [&str; 5] = [
 
 /// Runs the command.
 pub fn run<R: Registry>(args: Args) -> Outcome {
+    if args.exit_with_parent {
+        toast_shared::process::exit_with_parent().map_err(Failure::internal)?;
+    }
     if !(args.warm_deadline_ms.is_finite() && args.warm_deadline_ms >= 0.0) {
         return Err(Failure::input(format!("--warm-deadline-ms {} is not a duration", args.warm_deadline_ms)));
     }
@@ -87,6 +107,49 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     R::run(&args.problem, &given, Serve(&args)).map_err(super::problem_failure)?
 }
 
+/// The predictor's lane's end of the warm-start service.
+struct WarmInbox(Receiver<WarmStartHeader>);
+
+impl Inbox for WarmInbox {
+    fn next(&mut self, timeout: Duration, take: &mut dyn FnMut(&WarmStartHeader, &[f64])) -> Result<bool, String> {
+        match self.0.receive_within(timeout).map_err(|e| e.to_string())? {
+            Some(m) => {
+                take(m.user_header(), m.payload());
+                Ok(true)
+            }
+            None => Ok(false),
+        }
+    }
+}
+
+/// The trajectory publisher, shared by both lanes, and the clock readings of the
+/// problem being answered.
+struct TrajectoryOutbox {
+    sender: Sender<TrajectoryHeader>,
+    dims: Dims,
+    received_ns: AtomicU64,
+    sent_ns: AtomicU64,
+    stages: Arc<Mutex<Stages>>,
+}
+
+impl Outbox for TrajectoryOutbox {
+    fn send(&self, a: &Answer<'_>) -> Result<(), String> {
+        let received = self.received_ns.load(Ordering::Acquire);
+        if let Some(w) = a.warm {
+            self.stages.lock().record(STAGES[1], since(w.sent_ns, a.warm_received_ns));
+        }
+        self.sender
+            .send(|h, numbers| {
+                a.write(TrajectoryMut::new(h, numbers, &self.dims));
+                h.problem_received_ns = received;
+                h.sent_ns = now_ns();
+                h.wait_ns = if a.warm.is_some() { since(received, a.warm_received_ns) } else { 0 };
+                self.sent_ns.store(h.sent_ns, Ordering::Release);
+            })
+            .map_err(|e| e.to_string())
+    }
+}
+
 struct Serve<'a>(&'a Args);
 
 impl ProblemTask for Serve<'_> {
@@ -96,37 +159,74 @@ impl ProblemTask for Serve<'_> {
         let args = self.0;
         let services = Services::new(&args.prefix).map_err(Failure::input)?;
         let margin = Duration::from_secs_f64(args.reply_margin_ms / 1e3);
-        let mut server = SolveServer::new(problem, settings, args.ipopt.options(), margin)
-            .map_err(Failure::input)?
-            .with_screen(!args.no_screen);
-        let dims = *server.dims();
+        let warm_deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
         let node = ipc::node("toast-solver").map_err(Failure::internal)?;
+        let dims = {
+            let nlp = toast_planner::Nlp::new(problem.clone()).map_err(Failure::input)?;
+            Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
+        };
         let problems =
             Receiver::<ProblemHeader>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
         let warms =
             Receiver::<WarmStartHeader>::open(&node, &services.warm_start, args.spin).map_err(Failure::internal)?;
-        let out = Sender::<TrajectoryHeader>::open(&node, &services.trajectory, dims.trajectory_len())
+        let sender = Sender::<TrajectoryHeader>::open(&node, &services.trajectory, dims.trajectory_len())
             .map_err(Failure::internal)?;
+        // Wakes the predictor's lane, which waits on the warm-start event.
+        let notifier = ipc::Waker::open(&node, &services.warm_start).map_err(Failure::internal)?;
+        let waker: crate::serving::Waker = Box::new(move || notifier.wake());
+        let stages = Arc::new(Mutex::new(Stages::new("solver", &STAGES)));
+        let outbox = Arc::new(TrajectoryOutbox {
+            sender,
+            dims,
+            received_ns: AtomicU64::new(0),
+            sent_ns: AtomicU64::new(0),
+            stages: stages.clone(),
+        });
+        let mut server = SolveServer::new(
+            problem,
+            settings,
+            args.ipopt.options(),
+            margin,
+            warm_deadline,
+            Mailboxes { inbox: Box::new(WarmInbox(warms)), outbox: Box::new(SharedOutbox(outbox.clone())), waker },
+        )
+        .map_err(Failure::input)?
+        .with_screen(!args.no_screen);
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
-        let mut stages = Stages::new("solver", &STAGES);
-        stages.note("warm-start deadline (ms)", args.warm_deadline_ms.to_string());
-        stages.note(
-            "solve budget",
-            match args.ipopt.max_solve_ms {
-                Some(ms) => format!("{ms} ms (--max-solve-ms)"),
-                None => format!("what is left until the cycle's deadline, less {} ms", args.reply_margin_ms),
-            },
-        );
-        let deadline = Duration::from_secs_f64(args.warm_deadline_ms / 1e3);
-        let (mut answered, mut refused, mut fallbacks, mut screened) = (0u64, 0u64, 0u64, 0u64);
+        {
+            let mut s = stages.lock();
+            s.note("warm-start deadline (ms)", args.warm_deadline_ms.to_string());
+            s.note(
+                "solve budget",
+                match args.ipopt.max_solve_ms {
+                    Some(ms) => format!("{ms} ms (--max-solve-ms)"),
+                    None => format!("what is left until the cycle's deadline, less {} ms", args.reply_margin_ms),
+                },
+            );
+        }
+        let (mut answered, mut refused, mut fallbacks, mut screened, mut raced, mut own_won) =
+            (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
+        let mut foreign = 0u64;
         // The problem of this cycle, copied out of shared memory (its buffer reused).
         let mut problem_msg: Owned<ProblemHeader> = Owned::new(ProblemHeader::default(), dims.problem_len());
+        let mut saved = std::time::Instant::now();
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
+            // Every few seconds the histograms reach the disk: a kill loses at most those.
+            if let Some(dir) = args.out.as_deref()
+                && saved.elapsed() >= Duration::from_secs(10)
+            {
+                stages.lock().finish_quietly(dir).map_err(Failure::internal)?;
+                saved = std::time::Instant::now();
+            }
             let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
                 continue;
             };
             let received = now_ns();
-            stages.record(STAGES[0], since(p.user_header().sent_ns, received));
+            stages.lock().record(STAGES[0], since(p.user_header().sent_ns, received));
+            if args.run.is_some_and(|r| r != p.user_header().run) {
+                foreign += 1;
+                continue;
+            }
             if let Err(e) = ProblemRef::new(p.user_header(), p.payload(), &dims) {
                 refused += 1;
                 eprintln!("toast-solver: refused problem {}: {e}", p.user_header().seq);
@@ -135,67 +235,44 @@ impl ProblemTask for Serve<'_> {
             problem_msg.copy_from(p.user_header(), p.payload());
             drop(p);
             let problem = problem_msg.view(&dims).map_err(Failure::internal)?;
-            let seq = problem.header.seq;
-
-            // The warm start of this very problem, until the deadline.
-            let mut fallback = WarmUsed::FallbackLate;
-            let mut warm = None;
-            loop {
-                let left = deadline.saturating_sub(Duration::from_nanos(since(received, now_ns())));
-                let Some(w) = warms.receive_within(left).map_err(Failure::internal)? else { break };
-                match server.judge(&problem, w.user_header(), w.payload()) {
-                    Verdict::Stale => continue,
-                    Verdict::Use => {
-                        stages.record(STAGES[1], since(w.user_header().sent_ns, now_ns()));
-                        warm = Some(w);
-                    }
-                    Verdict::Refuse(e) => {
-                        eprintln!("toast-solver: problem {seq}: refused warm start: {e}");
-                        fallback = WarmUsed::FallbackInvalid;
-                    }
+            outbox.received_ns.store(received, Ordering::Release);
+            let a = server.serve(&problem, received).map_err(Failure::internal)?;
+            let sent = outbox.sent_ns.load(Ordering::Acquire);
+            {
+                let mut s = stages.lock();
+                s.record(STAGES[2], a.waited_ns);
+                if a.status == SolveStatus::ScreenedInfeasible {
+                    screened += 1;
+                } else {
+                    s.record(STAGES[3], a.ipopt_ns);
                 }
-                break;
+                s.record(STAGES[4], since(received, sent).saturating_sub(a.waited_ns + a.ipopt_ns));
             }
-            let warm_received = if warm.is_some() { now_ns() } else { 0 };
-            let wait = since(received, now_ns());
-            stages.record(STAGES[2], wait);
-            let warm_view = match &warm {
-                Some(w) => {
-                    Some(WarmStartRef::new(w.user_header(), w.payload(), &problem, &dims).map_err(Failure::internal)?)
-                }
-                None => None,
-            };
-            let mut solved = None;
-            let sent = out
-                .send(|h, numbers| {
-                    let budget = server.budget(&problem, now_ns());
-                    let t = TrajectoryMut::new(h, numbers, &dims);
-                    let a = server.answer(&problem, warm_view.as_ref(), fallback, budget, t);
-                    h.problem_received_ns = received;
-                    h.warm_received_ns = warm_received;
-                    h.wait_ns = wait;
-                    h.sent_ns = now_ns();
-                    solved = Some(a);
-                    since(received, h.sent_ns).saturating_sub(wait + a.ipopt_ns)
-                })
-                .map_err(Failure::internal)?;
-            let a = solved.ok_or_else(|| Failure::internal("no answer written"))?;
-            if a.status == SolveStatus::ScreenedInfeasible {
-                screened += 1;
-            } else {
-                stages.record(STAGES[3], a.ipopt_ns);
-            }
-            stages.record(STAGES[4], sent);
-            if a.used != WarmUsed::Predictor {
+            if matches!(a.used, WarmUsed::FallbackLate | WarmUsed::FallbackInvalid) {
                 fallbacks += 1;
             }
-            drop(warm);
+            raced += u64::from(a.raced);
+            own_won += u64::from(a.raced && a.lane == OWN_LANE);
             answered += 1;
+            // Off the critical path: the next cycle's shift.
+            server.prepare();
         }
+        let (bad_warm, stale_warm) = server.warm_tallies();
+        drop(server);
         eprintln!(
             "toast-solver: answered {answered} problems ({fallbacks} from its own cold start, {screened} screened \
-             infeasible), refused {refused}"
+             infeasible; {raced} raced, its own start first in {own_won}), refused {refused} problems and \
+             {bad_warm} warm starts, dropped {stale_warm} late ones and {foreign} problems of other runs"
         );
-        stages.finish(args.out.as_deref()).map_err(Failure::internal)
+        stages.lock().finish(args.out.as_deref()).map_err(Failure::internal)
+    }
+}
+
+/// The outbox handed to the server, sharing the adapter's.
+struct SharedOutbox(Arc<TrajectoryOutbox>);
+
+impl Outbox for SharedOutbox {
+    fn send(&self, a: &Answer<'_>) -> Result<(), String> {
+        self.0.send(a)
     }
 }

@@ -188,9 +188,12 @@ pub fn prepare<R: Registry>(dir: &Path, request: &DatasetRequest) -> Result<Prep
     if !dir.join("dataset.json").exists() {
         meta.write(dir)?;
     }
+    // Temporary chunks of an interrupted run (this directory is locked: no other
+    // generator writes them now).
     for entry in std::fs::read_dir(dir).map_err(io)? {
         let path = entry.map_err(io)?.path();
-        if path.extension().is_some_and(|e| e == "tmp") {
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with("chunk-") && name.ends_with(".tmp") {
             std::fs::remove_file(&path).map_err(io)?;
         }
     }
@@ -204,6 +207,9 @@ pub fn prepare<R: Registry>(dir: &Path, request: &DatasetRequest) -> Result<Prep
         }
         match Records::read(&path, l.n_theta, l.n_w, l.n_g) {
             Ok((r, _)) if r.index == plan.indices => done.push(plan),
+            // A chunk that cannot be read (permissions, I/O) is not known to be damaged:
+            // it stays, and the run stops with the reason.
+            Err(e @ DatasetError::Io { .. }) => return Err(e),
             result => {
                 let why = match result {
                     Err(e) => e.to_string(),
