@@ -7,6 +7,7 @@
 //!   tables, and the loss-sensitivity study.
 //! * [`candidates`]: the selecting predictor's merit against the iterations of every
 //!   candidate, in an in-process closed loop with scenario events.
+//! * [`heldout`]: a model's speedup on fresh seeds (no dataset's), with its spread.
 //! * [`relabel`]: better dataset labels from a model's warm starts.
 //! * [`figures`]: the paper's figures as PNG.
 //! * [`cli`]: the `toast-lab` command line for any registry of problems.
@@ -16,4 +17,5 @@ pub mod candidates;
 pub mod cli;
 pub mod eval;
 pub mod figures;
+pub mod heldout;
 pub mod relabel;

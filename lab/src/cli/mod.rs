@@ -5,6 +5,7 @@
 pub mod candidates;
 pub mod compare;
 pub mod eval;
+pub mod heldout;
 pub mod relabel;
 pub mod sensitivity;
 
@@ -26,6 +27,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     Eval(eval::Args),
+    Heldout(heldout::Args),
     Candidates(candidates::Args),
     Relabel(relabel::Args),
     Compare(compare::Args),
@@ -41,6 +43,7 @@ pub fn main<R: Registry>() -> ExitCode {
     }
     let result = match Cli::parse().command {
         Command::Eval(args) => eval::run::<R>(args),
+        Command::Heldout(args) => heldout::run::<R>(args),
         Command::Candidates(args) => candidates::run::<R>(args),
         Command::Relabel(args) => relabel::run::<R>(args),
         Command::Compare(args) => compare::run::<R>(args),
