@@ -189,12 +189,16 @@ pub struct PhaseReport {
     #[serde(default)]
     pub classes: Vec<ClassReport>,
     /// Cycles both of the solver's lanes solved (a race: the portfolio, or a late warm
-    /// start against the cold start), and those the solver's own start answered.
+    /// start against the cold start).
     #[serde(default)]
     pub raced: usize,
-    /// See [`raced`](Self::raced).
+    /// Cycles the solver's own start answered (in a race, or falling back).
     #[serde(default)]
     pub own_won: usize,
+    /// Cycles the predictor's start answered, counted in phases that raced (elsewhere
+    /// every answer is the predictor's and the count says nothing).
+    #[serde(default)]
+    pub predictor_won: usize,
 }
 
 /// Cycles that start nearer the goal than this, m, form the `near-goal` class: nearer
@@ -352,6 +356,7 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
             let col = |f: &dyn Fn(&CycleRecord) -> f64| answered.iter().map(|r| f(r)).collect::<Vec<f64>>();
             let cycle: f64 = answered.iter().map(|r| r.cycle_us).sum();
             let busy: f64 = answered.iter().map(|r| r.ipopt_us + r.predictor_compute_us).sum();
+            let raced = rs.iter().filter(|r| r.lanes.len() > 1).count();
             PhaseReport {
                 phase,
                 predictors,
@@ -368,8 +373,9 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
                 overhead_percent: if cycle > 0.0 { 100.0 * (cycle - busy).max(0.0) / cycle } else { f64::NAN },
                 classes: ClassReport::split(&rs, &solvable),
-                raced: rs.iter().filter(|r| r.lanes.len() > 1).count(),
+                raced,
                 own_won: rs.iter().filter(|r| r.warm == "own").count(),
+                predictor_won: if raced > 0 { rs.iter().filter(|r| r.warm == "predictor").count() } else { 0 },
             }
         })
         .collect()
@@ -449,12 +455,9 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     }
     for r in reports.iter().filter(|r| r.raced > 0) {
         out += &format!(
-            "phase {}: {} of {} cycles solved on both of the solver's lanes; its own start answered {}, the predictor's {}\n",
-            r.phase,
-            r.raced,
-            r.cycles,
-            r.own_won,
-            r.raced.saturating_sub(r.own_won)
+            "phase {}: {} of {} cycles solved on both of the solver's lanes; the solver's own start answered {}, \
+             the predictor's {}\n",
+            r.phase, r.raced, r.cycles, r.own_won, r.predictor_won
         );
     }
     out += "fall: solved from the solver's own cold start; miss: the plant moved without a new plan; \
