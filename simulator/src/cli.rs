@@ -28,6 +28,7 @@ struct Cli {
 enum Command {
     Run(RunArgs),
     Report(ReportArgs),
+    Seeds(SeedsArgs),
     Rounds(RoundsArgs),
     /// Remove the iceoryx2 shared-memory resources left by processes that died (every
     /// toast-rt process also does this at start). Prints how many were removed.
@@ -153,6 +154,23 @@ struct ReportArgs {
     plot: Option<PathBuf>,
 }
 
+/// Set finished runs of the same A/B on several seeds side by side: per phase, its mean
+/// IPOPT time, mean and median cycle, iterations and its steady and event cycles' IPOPT
+/// time as ratios to the baseline phase of the same seed, per seed and their mean
+/// [min, max] (scripts/ab-seeds.sh runs the seeds and calls this).
+#[derive(Debug, clap::Args)]
+struct SeedsArgs {
+    /// A finished run's output directory (its records.jsonl); one per seed, named by it.
+    #[arg(long = "dir", required = true)]
+    dirs: Vec<PathBuf>,
+    /// The phase the others are divided by (a predictor name as in the report).
+    #[arg(long, default_value = "shift")]
+    baseline: String,
+    /// Also write the ratios as JSON here.
+    #[arg(long)]
+    json: Option<PathBuf>,
+}
+
 struct Task<'a>(&'a RunArgs);
 
 impl ProblemTask for Task<'_> {
@@ -264,6 +282,25 @@ pub fn main<R: Registry>() -> ExitCode {
             if let Some(path) = &a.json {
                 let json = serde_json::to_string_pretty(&reports).map_err(Failure::internal)?;
                 std::fs::write(path, json + "\n").map_err(|e| Failure::internal(format!("{}: {e}", path.display())))?;
+            }
+            Ok(())
+        })(),
+        Command::Seeds(a) => (|| {
+            let mut runs = Vec::new();
+            let mut seeds = Vec::new();
+            for dir in &a.dirs {
+                if let Ok(why) = std::fs::read_to_string(dir.join(crate::run::INCOMPLETE)) {
+                    return Err(Failure::input(format!("{}: an incomplete run ({})", dir.display(), why.trim())));
+                }
+                runs.push(phases(&read_records(&dir.join("records.jsonl")).map_err(Failure::input)?));
+                seeds.push(dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into()));
+            }
+            let across = crate::seeds::across(&runs, &a.baseline).map_err(Failure::input)?;
+            print!("{}", crate::seeds::across_table(&across, &seeds, &a.baseline));
+            if let Some(path) = &a.json {
+                let json = serde_json::json!({ "baseline": a.baseline, "runs": seeds, "phases": across });
+                let text = serde_json::to_string_pretty(&json).map_err(Failure::internal)?;
+                std::fs::write(path, text + "\n").map_err(|e| Failure::internal(format!("{}: {e}", path.display())))?;
             }
             Ok(())
         })(),

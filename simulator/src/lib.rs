@@ -12,6 +12,7 @@
 //! - [`run`]: the process adapter (IPC, deadlines, pacing, phases for A/B runs).
 //! - [`starts`]: scenario starts read from instance files.
 //! - [`record`]: the per-cycle record and the reports built from records and summaries.
+//! - [`seeds`]: one A/B on several seeds side by side, as ratios to a baseline phase.
 //! - [`plot`]: the latency figure (PNG).
 //! - [`cli`]: the `toast-simulator` command line for any registry of problems.
 #![forbid(unsafe_code)]
@@ -24,4 +25,5 @@ pub mod plant;
 pub mod plot;
 pub mod record;
 pub mod run;
+pub mod seeds;
 pub mod starts;
