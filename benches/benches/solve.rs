@@ -1,5 +1,8 @@
 //! Full IPOPT solves through the reusable solver: cold from the SPEC's cold start, and
-//! warm from the cold optimum (the floor of what any warm start can reach).
+//! warm from the cold optimum (the floor of what any warm start can reach); and what a
+//! solve costs before its first iteration: the same warm solve stopped at iteration 0
+//! (IPOPT's set-up per solve, the initial evaluations and one convergence test) and at
+//! iteration 1 (set-up plus one iteration: what a converged MPC cycle costs at least).
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
@@ -10,7 +13,7 @@ use toast_solver::{Solver, SolverOptions, WarmStart};
 fn bench_problem<P: Ocp + Clone>(c: &mut Criterion, problem: P, index: u64) {
     let name = problem.name();
     let theta = problem.sample_theta(&mut Sampler::for_sample(7, index));
-    let mut solver = Solver::new(problem, SolverOptions::default()).expect("solver builds");
+    let mut solver = Solver::new(problem.clone(), SolverOptions::default()).expect("solver builds");
     let optimum = solver.solve_cold(&theta).expect("theta is valid").clone();
     assert!(optimum.status.is_success(), "{name}: sample {index} does not solve: {}", optimum.status);
     let mut group = c.benchmark_group(format!("{name}-solve"));
@@ -21,6 +24,22 @@ fn bench_problem<P: Ocp + Clone>(c: &mut Criterion, problem: P, index: u64) {
             black_box(solver.solve_warm(black_box(&theta), WarmStart::from_solution(&optimum)).unwrap().iterations)
         })
     });
+    group.finish();
+    let mut group = c.benchmark_group(format!("{name}-per-solve"));
+    group.sample_size(50);
+    for max_iter in [0, 1] {
+        let options = SolverOptions { max_iter, ..SolverOptions::default() };
+        let mut stopped = Solver::new(problem.clone(), options).expect("solver builds");
+        let it = stopped.solve_warm(&theta, WarmStart::from_solution(&optimum)).expect("theta is valid").iterations;
+        eprintln!("{name}: a warm solve from the optimum under max_iter {max_iter} ran {it} iteration(s)");
+        group.bench_function(format!("warm-from-optimum-max-iter-{max_iter}"), |b| {
+            b.iter(|| {
+                black_box(
+                    stopped.solve_warm(black_box(&theta), WarmStart::from_solution(&optimum)).unwrap().iterations,
+                )
+            })
+        });
+    }
     group.finish();
 }
 

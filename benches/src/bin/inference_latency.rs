@@ -9,6 +9,7 @@
 //! one input/output pair that `benches/onnx/lstm_onnx.py` uses to time ONNX Runtime on
 //! the same network.
 
+use clap::Parser;
 use hdrhistogram::Histogram;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -17,23 +18,48 @@ use toast_planner::{Ocp, Rover, Sampler};
 use toast_predictor::infer::Predictor;
 use toast_predictor::net::Arch;
 
-fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let args: Vec<String> = std::env::args().collect();
-    let value = |flag: &str| args.iter().position(|a| a == flag).and_then(|i| args.get(i + 1)).cloned();
-    let samples: usize = value("--samples").map_or(Ok(5000), |s| s.parse())?;
-    let export = value("--export").map(PathBuf::from);
+/// Latency of real-time inference on the rover (batch 1): p50, p90, p99, p99.9 and max in
+/// microseconds of the forward pass alone and of the whole warm start (forward pass and
+/// rollout), per model, and how many cores the process may use. Pin it (`taskset -c 0`)
+/// for numbers that compare.
+#[derive(Parser)]
+#[command(name = "inference-latency", version, max_term_width = 100)]
+struct Cli {
+    /// Predictions timed per model and case (after 50 not counted).
+    #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
+    samples: u64,
+    /// A trained rover model (its stem, as `toast-predictor train --out` wrote it); repeat
+    /// for several. Without it, untrained models of the paper's sizes, one per
+    /// architecture (inference costs the same whatever the weights).
+    #[arg(long = "model")]
+    models: Vec<PathBuf>,
+    /// Also write the LSTM's weights and one input/output pair here, for
+    /// benches/onnx/lstm_onnx.py to time ONNX Runtime on the same network.
+    #[arg(long)]
+    export: Option<PathBuf>,
+}
+
+fn main() -> std::process::ExitCode {
+    let cli = Cli::parse();
+    match run(&cli) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("inference-latency: {e}");
+            std::process::ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: &Cli) -> Result<(), Box<dyn std::error::Error>> {
+    let samples = cli.samples as usize;
+    let export = cli.export.clone();
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     println!("inference latency, rover, batch 1, {samples} predictions each; this process may use {cores} core(s)");
     println!("{:<40} {:>9} {:>9} {:>9} {:>9} {:>9}", "model", "p50 us", "p90 us", "p99 us", "p99.9 us", "max us");
     let dir = std::env::temp_dir().join(format!("toast-latency-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let mut models: Vec<(String, PathBuf)> = args
-        .iter()
-        .enumerate()
-        .filter(|(_, a)| *a == "--model")
-        .filter_map(|(i, _)| args.get(i + 1))
-        .map(|m| (m.clone(), PathBuf::from(m)))
-        .collect();
+    let mut models: Vec<(String, PathBuf)> =
+        cli.models.iter().map(|m| (m.display().to_string(), m.clone())).collect();
     if models.is_empty() {
         for arch in Arch::ALL {
             let stem = dir.join(format!("untrained-{arch}"));
