@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The whole TOAST lifecycle on the rendezvous (SPEC section 9), the problem added as a
 # user adds theirs: its dataset, two feedforward networks (mse and lagrangian-mse), their
-# evaluation on the test split, the held-out measurement on fresh seeds, and the shipped
-# models in models/.
+# evaluation on the test split, the held-out measurement on fresh seeds, the shipped
+# models in models/, and the closed-loop A/B (scripts/ab-seeds.sh) on fresh seeds with
+# two mixes of its events.
 #
 #   scripts/reproduce-rendezvous.sh [--samples N] [--epochs E] [--data DIR] [--models DIR]
 #                                   [--heldout-count N] [--quick]
@@ -16,13 +17,13 @@
 #   --samples N         dataset size (default 6000, seed 0)
 #   --epochs E          training epochs (default 150)
 #   --heldout-count N   instances per fresh seed (default 150, three seeds)
-#   --quick             a smoke run into target/quick/ (300 samples, 2 epochs, 10 held out)
+#   --quick             a smoke run into target/quick/ (300 samples, 2 epochs, 10 held out, a 1-seed A/B)
 set -euo pipefail
 USAGE="scripts/reproduce-rendezvous.sh [--samples N] [--epochs E] [--data DIR] [--models DIR] [--heldout-count N] [--quick]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 cd "$ROOT"
-DATA=data MODELS=models SAMPLES=6000 EPOCHS=150 HELDOUT=150
+DATA=data MODELS=models SAMPLES=6000 EPOCHS=150 HELDOUT=150 AB_SEEDS=3 AB_SCENARIOS=4 AB_CYCLES=40 AB_OUT=out
 while (($#)); do
   case "$1" in
     --samples) need "$@"; SAMPLES=$2; shift 2 ;;
@@ -30,12 +31,12 @@ while (($#)); do
     --data) need "$@"; DATA=$2; shift 2 ;;
     --models) need "$@"; MODELS=$2; shift 2 ;;
     --heldout-count) need "$@"; HELDOUT=$2; shift 2 ;;
-    --quick) DATA=target/quick/data MODELS=target/quick/models SAMPLES=300 EPOCHS=2 HELDOUT=10; shift ;;
-    -h | --help) sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    --quick) DATA=target/quick/data MODELS=target/quick/models SAMPLES=300 EPOCHS=2 HELDOUT=10 AB_SEEDS=1 AB_SCENARIOS=2 AB_CYCLES=6 AB_OUT=target/quick/out; shift ;;
+    -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
-cargo build --release --locked -p toast-solver -p toast-predictor -p toast-lab
+cargo build --release --locked -p toast-solver -p toast-predictor -p toast-lab -p toast-simulator
 B=target/release
 mkdir -p "$DATA" "$MODELS"
 $B/toast-solver dataset --problem rendezvous --samples "$SAMPLES" --seed 0 --out "$DATA/rendezvous"
@@ -52,4 +53,11 @@ for m in rendezvous-ff-mse rendezvous-ff-lagrangian-mse; do
   $B/toast-lab eval --model "$MODELS/$m" --data "$DATA/rendezvous" --solve | grep -E "Reduction|success"
   # Fresh seeds, drawn now and recorded in MODEL.heldout/heldout.json.
   $B/toast-lab heldout --model "$MODELS/$m" --seeds 3 --count "$HELDOUT"
+done
+# The closed loop: the selecting predictor and the portfolio against the shift, on fresh
+# scenario seeds (drawn now, recorded in each out/ folder's seeds.txt), two event mixes.
+M=$MODELS/rendezvous-ff-lagrangian-mse
+for mix in hold=10,thruster=15,nav=7 nav=5,thruster=12; do
+  scripts/ab-seeds.sh --fresh "$AB_SEEDS" --problem rendezvous --scenarios "$AB_SCENARIOS" --cycles "$AB_CYCLES" \
+    --events "$mix" --interleave --out "$AB_OUT/rendezvous-ab-${mix//[=,]/-}" shift "select:$M" "race:$M" | grep -E "ratio|mean IPOPT|median cycle"
 done
