@@ -2,10 +2,12 @@
 
 use super::eval::progress_bar;
 use super::{Failure, Outcome};
-use crate::relabel::{RULE, relabel};
-use std::path::PathBuf;
-use toast_planner::dataset::{Dataset, Relabeling};
-use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
+use crate::relabel::{RULE, Relabeler, Tally};
+use std::path::{Path, PathBuf};
+use toast_planner::dataset::{
+    Dataset, DatasetError, DatasetMeta, Records, Relabeling, Shard, chunk_file_name, plan_chunks,
+};
+use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, SolveStatus};
 use toast_solver::SolverOptions;
 
 /// Re-solve a dataset from a model's warm starts and keep the better optima as labels.
@@ -16,23 +18,129 @@ use toast_solver::SolverOptions;
 /// Every record the dataset solved is solved again from MODEL's prediction with the
 /// dataset's own IPOPT options; its label (w, lambda, nu, cost, status, iterations,
 /// time) becomes that solve's where it succeeds with a lower cost. Writes a new dataset
-/// OUT with the same samples, split and chunks (DATA is left as it is); OUT/dataset.json
-/// records the model and how many labels changed. Train the next model on OUT.
+/// OUT with the same samples and split (DATA is left as it is); OUT/dataset.json records
+/// the model and how many labels changed. Train the next model on OUT.
 ///
 /// One process, one solve at a time (MUMPS is not thread-safe): about 26 ms per rover
-/// record, 3 minutes for the paper-size set. The records are written when every solve
-/// is done.
+/// record, 3 minutes for the paper-size set. For more machines, --shard i/n relabels the
+/// records of one shard (a Slurm array task: scripts/slurm/relabel-shard.sbatch), and
+/// `toast-solver dataset merge` joins the relabeled shards into the dataset one pass
+/// would give, the counts summed. Chunks are written as they are done and OUT/dataset.json
+/// last: a killed run continues where it stopped when run again with the same command.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Model stem whose predictions warm-start the solves (MODEL.json, MODEL.safetensors).
     #[arg(long)]
     model: PathBuf,
-    /// Dataset directory to relabel (from `toast-solver dataset` or an earlier relabel).
+    /// Dataset directory to relabel (from `toast-solver dataset`, `dataset merge` or an
+    /// earlier relabel).
     #[arg(long)]
     data: PathBuf,
-    /// Directory of the relabeled dataset; must not hold a dataset yet.
+    /// Directory of the relabeled dataset; must not hold a dataset yet (an unfinished
+    /// run of the same command into it is continued).
     #[arg(long)]
     out: PathBuf,
+    /// Relabel only shard i of n: the samples with index % n == i, written as that shard
+    /// of an n-shard dataset (DATA must hold all of them: the merged dataset, or the
+    /// directory of that shard). `dataset merge` joins the n relabeled shards.
+    #[arg(long, value_parser = |s: &str| s.parse::<Shard>().map_err(|e| e.to_string()))]
+    shard: Option<Shard>,
+}
+
+/// `OUT/relabel.json` while a run is unfinished: what it is relabeling, so that running
+/// the same command again continues it, and another command does not.
+const PROGRESS_FILE: &str = "relabel.json";
+
+/// The dataset this run writes: its description (before the pass is recorded) and the
+/// source records of its shards.
+fn plan_output(dataset: &Dataset, shard: Option<Shard>) -> Result<(DatasetMeta, Records), String> {
+    let mut meta = dataset.meta.clone();
+    let Some(s) = shard else {
+        return Ok((meta, dataset.records.clone()));
+    };
+    // An earlier pass that covered only some shards fits only the same one shard.
+    let fits = |p: &Relabeling| p.shards.is_empty() || (meta.shard_count == s.count && p.shards == [s.index]);
+    if let Some(p) = meta.relabeled.iter().find(|p| !fits(p)) {
+        return Err(format!(
+            "its labels come from a relabel pass over shards {:?} of {} only; merge that pass's shards first",
+            p.shards, meta.shard_count
+        ));
+    }
+    let r = &dataset.records;
+    let mut records = Records::new(r.n_theta, r.n_w, r.n_g);
+    for k in (0..r.len()).filter(|&k| r.index[k] % s.count == s.index) {
+        records.push_from(r, k);
+    }
+    let planned = s.indices(meta.settings.samples).count();
+    if records.len() != planned {
+        return Err(format!(
+            "it holds {} of the {planned} samples of shard {s} (it holds shards {:?} of {}): give the merged dataset or that shard's",
+            records.len(),
+            meta.shards,
+            meta.shard_count
+        ));
+    }
+    meta.shard_count = s.count;
+    meta.shards = vec![s.index];
+    Ok((meta, records))
+}
+
+/// What identifies a run into OUT: the model (its path and description), the rule, the
+/// source dataset and the shard.
+fn progress_marker(args: &Args, source: &DatasetMeta) -> Result<serde_json::Value, Failure> {
+    let model_json = toast_predictor::model_file::model_paths(&args.model).0;
+    let text = std::fs::read(&model_json).map_err(|e| Failure::input(format!("{}: {e}", model_json.display())))?;
+    Ok(serde_json::json!({
+        "model": args.model.display().to_string(),
+        "model_description_bytes": text.len(),
+        "model_description_fnv": fnv(&text),
+        "rule": RULE,
+        "data": toast_predictor::model_file::fingerprint(source),
+        "data_relabeled": source.relabeled,
+        "shard": args.shard.map(|s| s.to_string()),
+    }))
+}
+
+fn fnv(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Makes OUT for this run, or takes up the unfinished run of the same command there.
+fn open_out(out: &Path, marker: &serde_json::Value) -> Result<(), Failure> {
+    let path = out.join(PROGRESS_FILE);
+    let busy = std::fs::read_dir(out).map(|mut d| d.next().is_some()).unwrap_or(false);
+    if busy {
+        let earlier = std::fs::read_to_string(&path)
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .ok_or_else(|| {
+                Failure::input(format!(
+                    "{} holds files but no unfinished relabel run ({PROGRESS_FILE}); choose another --out",
+                    out.display()
+                ))
+            })?;
+        if &earlier != marker {
+            return Err(Failure::input(format!(
+                "{} holds an unfinished relabel run of another model, dataset or shard ({PROGRESS_FILE}); choose another --out",
+                out.display()
+            )));
+        }
+        return Ok(());
+    }
+    std::fs::create_dir_all(out).map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
+    toast_planner::files::write_json(&path, marker).map_err(Failure::internal)
+}
+
+/// An earlier run's chunk at `path`, if it is complete and holds `planned`'s samples.
+fn kept_chunk(path: &Path, planned: &Records) -> Option<Records> {
+    let (chunk, _) = Records::read(path, planned.n_theta, planned.n_w, planned.n_g).ok()?;
+    let same = chunk.index == planned.index && chunk.theta == planned.theta;
+    same.then_some(chunk)
 }
 
 struct Run<'a> {
@@ -45,34 +153,73 @@ impl ProblemTask for Run<'_> {
 
     fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
-        let mut dataset = self.dataset;
+        let dataset = self.dataset;
         let solver: SolverOptions = serde_json::from_value(dataset.meta.settings.solver.clone())
             .map_err(|e| Failure::input(format!("{}: IPOPT options: {e}", a.data.display())))?;
+        let (mut meta, records) =
+            plan_output(&dataset, a.shard).map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
+        let mut relabeler = Relabeler::new(problem, &a.model, &dataset.meta, solver)
+            .map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
+        open_out(&a.out, &progress_marker(a, &dataset.meta)?)?;
+
+        let solved = SolveStatus::SolveSucceeded.code();
         let bar = progress_bar("relabel");
-        let found = relabel(problem, &a.model, &dataset, solver, |done, total| {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        })
-        .map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
+        bar.set_length(records.status.iter().filter(|&&s| s == solved).count() as u64);
+        let (mut tally, mut kept) = (Tally::default(), 0usize);
+        let internal = |e: DatasetError| Failure::internal(e);
+        for shard in meta.shard_list() {
+            for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
+                let mut source = Records::new(records.n_theta, records.n_w, records.n_g);
+                for index in &plan.indices {
+                    let k = records.index.binary_search(index).map_err(|_| {
+                        Failure::input(format!(
+                            "{}: sample {index} is planned but not among its records",
+                            a.data.display()
+                        ))
+                    })?;
+                    source.push_from(&records, k);
+                }
+                let path = a.out.join(chunk_file_name(shard, plan.number));
+                if let Some(chunk) = kept_chunk(&path, &source) {
+                    let t = Tally::of_relabeled(&source, &chunk);
+                    bar.inc(t.tried);
+                    tally.add(&t);
+                    kept += 1;
+                    continue;
+                }
+                let (relabeled, t) = relabeler
+                    .relabel(&source, || bar.inc(1))
+                    .map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
+                relabeled.write(&path, meta.chunk_metadata(shard, plan.number)).map_err(internal)?;
+                tally.add(&t);
+            }
+        }
         bar.finish_and_clear();
-        dataset.records = found.records;
-        dataset.meta.relabeled.push(Relabeling {
+        meta.relabeled.push(Relabeling {
             model: a.model.display().to_string(),
             rule: RULE.into(),
-            tried: found.tried,
-            improved: found.improved,
+            tried: tally.tried,
+            improved: tally.improved,
             code_version: format!("toast-predictor {}", env!("CARGO_PKG_VERSION")),
+            // A pass over some shards of a dataset (a shard's own directory) says which.
+            shards: if meta.shards.len() as u64 == meta.shard_count { Vec::new() } else { meta.shards.clone() },
         });
-        dataset.save(&a.out).map_err(Failure::internal)?;
-        toast_planner::dataset::copy_instance_list(&a.data, &a.out).map_err(Failure::internal)?;
+        toast_planner::dataset::copy_instance_list(&a.data, &a.out).map_err(internal)?;
+        meta.write(&a.out).map_err(internal)?;
+        let _ = std::fs::remove_file(a.out.join(PROGRESS_FILE));
+        let (before, after) = tally.mean_cost();
+        let kept_note = if kept > 0 {
+            format!(", {kept} chunks kept from the earlier run; the failures count this run's solves only")
+        } else {
+            String::new()
+        };
         println!(
-            "relabel: {} of {} solved records got a lower-cost optimum ({} warm solves failed and kept their label); \
-             mean cost {:.6} -> {:.6}; wrote {}",
-            found.improved,
-            found.tried,
-            found.warm_failed,
-            found.mean_cost.0,
-            found.mean_cost.1,
+            "relabel: {} of {} solved records{} got a lower-cost optimum ({} warm solves failed and kept their label{kept_note}); \
+             mean cost {before:.6} -> {after:.6}; wrote {}",
+            tally.improved,
+            tally.tried,
+            a.shard.map(|s| format!(" of shard {s}")).unwrap_or_default(),
+            tally.warm_failed,
             a.out.display()
         );
         Ok(())

@@ -27,6 +27,12 @@ pub fn predictor(args: &[&str]) -> Output {
     Command::new(sibling("toast-predictor")).args(args).output().expect("toast-predictor runs")
 }
 
+/// Runs `toast-solver` (merging the shards the lab relabels) with `args`.
+#[allow(dead_code)]
+pub fn solver(args: &[&str]) -> Output {
+    Command::new(sibling("toast-solver")).args(args).output().expect("toast-solver runs")
+}
+
 /// Asserts a successful exit, showing stderr otherwise.
 pub fn ok(out: &Output) {
     assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));

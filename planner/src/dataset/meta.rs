@@ -161,7 +161,9 @@ pub struct DatasetMeta {
 }
 
 /// One pass of `toast-lab relabel`: every record re-solved from a model's warm
-/// start, its label replaced where that solve found a better optimum.
+/// start, its label replaced where that solve found a better optimum. A pass may be run
+/// shard by shard (`relabel --shard i/n`, a Slurm array); `dataset merge` joins the
+/// shards of one pass into one record ([`DatasetMeta::merged_relabelings`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Relabeling {
@@ -175,6 +177,11 @@ pub struct Relabeling {
     pub improved: u64,
     /// Version of the relabeling code.
     pub code_version: String,
+    /// The shards (of the dataset's `shard_count`) whose records this pass re-solved,
+    /// when it covered only some (a pass run shard by shard, not merged whole yet);
+    /// empty: every record of the dataset.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub shards: Vec<u64>,
 }
 
 impl DatasetMeta {
@@ -246,6 +253,14 @@ impl DatasetMeta {
     /// Names the first way in which `other` was made differently (settings, layout,
     /// sharding, code aside), or `None` when both hold records of the same dataset.
     pub fn difference(&self, other: &DatasetMeta) -> Option<String> {
+        self.settings_difference(other).or_else(|| {
+            (self.relabeled != other.relabeled).then(|| "the labels were replaced by `toast-lab relabel`".into())
+        })
+    }
+
+    /// [`DatasetMeta::difference`] but for the relabeling passes: whether `other` holds
+    /// records of the same dataset, whatever `toast-lab relabel` did to them.
+    pub fn settings_difference(&self, other: &DatasetMeta) -> Option<String> {
         let (a, b) = (&self.settings, &other.settings);
         let field = |name: &str, x: String, y: String| (x != y).then(|| format!("{name}: {x} here, {y} requested"));
         field("problem", a.problem.clone(), b.problem.clone())
@@ -263,8 +278,150 @@ impl DatasetMeta {
             .or_else(|| (self.layout != other.layout).then(|| "the row layout differs (another code version?)".into()))
             .or_else(|| field("shard count", self.shard_count.to_string(), other.shard_count.to_string()))
             .or_else(|| (self.split != other.split).then(|| "the train/test split differs".into()))
-            .or_else(|| {
-                (self.relabeled != other.relabeled).then(|| "the labels were replaced by `toast-lab relabel`".into())
-            })
+    }
+
+    /// The relabeling passes of the merge of `metas`, shards of one dataset of
+    /// `shard_count` shards (checked with [`DatasetMeta::settings_difference`]): pass by
+    /// pass, the same model and rule in every input; a pass that covered every record
+    /// of each input is the same record in all (it was run before the dataset was
+    /// divided); one run shard by shard is joined, its shards disjoint, its counts
+    /// summed, and it covers the whole dataset (`shards` empty) once all are merged.
+    pub fn merged_relabelings(metas: &[&DatasetMeta], shard_count: u64) -> Result<Vec<Relabeling>, String> {
+        let Some(first) = metas.first() else { return Ok(Vec::new()) };
+        if let Some(m) = metas.iter().find(|m| m.relabeled.len() != first.relabeled.len()) {
+            return Err(format!(
+                "the labels went through {} `toast-lab relabel` passes in one input, {} in another",
+                first.relabeled.len(),
+                m.relabeled.len()
+            ));
+        }
+        let mut merged = Vec::new();
+        for (j, pass) in first.relabeled.iter().enumerate() {
+            let parts: Vec<&Relabeling> = metas.iter().map(|m| &m.relabeled[j]).collect();
+            let nth = j + 1;
+            if let Some(p) = parts.iter().find(|p| p.model != pass.model || p.rule != pass.rule) {
+                return Err(format!(
+                    "relabel pass {nth} used model {} in one input, {} in another (or another rule)",
+                    pass.model, p.model
+                ));
+            }
+            if parts.iter().all(|p| p.shards.is_empty()) {
+                if parts.iter().any(|p| p != &pass) {
+                    return Err(format!(
+                        "relabel pass {nth} covered the whole dataset in each input, with other counts: not one pass"
+                    ));
+                }
+                merged.push(pass.clone());
+                continue;
+            }
+            if parts.iter().any(|p| p.shards.is_empty()) {
+                return Err(format!(
+                    "relabel pass {nth} covered the whole dataset in one input and only some shards in another"
+                ));
+            }
+            let mut shards: Vec<u64> = parts.iter().flat_map(|p| p.shards.iter().copied()).collect();
+            shards.sort_unstable();
+            if let Some(w) = shards.windows(2).find(|w| w[0] == w[1]) {
+                return Err(format!("relabel pass {nth} re-solved shard {} in two inputs", w[0]));
+            }
+            if let Some(s) = shards.iter().find(|&&s| s >= shard_count) {
+                return Err(format!("relabel pass {nth} names shard {s}, not one of the {shard_count} shards"));
+            }
+            let mut versions: Vec<&str> = parts.iter().map(|p| p.code_version.as_str()).collect();
+            versions.sort_unstable();
+            versions.dedup();
+            let whole = shards.len() as u64 == shard_count;
+            merged.push(Relabeling {
+                model: pass.model.clone(),
+                rule: pass.rule.clone(),
+                tried: parts.iter().map(|p| p.tried).sum(),
+                improved: parts.iter().map(|p| p.improved).sum(),
+                code_version: versions.join("; "),
+                shards: if whole { Vec::new() } else { shards },
+            });
+        }
+        Ok(merged)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pass(model: &str, tried: u64, improved: u64, shards: &[u64]) -> Relabeling {
+        Relabeling {
+            model: model.into(),
+            rule: "lower cost".into(),
+            tried,
+            improved,
+            code_version: "v".into(),
+            shards: shards.to_vec(),
+        }
+    }
+
+    /// A dataset description that carries only relabeling passes (the merge reads no more).
+    fn meta(relabeled: Vec<Relabeling>) -> DatasetMeta {
+        DatasetMeta {
+            format: FORMAT.into(),
+            settings: Settings {
+                problem: "rover".into(),
+                problem_settings: ProblemSettings::new(),
+                samples: 8,
+                seed: 0,
+                chunk_size: 2,
+                solver: serde_json::Value::Null,
+                instances: None,
+            },
+            layout: LayoutInfo {
+                nx: 1,
+                nu: 1,
+                nodes: 2,
+                n_theta: 1,
+                n_w: 3,
+                n_g: 1,
+                theta_names: vec![],
+                state_names: vec![],
+                control_names: vec![],
+                blocks: vec![],
+            },
+            shard_count: 4,
+            shards: vec![],
+            split: Split { rule: "r".into(), test_fraction: 0.2, test_indices: vec![] },
+            status_codes: BTreeMap::new(),
+            code_version: "v".into(),
+            relabeled,
+        }
+    }
+
+    fn merge(metas: &[DatasetMeta]) -> Result<Vec<Relabeling>, String> {
+        DatasetMeta::merged_relabelings(&metas.iter().collect::<Vec<_>>(), 4)
+    }
+
+    #[test]
+    fn the_shards_of_one_pass_merge_into_one_record_with_the_counts_summed() {
+        let whole = pass("m0", 8, 1, &[]);
+        let shard = |i: u64, improved| meta(vec![whole.clone(), pass("m1", 2, improved, &[i])]);
+        let two = merge(&[shard(0, 1), shard(2, 0)]).unwrap();
+        assert_eq!(two, vec![whole.clone(), pass("m1", 4, 1, &[0, 2])]);
+        // All four (the last two first merged on their own): the whole dataset.
+        let half = meta(merge(&[shard(1, 2), shard(3, 1)]).unwrap());
+        assert_eq!(merge(&[meta(two), half]).unwrap(), vec![whole, pass("m1", 8, 4, &[])]);
+    }
+
+    #[test]
+    fn passes_that_are_not_one_are_refused_by_name() {
+        let refused = |metas: &[DatasetMeta], needle: &str| {
+            let e = merge(metas).unwrap_err();
+            assert!(e.contains(needle), "{e:?} lacks {needle:?}");
+        };
+        let one = |p| meta(vec![p]);
+        refused(&[one(pass("a", 2, 1, &[0])), one(pass("b", 2, 1, &[1]))], "model a in one input, b");
+        refused(&[one(pass("a", 2, 1, &[0])), one(pass("a", 2, 1, &[0]))], "re-solved shard 0 in two inputs");
+        refused(&[one(pass("a", 8, 1, &[])), one(pass("a", 8, 2, &[]))], "with other counts");
+        refused(&[one(pass("a", 8, 1, &[])), one(pass("a", 2, 1, &[1]))], "only some shards");
+        refused(&[one(pass("a", 2, 1, &[0])), meta(vec![])], "1 `toast-lab relabel` passes in one input, 0");
+        refused(&[one(pass("a", 2, 1, &[7])), one(pass("a", 2, 1, &[1]))], "names shard 7");
+        // Unrelabeled shards merge as before.
+        assert_eq!(merge(&[meta(vec![]), meta(vec![])]).unwrap(), vec![]);
     }
 }

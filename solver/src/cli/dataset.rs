@@ -76,7 +76,8 @@ struct GenerateArgs {
 /// Join the shards of one dataset, generated in several directories, into one.
 ///
 /// Refuses directories made with other settings, shards present twice, and unfinished
-/// shards.
+/// shards. Shards relabeled by one pass (`toast-lab relabel --shard i/n` with the same
+/// model) are joined with the pass's counts summed; other relabelings are refused.
 #[derive(Debug, clap::Args)]
 struct MergeArgs {
     /// Output directory (must not hold a dataset yet).
@@ -298,7 +299,7 @@ fn merge(m: MergeArgs) -> Outcome {
     let (first_dir, first) = &metas[0];
     let mut owner: BTreeMap<u64, &Path> = BTreeMap::new();
     for (dir, meta) in &metas {
-        if let Some(diff) = first.difference(meta) {
+        if let Some(diff) = first.settings_difference(meta) {
             return Err(Failure::input(format!(
                 "{} and {} were made with other settings ({diff})",
                 first_dir.display(),
@@ -324,8 +325,13 @@ fn merge(m: MergeArgs) -> Outcome {
             )));
         }
     }
+    let all: Vec<&DatasetMeta> = metas.iter().map(|(_, meta)| meta).collect();
+    let relabeled = DatasetMeta::merged_relabelings(&all, first.shard_count).map_err(|diff| {
+        Failure::input(format!("{} and the other inputs cannot be merged ({diff})", first_dir.display()))
+    })?;
     std::fs::create_dir_all(&m.out).map_err(|e| Failure::internal(format!("{}: {e}", m.out.display())))?;
     let mut merged = first.clone();
+    merged.relabeled = relabeled;
     merged.shards = owner.keys().copied().collect();
     let mut versions: Vec<&str> = metas.iter().map(|(_, meta)| meta.code_version.as_str()).collect();
     versions.dedup();
