@@ -104,6 +104,7 @@ pub fn untrained_model<P: Ocp + Clone>(
             clip_grad: None,
             clipped_batches: None,
             history: vec![],
+            resumed_after: vec![],
             samples_per_second: 0.0,
             threads: 1,
         },

@@ -69,6 +69,18 @@ impl GradClip {
     pub fn clipped(&self) -> usize {
         self.clipped
     }
+
+    /// What it has learnt so far: the running mean norm (none before the first batch)
+    /// and the batches clipped, for a checkpoint.
+    pub fn state(&self) -> (Option<f64>, usize) {
+        (self.mean, self.clipped)
+    }
+
+    /// Continues from a [`GradClip::state`].
+    pub fn restore(&mut self, (mean, clipped): (Option<f64>, usize)) {
+        self.mean = mean;
+        self.clipped = clipped;
+    }
 }
 
 #[cfg(test)]

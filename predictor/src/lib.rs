@@ -10,7 +10,8 @@
 //! * [`losses`]: the five losses with exact gradients, from the planner.
 //! * [`net`] and `train`: the networks in candle and their training (the LSTM through
 //!   one fused forward/BPTT operation per layer), with the `train` feature (default):
-//!   the pipeline's build leaves candle out.
+//!   the pipeline's build leaves candle out; `checkpoint`: the per-epoch checkpoint
+//!   an interrupted training continues from (`train --resume`).
 //! * [`infer`]: real-time inference, rollout and warm-start conditioning.
 //! * [`serving`]: the predictor process's policy ([`serving::WarmStarter`]): which warm
 //!   start answers each problem.
@@ -23,7 +24,11 @@
 #![deny(unsafe_code)]
 
 #[cfg(feature = "train")]
+pub mod adam;
+#[cfg(feature = "train")]
 mod candle_threads;
+#[cfg(feature = "train")]
+pub mod checkpoint;
 pub mod cli;
 #[cfg(feature = "train")]
 pub mod grad_clip;

@@ -19,12 +19,30 @@ pub const MODEL_FORMAT: &str = "toast-rt model 1";
 pub struct EpochRecord {
     /// Epoch number, from 1.
     pub epoch: usize,
-    /// Mean training loss over the epoch.
+    /// Mean training loss over the epoch (null in the file: not a number).
+    #[serde(with = "number_or_null")]
     pub train_loss: f64,
-    /// Mean validation loss after the epoch.
+    /// Mean validation loss after the epoch (null in the file: not a number).
+    #[serde(with = "number_or_null")]
     pub val_loss: f64,
     /// Wall time of the epoch, s.
     pub seconds: f64,
+}
+
+/// An `f64` that JSON holds as a number, or as `null` where it is not finite (JSON has
+/// no NaN): written as serde_json writes any `f64`, read back with `null` as NaN.
+pub mod number_or_null {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    /// Writes `x` (serde_json writes a non-finite one as `null`).
+    pub fn serialize<S: Serializer>(x: &f64, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_f64(*x)
+    }
+
+    /// Reads a number, or `null` as NaN.
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+    }
 }
 
 /// How the model was trained.
@@ -70,6 +88,10 @@ pub struct TrainingRecord {
     pub clipped_batches: Option<usize>,
     /// Per-epoch losses.
     pub history: Vec<EpochRecord>,
+    /// The epochs after which an interrupted run continued from its checkpoint
+    /// (`train --resume`); empty for a run that was not interrupted.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub resumed_after: Vec<usize>,
     /// Training throughput, samples per second (forward, loss, backward, update).
     pub samples_per_second: f64,
     /// Threads the loss computation used.

@@ -1,6 +1,10 @@
 //! Training: the network forward in candle, the TOAST loss and its exact gradient from
-//! the planner, Adam, the best checkpoint by validation loss.
+//! the planner, Adam, the best epoch by validation loss, and with a checkpoint folder
+//! ([`crate::checkpoint`]) the state after every epoch, from which an interrupted run
+//! continues.
 
+use crate::adam::{Adam, AdamSettings, AdamState};
+use crate::checkpoint::{self, Checkpoint, CheckpointError, CheckpointState};
 use crate::grad_clip::GradClip;
 use crate::losses::{LossSettings, LossWorkspace, Target};
 use crate::model_file::{DatasetRef, EpochRecord, MODEL_FORMAT, ModelFile, TrainingRecord, fingerprint};
@@ -9,7 +13,6 @@ use crate::normalize::Normalization;
 use crate::outputs::OutputMap;
 use candle_core::backprop::GradStore;
 use candle_core::{Device, Tensor};
-use candle_nn::optim::{AdamW, Optimizer, ParamsAdamW};
 use rayon::prelude::*;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -84,6 +87,9 @@ pub enum TrainError {
     /// The dataset does not fit this problem or has too few solved samples.
     #[error("{0}")]
     Data(String),
+    /// The checkpoint cannot be continued (damaged, or of a run with other settings).
+    #[error("{0}")]
+    Checkpoint(#[from] CheckpointError),
     /// The framework failed.
     #[error("candle: {0}")]
     Candle(#[from] candle_core::Error),
@@ -184,9 +190,161 @@ fn spread(values: impl Iterator<Item = f64>) -> Option<f64> {
     (sd.is_finite() && sd > 0.0).then_some(sd)
 }
 
+/// What decides a run's arithmetic, for its checkpoint: every option but the threads
+/// (by the command line's names), and the identity of each dataset (its fingerprint and
+/// the relabeling passes its labels went through).
+fn run_settings(o: &TrainOptions, sets: &[(&Dataset, &Path)]) -> serde_json::Value {
+    let data: Vec<serde_json::Value> = sets
+        .iter()
+        .map(|(d, _)| serde_json::json!({ "fingerprint": fingerprint(&d.meta), "relabeled": d.meta.relabeled }))
+        .collect();
+    serde_json::json!({
+        "--arch": o.arch,
+        "--loss": o.loss.kind,
+        "--beta-l": o.loss.beta_l,
+        "--beta-grad": o.loss.beta_grad,
+        "--lagrangian-unit": if o.lagrangian_spread { "spread" } else { "raw" },
+        "--epochs": o.epochs,
+        "--batch": o.batch,
+        "--lr": o.lr,
+        "--lr-final": o.lr_final,
+        "--seed": o.seed,
+        "--max-samples": o.max_samples,
+        "--max-dual": o.max_dual,
+        "--dual-clip": o.dual_clip,
+        "--hidden": o.hidden,
+        "--layers": o.layers,
+        "--heads": o.heads,
+        "--world-frame": !o.frame,
+        "--beta-warmup": o.beta_warmup,
+        "--free-duals": !o.dual_feasible,
+        "--repair": o.repair,
+        "--floor-duals": o.floor_duals,
+        "--patience": o.patience,
+        "--clip-grad": o.clip_grad,
+        "validation share": o.val_fraction,
+        "--data and --extra-data": data,
+    })
+}
+
+/// The best epoch so far: its validation loss, its number and its weights.
+type Best = (f64, usize, HashMap<String, Tensor>);
+
+/// Where a run stands between epochs: what a checkpoint keeps besides the tensors.
+struct Progress {
+    done: usize,
+    history: Vec<EpochRecord>,
+    best: Option<Best>,
+    order: Vec<usize>,
+    seen: usize,
+    /// Seconds of training in earlier runs (those this one continues).
+    seconds: f64,
+    stopped: Option<usize>,
+    resumed_after: Vec<usize>,
+}
+
+/// Takes the run up from the checkpoint in `dir`: the weights, Adam, the clip, the
+/// batch order and the history.
+fn resume(
+    dir: &Path,
+    mut c: Checkpoint,
+    params: &Params,
+    opt: &mut Adam,
+    clip: Option<&mut GradClip>,
+    n_train: usize,
+    epochs: usize,
+) -> Result<Progress, TrainError> {
+    let damaged = |message: String| CheckpointError::Damaged { dir: dir.into(), message };
+    if c.state.epoch > epochs {
+        return Err(damaged(format!("it is past epoch {} of {epochs}", c.state.epoch)).into());
+    }
+    let mut best_weights = HashMap::new();
+    let (mut m, mut v) = (Vec::new(), Vec::new());
+    for (name, var) in params.named() {
+        let like = var.as_tensor();
+        var.set(&c.take(dir, "param", name, like)?)?;
+        best_weights.insert(name.clone(), c.take(dir, "best", name, like)?);
+        m.push(c.take(dir, "adam.m", name, like)?);
+        v.push(c.take(dir, "adam.v", name, like)?);
+    }
+    let s = c.state;
+    opt.restore(&AdamState { step_t: s.adam_steps, m, v }).map_err(damaged)?;
+    match (clip, s.clip) {
+        (Some(clip), Some(state)) => clip.restore(state),
+        (None, None) => {}
+        _ => return Err(damaged("its gradient clip does not match the run's".into()).into()),
+    }
+    let mut sorted = s.order.clone();
+    sorted.sort_unstable();
+    if sorted.len() != n_train || sorted.iter().enumerate().any(|(k, &i)| k != i) {
+        return Err(damaged(format!("its batch order is not one of the {n_train} training samples")).into());
+    }
+    let mut resumed_after = s.resumed_after;
+    if s.stopped.is_none() && s.epoch < epochs {
+        resumed_after.push(s.epoch);
+    }
+    Ok(Progress {
+        done: s.epoch,
+        history: s.history,
+        best: Some((s.best_val_loss, s.best_epoch, best_weights)),
+        order: s.order,
+        seen: s.seen,
+        seconds: s.seconds,
+        stopped: s.stopped,
+        resumed_after,
+    })
+}
+
+/// Writes the checkpoint of the epochs done into `dir`.
+#[allow(clippy::too_many_arguments)] // the run's parts, each of its own kind
+fn save_checkpoint(
+    dir: &Path,
+    p: &Progress,
+    settings: &serde_json::Value,
+    params: &Params,
+    opt: &Adam,
+    clip: Option<&GradClip>,
+    seconds: f64,
+    threads: usize,
+) -> Result<(), TrainError> {
+    let Some((best_val_loss, best_epoch, best_weights)) = p.best.as_ref() else {
+        return Ok(());
+    };
+    let adam = opt.state()?;
+    let mut tensors = HashMap::new();
+    for (k, (name, var)) in params.named().iter().enumerate() {
+        tensors.insert(format!("param.{name}"), var.as_tensor().clone());
+        if let Some(b) = best_weights.get(name) {
+            tensors.insert(format!("best.{name}"), b.clone());
+        }
+        tensors.insert(format!("adam.m.{name}"), adam.m[k].clone());
+        tensors.insert(format!("adam.v.{name}"), adam.v[k].clone());
+    }
+    let state = CheckpointState {
+        format: checkpoint::CHECKPOINT_FORMAT.into(),
+        settings: settings.clone(),
+        epoch: p.done,
+        tensors: checkpoint::tensor_file(p.done),
+        history: p.history.clone(),
+        best_epoch: *best_epoch,
+        best_val_loss: *best_val_loss,
+        order: p.order.clone(),
+        adam_steps: adam.step_t,
+        clip: clip.map(GradClip::state),
+        stopped: p.stopped,
+        resumed_after: p.resumed_after.clone(),
+        seen: p.seen,
+        seconds,
+        threads,
+    };
+    Ok(checkpoint::write(dir, &state, &tensors)?)
+}
+
 /// Trains a network on the solved training records of `dataset` for `problem` (and on
 /// those of every `extra` dataset: more samples of the same problem, whose test splits
-/// stay unused), calling `on_epoch` after every epoch.
+/// stay unused), calling `on_epoch` after every epoch. With `checkpoint`, a folder, the
+/// run continues from the checkpoint there if there is one (refusing one of other
+/// settings) and writes one after every epoch.
 #[allow(clippy::too_many_arguments)] // the run's inputs, each of its own kind
 pub fn train<P: Ocp + Clone>(
     problem: P,
@@ -195,6 +353,7 @@ pub fn train<P: Ocp + Clone>(
     extra: &[(Dataset, PathBuf)],
     name: &str,
     o: &TrainOptions,
+    checkpoint: Option<&Path>,
     mut on_epoch: impl FnMut(&EpochRecord, usize),
 ) -> Result<Trained, TrainError> {
     let nlp = Nlp::new(problem).map_err(|e| TrainError::Data(e.to_string()))?;
@@ -308,7 +467,7 @@ pub fn train<P: Ocp + Clone>(
     };
     let mut params = Params::new(&dev, o.seed);
     let net = Network::new(shape, &mut params)?;
-    let mut opt = AdamW::new(params.vars(), ParamsAdamW { lr: o.lr, weight_decay: 0.0, ..ParamsAdamW::default() })?;
+    let mut opt = Adam::new(params.vars(), AdamSettings::with_lr(o.lr))?;
     let mut clip = o.clip_grad.map(|factor| GradClip::new(params.vars(), factor));
     let slots = Tensor::from_vec(map.slot.iter().map(|&s| s as u32).collect::<Vec<_>>(), map.n_pred(), &dev)?;
     let to_t = |v: &[f64]| Tensor::from_vec(v.iter().map(|&x| x as f32).collect::<Vec<_>>(), (1, v.len()), &dev);
@@ -345,14 +504,31 @@ pub fn train<P: Ocp + Clone>(
         Ok(total / set.len() as f64)
     };
 
-    let mut history = Vec::new();
-    let mut best: Option<(f64, usize, HashMap<String, Tensor>)> = None;
-    let mut order: Vec<usize> = (0..train_set.len()).collect();
+    let settings_json = run_settings(o, &sets);
+    let resumed = match checkpoint {
+        Some(dir) => match Checkpoint::read(dir)? {
+            Some(c) => {
+                c.check_settings(dir, &settings_json)?;
+                Some(resume(dir, c, &params, &mut opt, clip.as_mut(), train_set.len(), o.epochs)?)
+            }
+            None => None,
+        },
+        None => None,
+    };
+    let mut p = resumed.unwrap_or_else(|| Progress {
+        done: 0,
+        history: Vec::new(),
+        best: None,
+        order: (0..train_set.len()).collect(),
+        seen: 0,
+        seconds: 0.0,
+        stopped: None,
+        resumed_after: Vec::new(),
+    });
     let started = Instant::now();
-    let mut seen = 0usize;
     let batches_per_epoch = train_set.len().div_ceil(o.batch.max(1));
-    let mut stopped = None;
-    for epoch in 1..=o.epochs {
+    let first = if p.stopped.is_some() { o.epochs + 1 } else { p.done + 1 };
+    for epoch in first..=o.epochs {
         if let Some(last) = o.lr_final {
             let progress = if o.epochs > 1 { (epoch - 1) as f64 / (o.epochs - 1) as f64 } else { 1.0 };
             opt.set_learning_rate(last + 0.5 * (o.lr - last) * (1.0 + (std::f64::consts::PI * progress).cos()));
@@ -364,9 +540,9 @@ pub fn train<P: Ocp + Clone>(
             loss.beta_grad *= ramp;
         }
         let t0 = Instant::now();
-        Sampler::for_sample(o.seed, epoch as u64).shuffle(&mut order);
+        Sampler::for_sample(o.seed, epoch as u64).shuffle(&mut p.order);
         let mut total = 0.0;
-        for (b, chunk) in order.chunks(o.batch.max(1)).enumerate() {
+        for (b, chunk) in p.order.chunks(o.batch.max(1)).enumerate() {
             let refs: Vec<&Sample> = chunk.iter().map(|&k| &train_set[k]).collect();
             // Data parallel: each thread takes a share of the batch through the network,
             // the loss and the backward pass (one GEMM thread each: rayon's parallel GEMMs
@@ -401,7 +577,7 @@ pub fn train<P: Ocp + Clone>(
                 }
                 opt.step(&grads)?;
             }
-            seen += chunk.len();
+            p.seen += chunk.len();
             on_epoch(
                 &EpochRecord { epoch, train_loss: f64::NAN, val_loss: f64::NAN, seconds: 0.0 },
                 (epoch - 1) * batches_per_epoch + b + 1,
@@ -411,20 +587,28 @@ pub fn train<P: Ocp + Clone>(
         let val_loss = evaluate(&mut workspaces, &val_set)?;
         let record = EpochRecord { epoch, train_loss, val_loss, seconds: t0.elapsed().as_secs_f64() };
         on_epoch(&record, epoch * batches_per_epoch);
-        if best.as_ref().is_none_or(|(v, _, _)| val_loss < *v || v.is_nan()) {
-            best = Some((val_loss, epoch, params.snapshot()?));
+        if p.best.as_ref().is_none_or(|(v, _, _)| val_loss < *v || v.is_nan()) {
+            p.best = Some((val_loss, epoch, params.snapshot()?));
         }
-        history.push(record);
-        if let (Some(p), Some(&(_, best_epoch, _))) = (o.patience, best.as_ref()) {
+        p.history.push(record);
+        p.done = epoch;
+        if let (Some(patience), Some(&(_, best_epoch, _))) = (o.patience, p.best.as_ref()) {
             // Epochs of the ramp change the loss itself: they do not count as stalls.
-            if epoch.saturating_sub(best_epoch.max(o.beta_warmup)) >= p && epoch < o.epochs {
-                stopped = Some(epoch);
-                break;
+            if epoch.saturating_sub(best_epoch.max(o.beta_warmup)) >= patience && epoch < o.epochs {
+                p.stopped = Some(epoch);
             }
         }
+        if let Some(dir) = checkpoint {
+            let seconds = p.seconds + started.elapsed().as_secs_f64();
+            save_checkpoint(dir, &p, &settings_json, &params, &opt, clip.as_ref(), seconds, threads)?;
+        }
+        if p.stopped.is_some() {
+            break;
+        }
     }
-    let elapsed = started.elapsed().as_secs_f64();
-    let (_, best_epoch, weights) = best.ok_or_else(|| TrainError::Data("no epoch ran (--epochs 0?)".into()))?;
+    let elapsed = p.seconds + started.elapsed().as_secs_f64();
+    let (history, seen, stopped, resumed_after) = (p.history, p.seen, p.stopped, p.resumed_after);
+    let (_, best_epoch, weights) = p.best.ok_or_else(|| TrainError::Data("no epoch ran (--epochs 0?)".into()))?;
     let model = ModelFile {
         format: MODEL_FORMAT.into(),
         name: name.into(),
@@ -460,6 +644,7 @@ pub fn train<P: Ocp + Clone>(
             clip_grad: o.clip_grad,
             clipped_batches: clip.as_ref().map(GradClip::clipped),
             history,
+            resumed_after,
             samples_per_second: seen as f64 / elapsed.max(1e-9),
             threads,
         },

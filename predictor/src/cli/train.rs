@@ -1,6 +1,7 @@
 //! `toast-predictor train`.
 
 use super::{Failure, Outcome};
+use crate::checkpoint::{CheckpointError, checkpoint_dir, epochs_done};
 use crate::losses::{LossKind, LossSettings};
 use crate::model_file::model_paths;
 use crate::net::Arch;
@@ -18,7 +19,9 @@ use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 /// training split is held out for validation and the epoch with the lowest validation
 /// loss is kept. Seeded and reproducible. Writes OUT.safetensors (weights) and OUT.json
 /// (problem, architecture, loss, hyper-parameters, normalization, dataset fingerprint,
-/// losses per epoch).
+/// losses per epoch), the JSON last: its presence means the training is done. With
+/// --resume, a checkpoint after every epoch in OUT.ckpt/ lets a killed or preempted run
+/// continue where it stopped.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Dataset directory (from `toast-solver dataset`).
@@ -130,6 +133,14 @@ pub struct Args {
     /// (docs/results.md). Recorded in the model with the number of batches clipped.
     #[arg(long, value_name = "F")]
     clip_grad: Option<f64>,
+    /// Keep a checkpoint in OUT.ckpt/ after every epoch (weights, optimizer state, batch
+    /// order, best epoch, losses), and continue from the one there if there is one;
+    /// without one the run starts afresh. The run then ends with the model an
+    /// uninterrupted run gives: the same weights with the same --threads (other threads
+    /// change only the rounding). A checkpoint of other settings or data is refused.
+    /// Delete OUT.ckpt/ when the model is no longer to be continued.
+    #[arg(long)]
+    resume: bool,
 }
 
 struct Run<'a> {
@@ -170,41 +181,65 @@ impl ProblemTask for Run<'_> {
             clip_grad: a.clip_grad,
         };
         let name = a.out.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
+        let checkpoint = a.resume.then(|| checkpoint_dir(&a.out));
+        // Said once the checkpoint is taken up (an error is the only line otherwise).
+        let mut resume_note = checkpoint.as_ref().map(|dir| match epochs_done(dir) {
+            Some(done) => format!("train {name}: continuing from {} after epoch {done} of {}", dir.display(), a.epochs),
+            None => format!("train {name}: no checkpoint in {}: starting afresh", dir.display()),
+        });
         let tty = std::io::stderr().is_terminal();
         let bar = ProgressBar::hidden();
         let mut started = false;
-        let trained = train(problem, &self.dataset, &a.data, &self.extra, &name, &options, |record, done| {
-            if !started {
-                started = true;
-                if tty {
-                    bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        let trained = train(
+            problem,
+            &self.dataset,
+            &a.data,
+            &self.extra,
+            &name,
+            &options,
+            checkpoint.as_deref(),
+            |record, done| {
+                if !started {
+                    started = true;
+                    if let Some(note) = resume_note.take() {
+                        eprintln!("{note}");
+                    }
+                    if tty {
+                        bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+                    }
+                    if let Ok(style) =
+                        ProgressStyle::with_template("train {prefix} [{bar:30}] epoch {msg} {elapsed} (eta {eta})")
+                    {
+                        bar.set_style(style.progress_chars("=> "));
+                    }
+                    bar.set_prefix(name.clone());
                 }
-                if let Ok(style) =
-                    ProgressStyle::with_template("train {prefix} [{bar:30}] epoch {msg} {elapsed} (eta {eta})")
-                {
-                    bar.set_style(style.progress_chars("=> "));
+                bar.set_position(done as u64);
+                if record.train_loss.is_finite() {
+                    let line = format!(
+                        "{}/{}: train loss {:.4e}, validation loss {:.4e}, {:.1} s",
+                        record.epoch, a.epochs, record.train_loss, record.val_loss, record.seconds
+                    );
+                    if tty {
+                        bar.println(&line);
+                    } else {
+                        eprintln!("train {name}: epoch {line}");
+                    }
+                    bar.set_message(format!("{}/{} (val {:.3e})", record.epoch, a.epochs, record.val_loss));
                 }
-                bar.set_prefix(name.clone());
-            }
-            bar.set_position(done as u64);
-            if record.train_loss.is_finite() {
-                let line = format!(
-                    "{}/{}: train loss {:.4e}, validation loss {:.4e}, {:.1} s",
-                    record.epoch, a.epochs, record.train_loss, record.val_loss, record.seconds
-                );
-                if tty {
-                    bar.println(&line);
-                } else {
-                    eprintln!("train {name}: epoch {line}");
-                }
-                bar.set_message(format!("{}/{} (val {:.3e})", record.epoch, a.epochs, record.val_loss));
-            }
-        })
+            },
+        )
         .map_err(|e| match e {
             crate::train::TrainError::Data(m) => Failure::input(m),
+            crate::train::TrainError::Checkpoint(
+                e @ (CheckpointError::Damaged { .. } | CheckpointError::Settings { .. }),
+            ) => Failure::input(e),
             other => Failure::internal(other),
         })?;
         bar.finish_and_clear();
+        if let Some(note) = resume_note {
+            eprintln!("{note}: no epoch was left to train");
+        }
         let (json, weights) = model_paths(&a.out);
         trained.save(&json, &weights).map_err(Failure::internal)?;
         let t = &trained.model.training;
