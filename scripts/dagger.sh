@@ -20,7 +20,9 @@
 #                    the stale plans, and 7,8@none for whole approaches to the goal; PDG
 #                    2,3,4,5,6@divert=10,kick=15 and 7,8@none for whole descents). Never
 #                    seed 0 (the A/B seed of scripts/ab.sh and main.sh) nor 1 (the merit
-#                    validation's).
+#                    validation's). An --out visited before holds its visits in
+#                    visits.tsv: without --visit those are taken, and --visit must name
+#                    the same.
 #   --cycles N       cycles per scenario (default one horizon: rover 60, PDG 20)
 #   --deadline-ms MS the simulator's solver deadline while visiting (default its own, 5000):
 #                    a PDG lander that has hovered out of fuel poses landings no solve
@@ -31,7 +33,11 @@
 #   --until STEP     stop after this step (default train)
 #   --name NAME      the trained model's name (default: the model's, with -dagger)
 #   --out DIR        where everything goes (default out/dagger-<problem>); every step
-#                    resumes: a finished step is skipped, the dataset continues
+#                    resumes: a finished step is skipped, the dataset and the relabel
+#                    continue, the training continues from its checkpoint (--resume).
+#                    The --workdir of scripts/slurm/visits.sh is such a folder: with it
+#                    as --out, the visits, the solved (merged) set and its relabel done
+#                    on Slurm are kept, and what is missing runs here
 #   after --         the training flags (default, PDG: the shipped transformer's,
 #                    --arch transformer --loss lagrangian-mse --epochs 60 --lr 1e-4
 #                    --lr-final 1e-5 --repair 3 --beta-l 1e-11 --beta-warmup 30; rover:
@@ -84,6 +90,16 @@ done
 [[ -z $CYCLES || $CYCLES =~ ^[1-9][0-9]*$ ]] || usage_error "--cycles $CYCLES: a positive whole number"
 PROBLEM=$(sed -n 's/.*"problem":"\([a-z]*\)".*/\1/p' "$MODEL.json" | head -1)
 [[ $PROBLEM == rover || $PROBLEM == pdg ]] || usage_error "--model $MODEL: cannot read its problem"
+OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
+# An --out that was visited already (by an earlier run, or by scripts/slurm/visits.sh)
+# holds its visits in visits.tsv, one "SEED EVENTS" a line: without --visit they are the
+# visits; with --visit they must be the same.
+TSV=$OUT/visits.tsv
+if ((${#VISITS[@]} == 0)) && [[ -f $TSV ]]; then
+  while read -r s events; do VISITS+=("$s@$events"); done <"$TSV"
+  ((${#VISITS[@]})) || usage_error "$TSV lists no visits"
+  echo "dagger: the visits of $TSV: ${VISITS[*]}"
+fi
 if ((${#VISITS[@]} == 0)); then
   if [[ $PROBLEM == pdg ]]; then VISITS=(2,3,4,5,6@divert=10,kick=15 7,8@none); else VISITS=(2,3,4,5,6@goal=10,obstacle=15,slip=25 7,8@none); fi
 fi
@@ -97,6 +113,12 @@ for v in "${VISITS[@]}"; do
   done
 done
 [[ $(printf '%s\n' "${SEEDS[@]}" | sort | uniq -d) == "" ]] || usage_error "a seed is visited twice"
+LINES=()
+for k in "${!SEEDS[@]}"; do LINES+=("${SEEDS[$k]} ${EVENTS_OF[$k]}"); done
+if [[ -f $TSV ]] && ! printf '%s\n' "${LINES[@]}" | cmp -s - "$TSV"; then
+  echo "dagger.sh: $OUT was visited with other visits ($TSV: $(awk '{ printf "%s%s@%s", sep, $1, $2; sep = " " }' "$TSV")): give the same --visit, or none to take them, or another --out" >&2
+  exit 2
+fi
 EXTRA=()
 for p in "${PREVIOUS[@]}"; do
   [[ -f $p/visited-relabel/dataset.json ]] || usage_error "--previous $p: no relabeled visited set ($p/visited-relabel)"
@@ -111,7 +133,6 @@ for b in toast-simulator toast-predictor toast-solver toast-lab; do
 done
 PREDICTOR=${PREDICTOR:-select:$MODEL}
 NAME=${NAME:-$(basename "$MODEL")-dagger}
-OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
 MAX_ITER=$(sed -n 's/.*"max_iter":\([0-9]*\).*/\1/p' "$DATA/dataset.json" | head -1)
 [[ -n $MAX_ITER ]] || usage_error "--data $DATA: its dataset.json records no max_iter"
 if [[ $PROBLEM == pdg ]]; then
@@ -127,7 +148,8 @@ if [[ -e $OUT && -n $(ls -A -- "$OUT") && ! -e $OUT/$OUT_MARK ]]; then
   exit 2
 fi
 mkdir -p -- "$OUT"
-echo "written by dagger.sh; its steps resume from what is here" >"$OUT/$OUT_MARK"
+[[ -e $OUT/$OUT_MARK ]] || echo "written by dagger.sh; its steps resume from what is here" >"$OUT/$OUT_MARK"
+printf '%s\n' "${LINES[@]}" >"$TSV"
 OUT=$(realpath -- "$OUT")
 started=$(date +%s)
 
@@ -152,7 +174,15 @@ fi
 [[ $UNTIL == visit ]] && exit 0
 
 # 2. Solve them as the open-loop set was: SPEC cold start, the dataset's IPOPT settings.
-"$BIN/toast-solver" dataset --instances "$list" --max-iter "$MAX_ITER" --out "$OUT/visited"
+# A complete visited set is kept: a merged one of scripts/slurm/visits.sh (N shards, which
+# an unsharded `dataset` run would refuse to continue) or an earlier run's.
+records_of() { "$BIN/toast-solver" dataset info --json "$1" 2>/dev/null | grep -o "\"$2\":[0-9]*" | head -1 | cut -d: -f2; }
+if [[ -f $OUT/visited/dataset.json && -n $(records_of "$OUT/visited" records) &&
+  $(records_of "$OUT/visited" records) == "$(records_of "$OUT/visited" samples_planned)" ]]; then
+  echo "dagger: $OUT/visited is complete ($(records_of "$OUT/visited" records) records): not solved again"
+else
+  "$BIN/toast-solver" dataset --instances "$list" --max-iter "$MAX_ITER" --out "$OUT/visited"
+fi
 
 [[ $UNTIL == solve ]] && exit 0
 
@@ -166,6 +196,7 @@ fi
 if [[ -f $OUT/$NAME.json ]]; then
   echo "dagger: $OUT/$NAME.json exists, not retrained"
 else
+  [[ " ${TRAIN[*]} " == *" --resume "* ]] || TRAIN+=(--resume)
   "$BIN/toast-predictor" train --data "$DATA" "${EXTRA[@]}" --extra-data "$OUT/visited-relabel" "${TRAIN[@]}" --out "$OUT/$NAME"
 fi
 echo "dagger: $OUT/$NAME (trained on $DATA + $(wc -l <"$list") visited instances${PREVIOUS[*]:+ + the visited sets of ${PREVIOUS[*]}}) in $(($(date +%s) - started)) s"
