@@ -64,6 +64,19 @@ if ((${#missing[@]})); then
 fi
 echo "single-node-setup: $(slurmd -V), munge $(dpkg-query -W -f='${Version}' munge)"
 
+# Starts a daemon without the file descriptors this script inherited (above 2): a daemon
+# keeps what it is given open for its lifetime, so a lock held by the caller (flock's, a
+# pipe of a test's log) would stay held after the caller ends. munged does not close
+# them itself. detached CMD ARGS...
+detached() {
+  (
+    for fd in $(ls /proc/$BASHPID/fd); do
+      ((fd > 2)) && eval "exec $fd>&-"
+    done
+    exec "$@"
+  )
+}
+
 # 2. Munge: its key (made by the package, or here) and its daemon.
 if [[ ! -s /etc/munge/munge.key ]]; then
   mungekey --create --keyfile=/etc/munge/munge.key
@@ -73,7 +86,7 @@ fi
 mkdir -p /run/munge /var/log/munge /var/lib/munge
 chown munge:munge /run/munge /var/log/munge /var/lib/munge
 if ! munge -n 2>/dev/null | unmunge >/dev/null 2>&1; then
-  runuser -u munge -- /usr/sbin/munged
+  detached runuser -u munge -- /usr/sbin/munged
   for _ in $(seq 50); do munge -n 2>/dev/null | unmunge >/dev/null 2>&1 && break; sleep 0.1; done
 fi
 munge -n | unmunge >/dev/null || { echo "single-node-setup: munged does not answer" >&2; exit 1; }
@@ -120,8 +133,8 @@ chown slurm:slurm /var/lib/slurm/slurmctld "$LOGS"
 
 # 4. The daemons (each daemonizes and writes its pid file).
 running() { [[ -f $1 ]] && kill -0 "$(cat "$1")" 2>/dev/null; }
-running /run/slurmctld.pid || slurmctld
-running /run/slurmd.pid || slurmd
+running /run/slurmctld.pid || detached slurmctld
+running /run/slurmd.pid || detached slurmd
 for _ in $(seq 100); do
   state=$(sinfo -h -n "$HOST" -o %T 2>/dev/null || true)
   [[ $state == idle || $state == mixed || $state == allocated ]] && break
