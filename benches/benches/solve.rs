@@ -34,9 +34,7 @@ fn bench_problem<P: Ocp + Clone>(c: &mut Criterion, problem: P, index: u64) {
         eprintln!("{name}: a warm solve from the optimum under max_iter {max_iter} ran {it} iteration(s)");
         group.bench_function(format!("warm-from-optimum-max-iter-{max_iter}"), |b| {
             b.iter(|| {
-                black_box(
-                    stopped.solve_warm(black_box(&theta), WarmStart::from_solution(&optimum)).unwrap().iterations,
-                )
+                black_box(stopped.solve_warm(black_box(&theta), WarmStart::from_solution(&optimum)).unwrap().iterations)
             })
         });
     }

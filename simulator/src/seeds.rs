@@ -153,10 +153,8 @@ mod tests {
 
     #[test]
     fn ratios_are_per_seed_against_the_same_seeds_baseline() {
-        let runs = vec![vec![phase("shift", 10.0), phase("select:m", 5.0)], vec![
-            phase("shift", 4.0),
-            phase("select:m", 4.0),
-        ]];
+        let runs =
+            vec![vec![phase("shift", 10.0), phase("select:m", 5.0)], vec![phase("shift", 4.0), phase("select:m", 4.0)]];
         let a = across(&runs, "shift").unwrap();
         let ipopt = &a[1].metrics[0];
         assert_eq!(ipopt.per_seed, vec![0.5, 1.0]);

@@ -58,8 +58,7 @@ fn run(cli: &Cli) -> Result<(), Box<dyn std::error::Error>> {
     println!("{:<40} {:>9} {:>9} {:>9} {:>9} {:>9}", "model", "p50 us", "p90 us", "p99 us", "p99.9 us", "max us");
     let dir = std::env::temp_dir().join(format!("toast-latency-{}", std::process::id()));
     std::fs::create_dir_all(&dir)?;
-    let mut models: Vec<(String, PathBuf)> =
-        cli.models.iter().map(|m| (m.display().to_string(), m.clone())).collect();
+    let mut models: Vec<(String, PathBuf)> = cli.models.iter().map(|m| (m.display().to_string(), m.clone())).collect();
     if models.is_empty() {
         for arch in Arch::ALL {
             let stem = dir.join(format!("untrained-{arch}"));
