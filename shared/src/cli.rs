@@ -48,3 +48,63 @@ pub fn parse_unit(s: &str, max: f64) -> Result<f64, String> {
     let v: f64 = s.trim().parse().map_err(|_| format!("`{s}` is not a number"))?;
     if v.is_finite() && (0.0..=max).contains(&v) { Ok(v) } else { Err(format!("{s} is not between 0 and {max}")) }
 }
+
+/// Parses the command line of `program` like `C::parse()`, but a bad flag or value ends
+/// the process as every other bad input does: one line on stderr,
+/// `PROGRAM: error: ...` (clap's own message, its usage and hint lines left out), and
+/// exit 2. `--help` and `--version` print as usual and exit 0.
+pub fn parse_or_exit<C: clap::Parser>(program: &str) -> C {
+    match C::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            {
+                e.exit();
+            }
+            eprintln!("{program}: error: {}", one_line(&e.render().to_string()));
+            std::process::exit(2);
+        }
+    }
+}
+
+/// Clap's message on one line: its error text and the names it lists, without the usage
+/// line, the hint to try `--help`, or blank lines.
+fn one_line(rendered: &str) -> String {
+    let kept: Vec<&str> = rendered
+        .lines()
+        .map(str::trim)
+        .filter(|l| {
+            !l.is_empty()
+                && !l.starts_with("Usage:")
+                && !l.starts_with("For more information")
+                && !l.starts_with("tip:")
+        })
+        .collect();
+    let text = kept.join(" ");
+    text.strip_prefix("error: ").unwrap_or(&text).to_string()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clap_errors_become_one_line() {
+        #[derive(clap::Parser, Debug)]
+        struct T {
+            #[arg(long, value_parser = parse_rate)]
+            rate: f64,
+            #[arg(long)]
+            needed: u32,
+        }
+        use clap::Parser;
+        let e = T::try_parse_from(["t", "--rate", "1e300", "--needed", "1"]).unwrap_err();
+        let line = one_line(&e.render().to_string());
+        assert!(!line.contains('\n') && line.starts_with("invalid value '1e300' for '--rate <RATE>'"), "{line}");
+        let e = T::try_parse_from(["t", "--rate", "1"]).unwrap_err();
+        let line = one_line(&e.render().to_string());
+        assert!(!line.contains('\n') && line.contains("--needed <NEEDED>"), "{line}");
+    }
+}

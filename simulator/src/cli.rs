@@ -216,7 +216,7 @@ pub fn main<R: Registry>() -> ExitCode {
             Err(Failure::internal(format!("the problem registry: {e}"))),
         );
     }
-    let result = match Cli::parse().command {
+    let result = match toast_shared::cli::parse_or_exit::<Cli>("toast-simulator").command {
         Command::Run(a) => (|| {
             if a.exit_with_parent {
                 toast_shared::process::exit_with_parent().map_err(Failure::internal)?;

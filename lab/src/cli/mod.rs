@@ -41,7 +41,7 @@ pub fn main<R: Registry>() -> ExitCode {
     if let Err(e) = R::check() {
         return toast_shared::exit::finish("toast-lab", Err(Failure::internal(format!("the problem registry: {e}"))));
     }
-    let result = match Cli::parse().command {
+    let result = match toast_shared::cli::parse_or_exit::<Cli>("toast-lab").command {
         Command::Eval(args) => eval::run::<R>(args),
         Command::Heldout(args) => heldout::run::<R>(args),
         Command::Candidates(args) => candidates::run::<R>(args),

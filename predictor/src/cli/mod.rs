@@ -47,7 +47,7 @@ pub fn main<R: Registry>() -> ExitCode {
             Err(Failure::internal(format!("the problem registry: {e}"))),
         );
     }
-    let result = match Cli::parse().command {
+    let result = match toast_shared::cli::parse_or_exit::<Cli>("toast-predictor").command {
         #[cfg(feature = "train")]
         Command::Train(args) => {
             // Before anything starts a thread: the trainer's threads take shares of the

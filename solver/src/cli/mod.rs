@@ -53,7 +53,7 @@ pub fn main<R: Registry>() -> ExitCode {
             Err(Failure::internal(format!("the problem registry: {e}"))),
         );
     }
-    let result = match Cli::parse().command {
+    let result = match toast_shared::cli::parse_or_exit::<Cli>("toast-solver").command {
         Command::Problems(args) => problems::run::<R>(args),
         Command::Sample(args) => sample::run::<R>(args),
         Command::Solve(args) => solve::run::<R>(args),
