@@ -108,7 +108,8 @@ impl<H: ZeroCopySend + Debug + Default + Copy + 'static> Header for H {}
 
 fn pubsub<H: Header>(node: &Node<Ipc>, name: &str) -> Result<PubSub<H>, IpcError> {
     let service: ServiceName = name.try_into().map_err(err("service name"))?;
-    node.service_builder(&service)
+    let factory = node
+        .service_builder(&service)
         .publish_subscribe::<[f64]>()
         .user_header::<H>()
         .max_publishers(MAX_PUBLISHERS)
@@ -117,7 +118,16 @@ fn pubsub<H: Header>(node: &Node<Ipc>, name: &str) -> Result<PubSub<H>, IpcError
         .history_size(0)
         .enable_safe_overflow(true)
         .open_or_create()
-        .map_err(err("opening publish-subscribe service"))
+        .map_err(err("opening publish-subscribe service"))?;
+    // Another program may have made the service first, admitting more writers: then
+    // nothing keeps a second writer out, and the run ids alone keep runs apart. Said once.
+    let writers = factory.static_config().max_publishers();
+    if writers > MAX_PUBLISHERS {
+        eprintln!(
+            "toast: {name} admits {writers} writers (made by another program, not toast-rt): messages of other runs on it are dropped by their run id"
+        );
+    }
+    Ok(factory)
 }
 
 /// The writing end of a hop.
@@ -230,6 +240,35 @@ impl<H: Header> Receiver<H> {
             sample = newer;
         }
         Ok(Some(sample))
+    }
+
+    /// Like [`receive_newest_within`](Self::receive_newest_within), but only messages
+    /// whose header `keep` accepts count: the others (another run's) are dropped and
+    /// counted in `dropped`, and never hide this run's newest message, whichever writer
+    /// sent last.
+    pub fn receive_newest_within_where(
+        &self,
+        timeout: Duration,
+        keep: impl Fn(&H) -> bool,
+        dropped: &mut u64,
+    ) -> Result<Option<Received<H>>, IpcError> {
+        let deadline = Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            let Some(first) = self.receive_within(left)? else { return Ok(None) };
+            let mut newest = None;
+            for sample in std::iter::once(Ok(Some(first))).chain(std::iter::repeat_with(|| self.try_receive())) {
+                let Some(sample) = sample? else { break };
+                if keep(sample.user_header()) {
+                    newest = Some(sample);
+                } else {
+                    *dropped += 1;
+                }
+            }
+            if newest.is_some() || left.is_zero() {
+                return Ok(newest);
+            }
+        }
     }
 
     /// Drops every buffered message and pending notification (stale messages of a

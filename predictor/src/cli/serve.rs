@@ -152,11 +152,16 @@ impl ProblemTask for Serve<'_> {
         let out =
             Sender::<WarmStartHeader>::open(&node, &services.warm_start, dims.warm_len()).map_err(Failure::internal)?;
         // The solver learns how to serve this predictor before its first problem.
-        out.send(|h, numbers| starter.hello(WarmStartMut::new(h, numbers, &dims))).map_err(Failure::internal)?;
+        out.send(|h, numbers| {
+            starter.hello(WarmStartMut::new(h, numbers, &dims));
+            // The run it serves: a solver of another run ignores the announcement.
+            h.run = args.run.unwrap_or(0);
+        })
+        .map_err(Failure::internal)?;
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
         eprintln!("toast-predictor: serving {name} for {} ({settings})", starter.problem().name());
         let mut stages = Stages::new("predictor", &STAGES);
-        let (mut answered, mut refused, mut foreign) = (0u64, 0u64, 0u64);
+        let (mut answered, mut refused, mut foreign, mut foreign_plans) = (0u64, 0u64, 0u64, 0u64);
         let mut saved = Instant::now();
         while !ipc::stop_requested(&node) {
             // Every few seconds the histograms reach the disk: a kill loses at most those.
@@ -166,19 +171,24 @@ impl ProblemTask for Serve<'_> {
                 stages.finish_quietly(dir).map_err(Failure::internal)?;
                 saved = Instant::now();
             }
-            let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
+            // This run's newest problem: another run's never hides it.
+            let ours = |run: u64| args.run.is_none_or(|r| r == run);
+            let Some(p) = problems
+                .receive_newest_within_where(Duration::from_millis(100), |h| ours(h.run), &mut foreign)
+                .map_err(Failure::internal)?
+            else {
                 continue;
             };
             let received = now_ns();
             stages.record(STAGES[0], since(p.user_header().sent_ns, received));
             if let Some(rx) = &trajectories {
                 while let Some(t) = rx.try_receive().map_err(Failure::internal)? {
-                    starter.observe(t.user_header(), t.payload());
+                    if ours(t.user_header().run) {
+                        starter.observe(t.user_header(), t.payload());
+                    } else {
+                        foreign_plans += 1;
+                    }
                 }
-            }
-            if args.run.is_some_and(|r| r != p.user_header().run) {
-                foreign += 1;
-                continue;
             }
             let problem = match ProblemRef::new(p.user_header(), p.payload(), &dims) {
                 Ok(problem) => problem,
@@ -208,7 +218,10 @@ impl ProblemTask for Serve<'_> {
             stages.record(STAGES[1], compute);
             stages.record(STAGES[2], since(received, now_ns()).saturating_sub(compute));
         }
-        eprintln!("toast-predictor: answered {answered} problems, refused {refused}, dropped {foreign} of other runs");
+        eprintln!(
+            "toast-predictor: answered {answered} problems, refused {refused}, dropped {foreign} problems and \
+             {foreign_plans} trajectories of other runs"
+        );
         stages.finish(args.out.as_deref()).map_err(Failure::internal)
     }
 }

@@ -107,17 +107,34 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     R::run(&args.problem, &given, Serve(&args)).map_err(super::problem_failure)?
 }
 
-/// The predictor's lane's end of the warm-start service.
-struct WarmInbox(Receiver<WarmStartHeader>);
+/// The predictor's lane's end of the warm-start service: with a run to serve, another
+/// run's warm starts and announcements are dropped here, counted, before the server sees
+/// them (they could take the place of this run's warm start kept for its problem, or
+/// switch the solver to a race).
+struct WarmInbox {
+    receiver: Receiver<WarmStartHeader>,
+    run: Option<u64>,
+    foreign: Arc<AtomicU64>,
+}
 
 impl Inbox for WarmInbox {
     fn next(&mut self, timeout: Duration, take: &mut dyn FnMut(&WarmStartHeader, &[f64])) -> Result<bool, String> {
-        match self.0.receive_within(timeout).map_err(|e| e.to_string())? {
-            Some(m) => {
-                take(m.user_header(), m.payload());
-                Ok(true)
+        let deadline = std::time::Instant::now() + timeout;
+        loop {
+            let left = deadline.saturating_duration_since(std::time::Instant::now());
+            match self.receiver.receive_within(left).map_err(|e| e.to_string())? {
+                Some(m) if self.run.is_some_and(|r| r != m.user_header().run) => {
+                    self.foreign.fetch_add(1, Ordering::Relaxed);
+                    if left.is_zero() {
+                        return Ok(false);
+                    }
+                }
+                Some(m) => {
+                    take(m.user_header(), m.payload());
+                    return Ok(true);
+                }
+                None => return Ok(false),
             }
-            None => Ok(false),
         }
     }
 }
@@ -182,13 +199,18 @@ impl ProblemTask for Serve<'_> {
             sent_ns: AtomicU64::new(0),
             stages: stages.clone(),
         });
+        let foreign_warm = Arc::new(AtomicU64::new(0));
         let mut server = SolveServer::new(
             problem,
             settings,
             args.ipopt.options(),
             margin,
             warm_deadline,
-            Mailboxes { inbox: Box::new(WarmInbox(warms)), outbox: Box::new(SharedOutbox(outbox.clone())), waker },
+            Mailboxes {
+                inbox: Box::new(WarmInbox { receiver: warms, run: args.run, foreign: foreign_warm.clone() }),
+                outbox: Box::new(SharedOutbox(outbox.clone())),
+                waker,
+            },
         )
         .map_err(Failure::input)?
         .with_screen(!args.no_screen);
@@ -218,15 +240,16 @@ impl ProblemTask for Serve<'_> {
                 stages.lock().finish_quietly(dir).map_err(Failure::internal)?;
                 saved = std::time::Instant::now();
             }
-            let Some(p) = problems.receive_newest_within(Duration::from_millis(100)).map_err(Failure::internal)? else {
+            // This run's newest problem: another run's never hides it.
+            let ours = |h: &ProblemHeader| args.run.is_none_or(|r| r == h.run);
+            let Some(p) = problems
+                .receive_newest_within_where(Duration::from_millis(100), ours, &mut foreign)
+                .map_err(Failure::internal)?
+            else {
                 continue;
             };
             let received = now_ns();
             stages.lock().record(STAGES[0], since(p.user_header().sent_ns, received));
-            if args.run.is_some_and(|r| r != p.user_header().run) {
-                foreign += 1;
-                continue;
-            }
             if let Err(e) = ProblemRef::new(p.user_header(), p.payload(), &dims) {
                 refused += 1;
                 eprintln!("toast-solver: refused problem {}: {e}", p.user_header().seq);
@@ -262,7 +285,8 @@ impl ProblemTask for Serve<'_> {
         eprintln!(
             "toast-solver: answered {answered} problems ({fallbacks} from its own cold start, {screened} screened \
              infeasible; {raced} raced, its own start first in {own_won}), refused {refused} problems and \
-             {bad_warm} warm starts, dropped {stale_warm} late ones and {foreign} problems of other runs"
+             {bad_warm} warm starts, dropped {stale_warm} late ones, {foreign} problems and {} warm starts of other runs",
+            foreign_warm.load(Ordering::Relaxed)
         );
         stages.lock().finish(args.out.as_deref()).map_err(Failure::internal)
     }
