@@ -181,14 +181,16 @@ impl ProblemTask for Task<'_> {
             run: a.run.unwrap_or_else(toast_shared::clock::run_id),
         };
         let name = problem.name();
-        let records = match run(problem, &cfg) {
-            Ok(r) => r,
+        match run(problem, &cfg) {
+            Ok(_) => {}
             // Stopped by a signal: not a success, and not a crash either.
             Err(e @ crate::run::RunError::Interrupted { .. }) => {
                 return Err(Failure { code: 130, message: e.to_string() });
             }
             Err(e) => return Err(Failure::internal(e)),
-        };
+        }
+        // The tables from the file the run wrote (the run keeps no records in memory).
+        let records = read_records(&cfg.out.join("records.jsonl")).map_err(Failure::internal)?;
         let reports = phases(&records);
         print!("{}", phase_table(&reports, name));
         print!("{}", class_table(&reports));

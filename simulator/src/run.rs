@@ -9,7 +9,6 @@
 
 use crate::closed_loop::ClosedLoop;
 use crate::plant::Plant;
-use crate::record::CycleRecord;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -127,9 +126,10 @@ pub fn marker_stem(r: usize, interleave: bool) -> String {
     if interleave { format!("round-{r}") } else { format!("phase-{r}") }
 }
 
-/// Runs the configured phases; returns the records (also written to `records.jsonl`;
-/// the problem each cycle posed goes to `instances.jsonl`).
-pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>, RunError> {
+/// Runs the configured phases; returns how many cycles ran. Each cycle's record goes to
+/// `records.jsonl` and the problem it posed to `instances.jsonl`, and neither is kept
+/// here: a run's memory does not grow with its length (a soak runs for hours).
+pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> {
     let services = Services::new(&cfg.prefix).map_err(RunError::Problem)?;
     let mut lp = ClosedLoop::new(problem, &cfg.settings, cfg.seed, cfg.plant)
         .and_then(|lp| lp.with_events(cfg.events.clone()))
@@ -142,7 +142,9 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     let instances_path = cfg.out.join(PARTIAL_INSTANCES);
     let mut instances_file =
         std::io::BufWriter::new(std::fs::File::create(&instances_path).map_err(io(&instances_path))?);
-    let _ = std::fs::remove_file(cfg.out.join(INCOMPLETE));
+    // Until the run ends the folder says it is incomplete: a kill -9 leaves it so.
+    let incomplete = cfg.out.join(INCOMPLETE);
+    std::fs::write(&incomplete, "running, or stopped before its end (killed?)\n").map_err(io(&incomplete))?;
     let _ = std::fs::remove_file(cfg.out.join("instances.jsonl"));
     let mut saved = Instant::now();
     let mut interrupted = false;
@@ -154,8 +156,9 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     stages.note("solver deadline (ms)", format!("{}", cfg.solver_deadline.as_secs_f64() * 1e3));
     stages.note("rate (Hz)", cfg.rate.map_or("as fast as it goes".into(), |r| r.to_string()));
     stages.note("events", cfg.events.to_string());
-    let mut records = Vec::new();
+    let mut cycles = 0usize;
     let mut seq = 0u64;
+    let mut foreign = 0u64;
     let order = rounds(cfg.phases, cfg.scenarios, cfg.interleave);
     let marker = |r: usize, what: &str| cfg.out.join(format!("{}.{what}", marker_stem(r, cfg.interleave)));
     'rounds: for (r, round) in order.iter().enumerate() {
@@ -211,7 +214,11 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 let mut late = 0;
                 while let Some(t) = trajectories.receive_within(deadline.saturating_duration_since(Instant::now()))? {
                     let h = t.user_header();
-                    if h.run != cfg.run || h.seq != seq {
+                    if h.run != cfg.run {
+                        foreign += 1;
+                        continue;
+                    }
+                    if h.seq != seq {
                         late += 1;
                         continue;
                     }
@@ -241,7 +248,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
                 records_file.write_all(b"\n").map_err(io(&records_path))?;
                 // Each cycle reaches the file at once: a watcher (or a crash) sees it.
                 records_file.flush().map_err(io(&records_path))?;
-                records.push(rec);
+                cycles += 1;
                 if saved.elapsed() >= SAVE_EVERY {
                     stages.finish_quietly(&cfg.out).map_err(RunError::Io)?;
                     saved = Instant::now();
@@ -258,21 +265,23 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<Vec<CycleRecord>,
     records_file.flush().map_err(io(&records_path))?;
     instances_file.flush().map_err(io(&instances_path))?;
     drop(instances_file);
+    eprintln!("toast-simulator: {cycles} cycles, dropped {foreign} trajectories of other runs");
     if interrupted {
         let path = cfg.out.join(INCOMPLETE);
-        let text = format!("interrupted by a signal after {} cycles; records.jsonl holds them\n", records.len());
+        let text = format!("interrupted by a signal after {cycles} cycles; records.jsonl holds them\n");
         std::fs::write(&path, text).map_err(io(&path))?;
         stages.note("complete", "no: interrupted");
         stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;
-        return Err(RunError::Interrupted { cycles: records.len(), marker: path.display().to_string() });
+        return Err(RunError::Interrupted { cycles, marker: path.display().to_string() });
     }
     let whole = cfg.out.join("instances.jsonl");
     std::fs::rename(&instances_path, &whole).map_err(io(&whole))?;
     let last = marker(order.len().saturating_sub(1), "done");
     std::fs::write(&last, "done\n").map_err(io(&last))?;
+    std::fs::remove_file(&incomplete).map_err(io(&incomplete))?;
     stages.note("complete", "yes");
     stages.finish(Some(&cfg.out)).map_err(RunError::Io)?;
-    Ok(records)
+    Ok(cycles)
 }
 
 #[cfg(test)]
