@@ -51,9 +51,8 @@ for p in "${PREDICTORS[@]}"; do
   fi
 done
 [[ " ${PREDICTORS[*]} " == *" cold "* ]] || PREDICTORS=(cold "${PREDICTORS[@]}")
-OUT=${OUT:-$ROOT/out/ab-$PROBLEM}
-fresh_out "$OUT"
-OUT=$(realpath -m -- "$OUT")
+if [[ -n $OUT ]]; then fresh_out "$OUT"; else fresh_out "$ROOT/out/ab-$PROBLEM" --or-next; fi
+OUT=$FRESH_OUT
 PREFIX="toast-ab-$$"
 N=${#PREDICTORS[@]}
 echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= ${CYCLES:-one horizon of} cycles each, events $EVENTS, cores $CORES ($(nproc) online), outputs in $OUT"

@@ -19,23 +19,40 @@ need() {
 # The file that marks a folder as one of these scripts' output folders.
 OUT_MARK=.toast-rt-output
 
-# Empties output folder $1 for a new run, or makes it, and marks it. Refuses what is no
-# output folder of these scripts: `.`, `/`, the repository root or a folder above it, the
-# home folder, and any folder with files that lacks the mark; and a folder another run of
-# these scripts is using (a lock, `<folder>.lock` beside it, held on fd 9 for the life of
-# the script and released however it ends).
+# Empties output folder $1 for a new run, or makes it, and marks it; sets FRESH_OUT to its
+# full path. Refuses what is no output folder of these scripts: `.`, `/`, the repository
+# root or a folder above it, the home folder, and any folder with files that lacks the
+# mark; and a folder another run of these scripts is using (a lock, `<folder>.lock` beside
+# it, held on fd 9 for the life of the script and released however it ends). With
+# `--or-next` (a default folder, not one the user named) a folder in use is no error: the
+# first free one of `$1-2`, `$1-3`, ... is taken instead, and said, so that two runs with
+# default settings both run.
 fresh_out() {
-  local dir=$1 real here
+  local dir=$1 real here k locked=0
   [[ -n $dir ]] || usage_error "--out needs a folder"
   real=$(realpath -m -- "$dir")
+  if [[ ${2:-} == --or-next ]]; then
+    mkdir -p -- "$(dirname -- "$real")"
+    for k in "" $(seq 2 50); do
+      exec 9>>"$real${k:+-$k}.lock"
+      if flock -n 9; then
+        if [[ -n $k ]]; then
+          echo "$(basename "$0"): $dir is in use by another run ($(cat "$real.pid" 2>/dev/null || echo "pid unknown")): writing to $real-$k" >&2
+        fi
+        real=$real${k:+-$k}
+        locked=1
+        break
+      fi
+    done
+  fi
   here=$(pwd -P)
   if [[ $real == / || $real == "$here" || $real == "$(realpath -m -- "${HOME:-/}")" || $CLI_ROOT/ == "$real"/* ]]; then
     echo "$(basename "$0"): refusing --out $dir: it would delete $real" >&2
     exit 2
   fi
   mkdir -p -- "$(dirname -- "$real")"
-  exec 9>>"$real.lock"
-  if ! flock -n 9; then
+  ((locked)) || exec 9>>"$real.lock"
+  if ((!locked)) && ! flock -n 9; then
     echo "$(basename "$0"): --out $dir is in use by another run ($(cat "$real.pid" 2>/dev/null || echo "pid unknown")): wait for it or give another --out" >&2
     exit 2
   fi
@@ -52,5 +69,6 @@ fresh_out() {
     rm -rf -- "$real"
   fi
   mkdir -p -- "$real"
+  FRESH_OUT=$real
   echo "written by $(basename "$0"); deleted and rewritten by its next run into this folder" >"$real/$OUT_MARK"
 }

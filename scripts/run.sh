@@ -30,9 +30,8 @@ done
 NAME=$(basename "${PREDICTOR#*:}")
 [[ $PREDICTOR == select:* ]] && NAME=select-$NAME
 [[ $PREDICTOR == race:* ]] && NAME=race-$NAME
-OUT=${OUT:-$ROOT/out/run-$PROBLEM-$NAME}
-fresh_out "$OUT"
-OUT=$(realpath -m -- "$OUT")
+if [[ -n $OUT ]]; then fresh_out "$OUT"; else fresh_out "$ROOT/out/run-$PROBLEM-$NAME" --or-next; fi
+OUT=$FRESH_OUT
 PREFIX="toast-run-$$"
 echo "toast-rt pipeline: $PROBLEM, predictor $PREDICTOR, $SCENARIOS scenarios x <= ${CYCLES:-one horizon of} cycles, cores $CORES ($(nproc) online), outputs in $OUT"
 
