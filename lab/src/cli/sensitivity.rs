@@ -22,17 +22,17 @@ pub struct Args {
     /// Seed of the instance and of the perturbation directions.
     #[arg(long, default_value_t = 0)]
     seed: u64,
-    /// Perturbation scales (the paper: 100).
-    #[arg(long, default_value_t = 100)]
-    scales: usize,
+    /// Perturbation scales, 2 to 10,000 (the paper: 100); each costs a few loss
+    /// evaluations per curve, and the figure shows no more.
+    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(2..=10_000))]
+    scales: u64,
 }
 
 /// Runs the command.
 pub fn run(args: Args) -> Outcome {
-    if args.scales < 2 {
-        return Err(Failure::input("--scales must be at least 2"));
-    }
-    let study = sensitivity::run(args.seed, args.scales).map_err(Failure::internal)?;
+    // Within 2..=10,000 (the parser's range): fits any usize.
+    let scales = usize::try_from(args.scales).map_err(|_| Failure::input("--scales is too large"))?;
+    let study = sensitivity::run(args.seed, scales).map_err(Failure::internal)?;
     std::fs::create_dir_all(&args.out).map_err(|e| Failure::internal(format!("{}: {e}", args.out.display())))?;
     toast_planner::files::write_json(&args.out.join("sensitivity.json"), &study).map_err(Failure::internal)?;
     let panels: Vec<_> = sensitivity::GROUPS

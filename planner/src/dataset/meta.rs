@@ -6,8 +6,11 @@ use serde::{Deserialize, Serialize};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
-/// The most samples a dataset holds (its split and plans are allocated up front).
-pub const MAX_SAMPLES: u64 = 1_000_000_000;
+/// The most samples a dataset holds: ten million. Its split and chunk plans are
+/// allocated up front (up to about 64 bytes a sample: 640 MB here, where a billion took
+/// all 24 GB of this machine and was killed), and the loader holds every record in
+/// memory (a rover record is 13 KB: ten million would be 130 GB).
+pub const MAX_SAMPLES: u64 = 10_000_000;
 /// The most records a chunk file holds.
 pub const MAX_CHUNK: u64 = 1_000_000;
 /// The most shards a dataset is divided into.
