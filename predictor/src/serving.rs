@@ -99,6 +99,10 @@ pub enum Refusal {
     /// The parameters are refused by the problem.
     #[error(transparent)]
     Theta(#[from] ThetaError),
+    /// Every start for these parameters overflowed (parameters far outside any the
+    /// problem samples): the solver would refuse what it got.
+    #[error("no finite warm start for these parameters (the cold start overflowed too)")]
+    NotFinite,
 }
 
 /// The predictor process's algorithm: one warm start per problem, from its [`Source`].
@@ -272,6 +276,20 @@ impl<P: Ocp> WarmStarter<P> {
         self.candidates(h.seq, h.mpc_step, p.theta)?;
         // The other sources give one candidate, which `selected` returns.
         let best = selected(&self.candidates[..self.count]);
+        let finite = |c: &Candidate| c.w.iter().chain(&c.lambda).chain(&c.nu).all(|x| x.is_finite());
+        if !finite(&self.candidates[best]) {
+            // A network's prediction overflowed (parameters far outside its training
+            // range; every candidate, when none was finite): the solver would refuse it
+            // and wait out its deadline, so the cold start goes at once instead.
+            let c = &mut self.candidates[best];
+            self.nlp.cold_start(&mut c.w);
+            c.lambda.fill(0.0);
+            c.nu.fill(0.0);
+            c.source = WarmSource::Cold;
+            if !finite(c) {
+                return Err(Refusal::NotFinite);
+            }
+        }
         let c = &self.candidates[best];
         (m.header.run, m.header.seq, m.header.problem_sent_ns) = (h.run, h.seq, h.sent_ns);
         m.theta.copy_from_slice(p.theta);
