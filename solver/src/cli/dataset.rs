@@ -114,7 +114,15 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 }
 
 fn dataset_failure(e: DatasetError) -> Failure {
-    match e {
+    use std::io::ErrorKind::{InvalidData, InvalidFilename, NotFound, PermissionDenied};
+    match &e {
+        // What the user's files or paths are (missing, unreadable, not text, a name the
+        // system refuses) is a bad input; anything else of the system is not.
+        DatasetError::Io { source, .. }
+            if matches!(source.kind(), InvalidData | InvalidFilename | NotFound | PermissionDenied) =>
+        {
+            Failure::input(e)
+        }
         DatasetError::Io { .. } => Failure::internal(e),
         _ => Failure::input(e),
     }
@@ -481,7 +489,8 @@ fn info<R: Registry>(a: InfoArgs) -> Outcome {
         print_info(&a.dir, &report, meta);
     }
     match &report.check {
-        Some(c) if !c.failed.is_empty() => Err(Failure::internal(format!(
+        // The dataset's optima are what is wrong: a bad input, as any damaged file.
+        Some(c) if !c.failed.is_empty() => Err(Failure::input(format!(
             "{} stored optima fail the KKT check: indices {:?}",
             c.failed.len(),
             c.failed
