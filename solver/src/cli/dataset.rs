@@ -490,11 +490,9 @@ fn info<R: Registry>(a: InfoArgs) -> Outcome {
     }
     match &report.check {
         // The dataset's optima are what is wrong: a bad input, as any damaged file.
-        Some(c) if !c.failed.is_empty() => Err(Failure::input(format!(
-            "{} stored optima fail the KKT check: indices {:?}",
-            c.failed.len(),
-            c.failed
-        ))),
+        Some(c) if !c.failed.is_empty() => {
+            Err(Failure::input(format!("{} stored optima fail the KKT check: indices {:?}", c.failed.len(), c.failed)))
+        }
         _ => Ok(()),
     }
 }
