@@ -176,7 +176,7 @@ fi
 # 2. Solve them as the open-loop set was: SPEC cold start, the dataset's IPOPT settings.
 # A complete visited set is kept: a merged one of scripts/slurm/visits.sh (N shards, which
 # an unsharded `dataset` run would refuse to continue) or an earlier run's.
-records_of() { "$BIN/toast-solver" dataset info --json "$1" 2>/dev/null | grep -o "\"$2\":[0-9]*" | head -1 | cut -d: -f2; }
+records_of() { "$BIN/toast-solver" dataset info --json "$1" 2>/dev/null | grep -o "\"$2\": *[0-9]*" | head -1 | grep -o '[0-9]*$'; }
 if [[ -f $OUT/visited/dataset.json && -n $(records_of "$OUT/visited" records) &&
   $(records_of "$OUT/visited" records) == "$(records_of "$OUT/visited" samples_planned)" ]]; then
   echo "dagger: $OUT/visited is complete ($(records_of "$OUT/visited" records) records): not solved again"
