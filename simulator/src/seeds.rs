@@ -7,8 +7,11 @@ use serde::Serialize;
 
 use crate::record::{PhaseReport, Stats};
 
+/// A number of a phase, by name.
+pub type Metric = (&'static str, fn(&PhaseReport) -> f64);
+
 /// The numbers set side by side, each a ratio of a phase's to the baseline's.
-pub const METRICS: [(&str, fn(&PhaseReport) -> f64); 6] = [
+pub const METRICS: [Metric; 6] = [
     ("mean IPOPT", |p| p.ipopt_ms.mean),
     ("mean cycle", |p| p.cycle_ms.mean),
     ("median cycle", |p| p.cycle_ms.p50),

@@ -487,11 +487,15 @@ fn a_race_answers_every_cycle_from_the_first_lane_to_converge() {
     let recs = records(pl.dir.path());
     assert_eq!(recs.len(), 24);
     assert!(recs.iter().all(|r| r.answered && r.solved && r.lane.is_some()), "{recs:?}");
-    // Both lanes ran where the network's start came before the own lane converged (on a
-    // loaded machine it may come after): the own lane from the cold start at a scenario's
-    // start and from the shift after, the predictor's from the network.
+    // Both lanes ran where the network's start came before the own lane converged: always
+    // at a scenario's start, where the own lane solves from the cold start for tens of
+    // milliseconds; in steady cycles a shift may converge before the prediction arrives
+    // (how often depends on the machine's load, so it is not counted here). The own lane
+    // starts from the cold start at a scenario's start and from the shift after, the
+    // predictor's from the network.
     let both: Vec<_> = recs.iter().filter(|r| !r.lanes.is_empty()).collect();
-    assert!(both.len() * 2 >= recs.len(), "both lanes ran in {} of {} cycles", both.len(), recs.len());
+    let starts: Vec<_> = recs.iter().filter(|r| r.step == 0).collect();
+    assert!(starts.iter().all(|r| r.lanes.len() == 2), "a scenario's start did not race: {starts:?}");
     for r in both {
         assert_eq!(r.lanes.len(), 2, "cycle {}: {:?}", r.seq, r.lanes);
         let own = if r.step == 0 { "cold" } else { "shift" };
