@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{ok, run, synthetic_dataset};
+use common::{ok, refused, run, synthetic_dataset};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Output;
@@ -40,13 +40,6 @@ fn train_on(data: &Path, out: &Path, arch: &str, loss: &str, seed: &str, threads
         "--out",
         out.to_str().unwrap(),
     ])
-}
-
-fn bad(out: &Output, needle: &str) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    assert!(err.contains(needle), "{err:?} lacks {needle:?}");
 }
 
 #[test]
@@ -136,25 +129,25 @@ fn bad_models_instances_and_datasets_exit_2() {
             Rover::default().sample_theta(&mut Sampler::for_sample(1, 0))
         ),
     );
-    bad(&run(&["predict", "--model", m, "--instance", &rover_inst]), "pdg model");
+    refused(&run(&["predict", "--model", m, "--instance", &rover_inst]), &["pdg model"]);
     let short = write("s.json", r#"{"problem": "pdg", "theta": [1, 2, 3]}"#);
-    bad(&run(&["predict", "--model", m, "--instance", &short]), "s.json");
+    refused(&run(&["predict", "--model", m, "--instance", &short]), &["s.json"]);
     let nan = write("n.json", r#"{"problem": "pdg", "theta": [1, 2, 3, 4, 5, 6, NaN]}"#);
-    bad(&run(&["predict", "--model", m, "--instance", &nan]), "NaN");
+    refused(&run(&["predict", "--model", m, "--instance", &nan]), &["NaN"]);
     let good = write("g.json", r#"{"problem": "pdg", "theta": [100, 200, 1500, 10, -10, -50, 4000]}"#);
-    bad(&run(&["predict", "--model", d.join("missing").to_str().unwrap(), "--instance", &good]), "missing.json");
+    refused(&run(&["predict", "--model", d.join("missing").to_str().unwrap(), "--instance", &good]), &["missing.json"]);
     std::fs::write(model.with_extension("safetensors"), b"garbage").unwrap();
-    bad(&run(&["predict", "--model", m, "--instance", &good]), "pdg-ff.safetensors");
+    refused(&run(&["predict", "--model", m, "--instance", &good]), &["pdg-ff.safetensors"]);
     std::fs::write(model.with_extension("json"), b"{}").unwrap();
-    bad(&run(&["predict", "--model", m, "--instance", &good]), "not a toast-rt model");
+    refused(&run(&["predict", "--model", m, "--instance", &good]), &["not a toast-rt model"]);
 
     // A dataset whose layout is not this build's is refused.
     let data = d.join("pdg");
     let mut meta = DatasetMeta::read(&data).unwrap();
     meta.layout.blocks[2].1 += 1;
     meta.write(&data).unwrap();
-    bad(&train(&data, &d.join("x"), "ff", "mse", "1"), "layout differs");
-    bad(&train(&d.join("nothing"), &d.join("x"), "ff", "mse", "1"), "dataset.json");
+    refused(&train(&data, &d.join("x"), "ff", "mse", "1"), &["layout differs"]);
+    refused(&train(&d.join("nothing"), &d.join("x"), "ff", "mse", "1"), &["dataset.json"]);
 }
 
 /// Model descriptions whose parts disagree, chunk files with non-finite parameters and a
@@ -187,12 +180,12 @@ fn crafted_bad_files_are_refused_where_they_are_read() {
         let mut v = original.clone();
         edit(&mut v);
         std::fs::write(&json, serde_json::to_string(&v).unwrap()).unwrap();
-        bad(&run(&["predict", "--model", m, "--instance", i]), needle);
+        refused(&run(&["predict", "--model", m, "--instance", i]), &[needle]);
         // The predictor process refuses it before it says it is ready.
         let ready = d.join("serve.ready");
         let serve =
             run(&["serve", "--model", m, "--prefix", "toast-bad-model", "--ready-file", ready.to_str().unwrap()]);
-        bad(&serve, needle);
+        refused(&serve, &[needle]);
         assert!(!ready.exists());
     }
     // A consistent description of another output map than this build's.
@@ -200,7 +193,7 @@ fn crafted_bad_files_are_refused_where_they_are_read() {
     let slot = v["output_map"]["slot"].as_array_mut().unwrap();
     slot.swap(0, 1);
     std::fs::write(&json, serde_json::to_string(&v).unwrap()).unwrap();
-    bad(&run(&["predict", "--model", m, "--instance", i]), "output_map is not the one");
+    refused(&run(&["predict", "--model", m, "--instance", i]), &["output_map is not the one"]);
     std::fs::write(&json, serde_json::to_string(&original).unwrap()).unwrap();
 
     // A chunk whose first record's theta is NaN: refused when the dataset is opened.
@@ -216,14 +209,14 @@ fn crafted_bad_files_are_refused_where_they_are_read() {
     let good_chunk = std::fs::read(&chunk).unwrap();
     records.theta[2] = f64::NAN;
     records.write(&chunk, header).unwrap();
-    bad(&train(&data, &d.join("x"), "ff", "mse", "1"), "theta is not finite");
+    refused(&train(&data, &d.join("x"), "ff", "mse", "1"), &["theta is not finite"]);
     std::fs::write(&chunk, good_chunk).unwrap();
 
     // No shards to walk.
     let mut zero = meta.clone();
     zero.shard_count = 0;
     zero.write(&data).unwrap();
-    bad(&train(&data, &d.join("x"), "ff", "mse", "1"), "shard_count is 0");
+    refused(&train(&data, &d.join("x"), "ff", "mse", "1"), &["shard_count is 0"]);
     meta.write(&data).unwrap();
     ok(&train(&data, &d.join("x"), "ff", "mse", "1"));
 }
@@ -319,5 +312,5 @@ fn patience_stops_training_once_the_validation_loss_stalls_and_records_where() {
     let t = record(&out);
     assert_eq!(t["history"].as_array().unwrap().len(), 6, "{t}");
     assert!(t.get("stopped").is_none() && t.get("patience").is_none(), "{t}");
-    bad(&train(Some("0"), "0").0, "--patience must be positive");
+    refused(&train(Some("0"), "0").0, &["--patience must be positive"]);
 }

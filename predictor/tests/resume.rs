@@ -4,10 +4,10 @@
 
 mod common;
 
-use common::{ok, run, synthetic_dataset};
+use common::{ok, refused, run, synthetic_dataset};
 use serde_json::Value;
 use std::path::Path;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 use toast_planner::Rover;
 
@@ -62,15 +62,6 @@ fn losses(m: &Value) -> Vec<(f64, f64)> {
 fn epochs_in_checkpoint(stem: &Path) -> Option<u64> {
     let text = std::fs::read_to_string(stem.with_extension("ckpt").join("state.json")).ok()?;
     serde_json::from_str::<Value>(&text).ok()?["epoch"].as_u64()
-}
-
-fn one_line_exit_2(out: &Output, needles: &[&str]) {
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
-    for n in needles {
-        assert!(err.contains(n), "{err:?} lacks {n:?}");
-    }
 }
 
 #[test]
@@ -156,7 +147,7 @@ fn a_checkpoint_of_other_settings_or_a_damaged_one_is_refused_in_one_line() {
 
     // Another learning rate: refused, naming it; nothing is overwritten.
     let json = std::fs::read(stem.with_extension("json")).unwrap();
-    one_line_exit_2(&call(&short("2e-2")), &["other settings", "--lr", "0.01 there", "0.02 here"]);
+    refused(&call(&short("2e-2")), &["other settings", "--lr", "0.01 there", "0.02 here"]);
     assert_eq!(std::fs::read(stem.with_extension("json")).unwrap(), json);
 
     // Other data: refused.
@@ -165,17 +156,17 @@ fn a_checkpoint_of_other_settings_or_a_damaged_one_is_refused_in_one_line() {
     let mut moved = short("1e-2");
     let d = moved.iter().position(|x| x == "--data").unwrap();
     moved[d + 1] = other.to_str().unwrap().into();
-    one_line_exit_2(&call(&moved), &["other settings", "--data and --extra-data"]);
+    refused(&call(&moved), &["other settings", "--data and --extra-data"]);
 
     // A damaged state or tensor file: refused.
     let ckpt = stem.with_extension("ckpt");
     let state = std::fs::read_to_string(ckpt.join("state.json")).unwrap();
     std::fs::write(ckpt.join("state.json"), "{\"format\": 3").unwrap();
-    one_line_exit_2(&call(&short("1e-2")), &["state.json"]);
+    refused(&call(&short("1e-2")), &["state.json"]);
     std::fs::write(ckpt.join("state.json"), &state).unwrap();
     std::fs::write(ckpt.join("epoch-00002.safetensors"), b"not tensors").unwrap();
-    one_line_exit_2(&call(&short("1e-2")), &["epoch-00002.safetensors"]);
+    refused(&call(&short("1e-2")), &["epoch-00002.safetensors"]);
     let escape = state.replace("epoch-00002.safetensors", "../x.safetensors");
     std::fs::write(ckpt.join("state.json"), escape).unwrap();
-    one_line_exit_2(&call(&short("1e-2")), &["names the tensor file"]);
+    refused(&call(&short("1e-2")), &["names the tensor file"]);
 }

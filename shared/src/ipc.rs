@@ -233,19 +233,10 @@ impl<H: Header> Receiver<H> {
     }
 
     /// Like [`receive_within`](Self::receive_within), but if several messages are
-    /// waiting, the newest: a reader that fell behind answers only the latest cycle.
-    pub fn receive_newest_within(&self, timeout: Duration) -> Result<Option<Received<H>>, IpcError> {
-        let Some(mut sample) = self.receive_within(timeout)? else { return Ok(None) };
-        while let Some(newer) = self.try_receive()? {
-            sample = newer;
-        }
-        Ok(Some(sample))
-    }
-
-    /// Like [`receive_newest_within`](Self::receive_newest_within), but only messages
-    /// whose header `keep` accepts count: the others (another run's) are dropped and
-    /// counted in `dropped`, and never hide this run's newest message, whichever writer
-    /// sent last.
+    /// waiting, the newest (a reader that fell behind answers only the latest cycle),
+    /// and only messages whose header `keep` accepts count: the others (another run's)
+    /// are dropped and counted in `dropped`, and never hide this run's newest message,
+    /// whichever writer sent last.
     pub fn receive_newest_within_where(
         &self,
         timeout: Duration,

@@ -16,6 +16,17 @@ pub fn ok(out: &Output) {
     assert!(out.status.success(), "exit {:?}: {}", out.status.code(), String::from_utf8_lossy(&out.stderr));
 }
 
+/// Asserts a refusal: exit 2 and one line on stderr that holds every one of `needles`.
+#[allow(dead_code)]
+pub fn refused(out: &Output, needles: &[&str]) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    for n in needles {
+        assert!(err.contains(n), "{err:?} lacks {n:?}");
+    }
+}
+
 /// Writes a dataset of `samples` synthetic records of `problem` into `dir`.
 #[allow(dead_code)] // not every test binary uses every helper
 pub fn synthetic_dataset<P: Ocp>(problem: P, dir: &Path, samples: u64) {
