@@ -30,6 +30,7 @@
 //!   the wire) and the one rule of what counts as solved.
 #![forbid(unsafe_code)]
 
+pub mod check;
 pub mod dataset;
 mod events;
 pub mod files;
