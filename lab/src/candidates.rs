@@ -81,7 +81,8 @@ pub struct Cycle {
     pub class: &'static str,
     /// The events of this cycle, if any.
     pub event: Option<String>,
-    /// Whether it began within 3 m of the goal, after the start (the simulator report's
+    /// Whether it began within the problem's near-goal distance of the goal
+    /// ([`toast_planner::Mission::near_goal_distance`]; the rover's 3 m), after the start (the simulator report's
     /// `near-goal` class, [`toast_simulator::record::CycleRecord::near_goal`]).
     pub near_goal: bool,
     /// Every candidate, in the predictor's order.
@@ -154,8 +155,8 @@ pub struct StudyReport {
     pub event: PolicyMeans,
     /// Scenario starts.
     pub start: PolicyMeans,
-    /// Cycles within 3 m of the goal (any class): each candidate and the cold start on
-    /// the same instances.
+    /// Cycles within the problem's near-goal distance of the goal (any class): each
+    /// candidate and the cold start on the same instances.
     pub near_goal: PolicyMeans,
 }
 
@@ -416,7 +417,7 @@ pub fn markdown(r: &StudyReport, what: &str) -> String {
     out += "\nMean IPOPT iterations per cycle. Where a cycle has no shift candidate (a scenario's start, or after a \
             failed solve) the shift, shift-rollout and stretch columns count the SPEC cold start solved with the cold \
             settings (the shift baseline sends the cold start too, but as a warm start). Near-goal: the cycles after \
-            the start that begin within 3 m of the goal, of any class, every column on the same instances. Cold: the \
+            the start that begin within the problem's near-goal distance of the goal (`Mission::near_goal_distance`), of any class, every column on the same instances. Cold: the \
             SPEC cold start solved with the cold settings; cold phase: the same start sent as a warm start \
             (multipliers zero, the warm settings), as the A/B's cold phase does.\n";
     out

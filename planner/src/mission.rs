@@ -9,6 +9,10 @@
 
 use crate::{EventSpec, Sampler};
 
+/// The default of [`Mission::near_goal_distance`], in the problem's length unit: 3, the
+/// rover sampler's least goal distance in metres.
+pub const NEAR_GOAL_DISTANCE: f64 = 3.0;
+
 /// The closed-loop facts of a problem. Object-safe (plain `f64` slices), so that the
 /// simulator asks any problem through `Option<&dyn Mission>`.
 pub trait Mission {
@@ -16,6 +20,16 @@ pub trait Mission {
     /// unit (rover: metres to the goal position; lander: metres to the landing site). The
     /// closed loop records it every cycle, and its reports split cycles near the goal.
     fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64;
+
+    /// The distance to the goal (in [`goal_distance`](Mission::goal_distance)'s unit)
+    /// within which a cycle after a scenario's start falls in the closed-loop report's
+    /// `near-goal` class: the states the problem's sampler draws no start near, where a
+    /// network trained on sampled instances alone is outside its data. Each cycle's
+    /// record carries it. Default: [`NEAR_GOAL_DISTANCE`], 3 (the rover's 3 m); choose
+    /// yours from your sampler's least goal distance.
+    fn near_goal_distance(&self) -> f64 {
+        NEAR_GOAL_DISTANCE
+    }
 
     /// Whether a closed-loop run of instance `theta` is over at state `z`. Default:
     /// never, so that a scenario runs to its cycle limit.

@@ -259,6 +259,7 @@ impl<P: Ocp> ClosedLoop<P> {
             solver_to_simulator_us: 0.0,
             distance: None,
             goal_distance: self.mission().map(|m| m.goal_distance(&self.theta, &self.z)),
+            near_goal_within: self.mission().map(|m| m.near_goal_distance()),
             reached: false,
             budget_ms: 0.0,
             timed_out: false,

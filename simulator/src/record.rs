@@ -52,6 +52,12 @@ pub struct CycleRecord {
     /// records).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub goal_distance: Option<f64>,
+    /// The problem's near-goal distance ([`toast_planner::Mission::near_goal_distance`]):
+    /// a cycle after the start whose `goal_distance` is below it is of the `near-goal`
+    /// class (absent without a mission, and in older records, which are read with the
+    /// default, [`toast_planner::NEAR_GOAL_DISTANCE`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub near_goal_within: Option<f64>,
     /// Whether the goal was reached at this step.
     pub reached: bool,
     /// The solve's wall-time budget, ms (0: none; absent in older records).
@@ -201,19 +207,23 @@ pub struct PhaseReport {
     pub predictor_won: usize,
 }
 
-/// Cycles that start nearer the goal than this, m, form the `near-goal` class: nearer
-/// than the rover sampler's 3 m least goal distance, a network trained on sampled
-/// instances alone is outside its data.
-pub const NEAR_GOAL_M: f64 = 3.0;
-
-/// The class name of the cycles within [`NEAR_GOAL_M`] of the goal.
+/// The class name of the cycles after the start that begin within the problem's
+/// near-goal distance of the goal ([`CycleRecord::near_goal`]).
 pub const NEAR_GOAL_CLASS: &str = "near-goal";
 
 impl CycleRecord {
-    /// Whether the cycle is of the `near-goal` class: after the start, beginning within
-    /// [`NEAR_GOAL_M`] of the goal.
+    /// The near-goal distance of this cycle's problem: its record's, or for a record
+    /// without one the default, [`toast_planner::NEAR_GOAL_DISTANCE`].
+    pub fn near_goal_distance(&self) -> f64 {
+        self.near_goal_within.unwrap_or(toast_planner::NEAR_GOAL_DISTANCE)
+    }
+
+    /// Whether the cycle is of the `near-goal` class: after the start, beginning nearer
+    /// the goal than the problem's [`near_goal_distance`](Self::near_goal_distance)
+    /// ([`toast_planner::Mission::near_goal_distance`]: below it, a network trained on
+    /// sampled instances alone is outside its data).
     pub fn near_goal(&self) -> bool {
-        self.step > 0 && self.goal_distance.is_some_and(|d| d < NEAR_GOAL_M)
+        self.step > 0 && self.goal_distance.is_some_and(|d| d < self.near_goal_distance())
     }
 }
 
@@ -275,6 +285,10 @@ pub struct ClassReport {
     /// Whole cycle latency over answered cycles, ms (absent in older reports).
     #[serde(default)]
     pub cycle_ms: Stats,
+    /// Of the `near-goal` class: the near-goal distance of its cycles, in the problem's
+    /// length unit (absent for the other classes, and in older reports).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub within: Option<f64>,
 }
 
 impl ClassReport {
@@ -288,12 +302,14 @@ impl ClassReport {
             iterations: Stats::of(answered.iter().map(|r| r.iterations as f64).collect()),
             ipopt_ms: Stats::of(answered.iter().map(|r| r.ipopt_us / 1e3).collect()),
             cycle_ms: Stats::of(answered.iter().map(|r| r.cycle_us / 1e3).collect()),
+            within: None,
         }
     }
 
     /// A phase's classes: steady, event and start cycles (those that occur), then each
     /// event kind apart where more than one occurs, then the cycles after the start that
-    /// begin within [`NEAR_GOAL_M`] of the goal (`near-goal`, of any class), then, where
+    /// begin within the problem's near-goal distance of the goal (`near-goal`, of any
+    /// class, [`CycleRecord::near_goal`]), then, where
     /// `solvable` is not every cycle, the cycles it holds (`solvable`, of any class).
     fn split(rs: &[&CycleRecord], solvable: &dyn Fn(&CycleRecord) -> bool) -> Vec<Self> {
         let mut out = Vec::new();
@@ -315,7 +331,8 @@ impl ClassReport {
         }
         let near: Vec<&CycleRecord> = rs.iter().copied().filter(|r| r.near_goal()).collect();
         if !near.is_empty() {
-            out.push(Self::of(NEAR_GOAL_CLASS.into(), &near));
+            let within = near.iter().map(|r| r.near_goal_distance()).fold(f64::NEG_INFINITY, f64::max);
+            out.push(Self { within: Some(within), ..Self::of(NEAR_GOAL_CLASS.into(), &near) });
         }
         let some: Vec<&CycleRecord> = rs.iter().copied().filter(|r| solvable(r)).collect();
         if some.len() < rs.len() {
@@ -526,9 +543,11 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
             );
         }
     }
+    let within =
+        reports.iter().flat_map(|r| &r.classes).find_map(|c| c.within).unwrap_or(toast_planner::NEAR_GOAL_DISTANCE);
     out += &format!(
         "start: a scenario's first cycle (no plan yet); event: a scenario event changed the problem; \
-         steady: neither; {NEAR_GOAL_CLASS}: after the start, within {NEAR_GOAL_M} m of the goal (any class); \
+         steady: neither; {NEAR_GOAL_CLASS}: after the start, within {within} of the goal (the problem's near-goal distance, in its length unit; any class); \
          {SOLVABLE_CLASS} (where some are not): cycles some phase solved (any class). x/shift, x/cold: mean against the same cycles of the shift or cold phase\n"
     );
     out
@@ -577,6 +596,7 @@ mod tests {
             solver_to_simulator_us: 0.0,
             distance: Some(1.0),
             goal_distance: Some(4.0),
+            near_goal_within: None,
             reached: false,
             budget_ms: 0.0,
             timed_out: false,
@@ -631,6 +651,30 @@ mod tests {
         assert_eq!(CycleClass::of(&old), CycleClass::Steady);
         // Every cycle solved somewhere: no solvable class.
         assert!(reports.iter().all(|r| r.classes.iter().all(|c| c.class != SOLVABLE_CLASS)));
+    }
+
+    #[test]
+    fn the_near_goal_class_takes_the_problems_distance_and_older_records_the_default() {
+        // At 4 from the goal: outside the default 3, inside a problem's 5.
+        let mut rs =
+            vec![record(0, 0, None, 40, "shift"), record(0, 1, None, 4, "shift"), record(0, 2, None, 6, "shift")];
+        assert!(!rs[1].near_goal() && rs[1].near_goal_distance() == toast_planner::NEAR_GOAL_DISTANCE);
+        assert!(phases(&rs)[0].classes.iter().all(|c| c.class != NEAR_GOAL_CLASS));
+        assert!(
+            class_table(&phases(&rs)).contains(&format!("within {} of the goal", toast_planner::NEAR_GOAL_DISTANCE))
+        );
+        for r in &mut rs {
+            r.near_goal_within = Some(5.0);
+        }
+        let reports = phases(&rs);
+        let near = reports[0].classes.iter().find(|c| c.class == NEAR_GOAL_CLASS).unwrap();
+        assert_eq!((near.cycles, near.iterations.mean, near.within), (2, 5.0, Some(5.0)));
+        assert!(class_table(&reports).contains("within 5 of the goal"), "{}", class_table(&reports));
+        // The record carries it; a record without the field reads as the default.
+        let line = serde_json::to_string(&rs[1]).unwrap();
+        assert!(line.contains("\"near_goal_within\":5.0"), "{line}");
+        let old: CycleRecord = serde_json::from_str(&line.replace(",\"near_goal_within\":5.0", "")).unwrap();
+        assert_eq!(old.near_goal_within, None);
     }
 
     #[test]
