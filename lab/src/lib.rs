@@ -8,12 +8,15 @@
 //! * [`candidates`]: the selecting predictor's merit against the iterations of every
 //!   candidate, in an in-process closed loop with scenario events.
 //! * [`heldout`]: a model's speedup on fresh seeds (no dataset's), with its spread.
+//! * [`check`]: the checklist of a new problem (sizes, cold and warm convergence, MUMPS,
+//!   derivatives).
 //! * [`relabel`]: better dataset labels from a model's warm starts.
 //! * [`figures`]: the paper's figures as PNG.
 //! * [`cli`]: the `toast-lab` command line for any registry of problems.
 #![forbid(unsafe_code)]
 
 pub mod candidates;
+pub mod check;
 pub mod cli;
 pub mod eval;
 pub mod figures;

@@ -3,6 +3,7 @@
 //! (docs/your-problem.md).
 
 pub mod candidates;
+pub mod check;
 pub mod compare;
 pub mod eval;
 pub mod heldout;
@@ -32,6 +33,7 @@ enum Command {
     Relabel(relabel::Args),
     Compare(compare::Args),
     Sensitivity(sensitivity::Args),
+    Check(check::Args),
 }
 
 /// `toast-lab` for the problems of registry `R`: parses the command line, runs the
@@ -48,6 +50,7 @@ pub fn main<R: Registry>() -> ExitCode {
         Command::Relabel(args) => relabel::run::<R>(args),
         Command::Compare(args) => compare::run::<R>(args),
         Command::Sensitivity(args) => sensitivity::run(args),
+        Command::Check(args) => check::run::<R>(args),
     };
     toast_shared::exit::finish("toast-lab", result)
 }
