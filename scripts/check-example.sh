@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
-# Builds the template of a user's own problem (examples/car/, a crate outside this
-# workspace with the toast-rt crates by path) and takes its problem through the whole
-# lifecycle at small sizes: the registry listing, sample, solve cold and warm, a dataset
-# and its KKT check, a 2-epoch training, predict, eval against IPOPT, and a short
-# pipeline run of the three processes through scripts/run.sh. Prints each step; exits
-# non-zero at the first that fails. CI runs it (.ci/run).
+# Builds the template of a user's own problem as a user does: copied outside this
+# checkout by scripts/new-problem.sh (examples/car/ with the toast-rt crates by absolute
+# path and the IPOPT of scripts/setup.sh by its .cargo/config.toml), built there with
+# --locked (examples/car/Cargo.lock), its tests run (the derivative check), and its
+# problem taken through the whole lifecycle at small sizes: the registry listing,
+# toast-lab check, sample, solve cold and warm, a dataset and its KKT check, a 2-epoch
+# training, predict, eval against IPOPT, and a short pipeline run of the three processes
+# through scripts/run.sh. Prints each step; exits non-zero at the first that fails. CI
+# runs it (.ci/run). The copy's build cache is target/example-car of this checkout, so a
+# second run builds only what changed.
 #
-#   scripts/check-example.sh [--keep DIR]     # --keep: write into DIR and leave it
+#   scripts/check-example.sh [--keep DIR]     # --keep: work in DIR (outside the checkout) and leave it
 set -euo pipefail
 USAGE="scripts/check-example.sh [--keep DIR]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
@@ -15,23 +19,37 @@ KEEP=""
 while (($#)); do
   case "$1" in
     --keep) need "$@"; KEEP=$2; shift 2 ;;
-    -h | --help) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
 if [[ -n $KEEP ]]; then
-  mkdir -p "$KEEP"; T=$(realpath "$KEEP")
+  T=$(realpath -m -- "$KEEP")
+  if [[ $T/ == "$(cd "$ROOT" && pwd -P)"/* ]]; then
+    echo "check-example.sh: --keep $KEEP is inside the checkout $ROOT: the copy must build outside it" >&2
+    exit 2
+  fi
+  mkdir -p -- "$T"
 else
   T=$(mktemp -d); trap 'rm -rf "$T"' EXIT
+  [[ $T/ != "$(cd "$ROOT" && pwd -P)"/* ]] || { echo "check-example.sh: TMPDIR is inside the checkout: $T" >&2; exit 2; }
 fi
 step() { echo "check-example: $*"; }
-cd "$ROOT/examples/car"
-step "cargo build --release --locked (examples/car, outside the workspace)"
+step "scripts/new-problem.sh $T/car (the template outside the checkout)"
+[[ ! -e $T/car ]] || rm -rf -- "$T/car"
+"$ROOT/scripts/new-problem.sh" "$T/car"
+cd "$T/car"
+export CARGO_TARGET_DIR=$ROOT/target/example-car
+step "cargo build --release --locked (in $T/car)"
 cargo build --release --locked
-B=$PWD/target/release
+B=$CARGO_TARGET_DIR/release
+step "cargo test --release --locked --test derivatives (toast_planner::check::derivatives)"
+cargo test --release --locked --test derivatives
 step "toast-solver problems"
 "$B/toast-solver" problems | tee "$T/problems.txt"
 grep -q '^car: nx 4, nu 2, N 31; theta 6, w 184, g 157$' "$T/problems.txt"
+step "toast-lab check (the checklist of docs/your-problem.md)"
+"$B/toast-lab" check --problem car --count 20 | tee "$T/check.txt"
 step "sample (the obstacle radius as a setting)"
 "$B/toast-solver" sample --problem car --count 3 --seed 1 --out "$T/inst" --set radius=0.6
 grep -q '"radius":0.6' "$T/inst/car-s1-00000.json"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Sets up a fresh Debian (bookworm) machine for toast-rt: the Debian packages, IPOPT 3.14
-# with MUMPS 5.7 (scripts/build-ipopt.sh, into .deps/), and the release build of the
-# pipeline's binaries (toast-predictor without its training: see below).
+# with MUMPS 5.7 (scripts/build-ipopt.sh, into .deps/), .deps/cargo-config.toml (how a
+# crate outside this checkout finds that IPOPT: scripts/new-problem.sh), and the release
+# build of the pipeline's binaries (toast-predictor without its training: see below).
 # Idempotent: run it again after a pull. Needs Rust (rustup) already installed.
 set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -28,4 +29,23 @@ command -v cargo >/dev/null || { echo "setup: error: cargo not found; install Ru
 # iceoryx2, serde and the planner twice, which costs more than the overlap gains.
 scripts/build-ipopt.sh
 cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator --no-default-features --bins
+# Where a crate outside this checkout finds that IPOPT: .cargo/config.toml points
+# ipopt-sys at .deps/ by a path relative to this checkout, which a crate elsewhere does
+# not see (its build would try to download IPOPT). scripts/new-problem.sh installs this
+# file as the new crate's .cargo/config.toml (docs/your-problem.md).
+DEPS=${TOAST_DEPS:-$ROOT/.deps}
+PC=$DEPS/ipopt/lib/pkgconfig
+[ -f "$PC/ipopt.pc" ] || { echo "setup: error: $PC/ipopt.pc is missing after scripts/build-ipopt.sh" >&2; exit 1; }
+PC=${PC//\\/\\\\}
+PC=${PC//\"/\\\"}
+cat >"$DEPS/cargo-config.toml.tmp" <<EOF
+# Written by scripts/setup.sh of $ROOT (rewritten by its next run).
+# Install it as .cargo/config.toml of a crate outside that checkout
+# (scripts/new-problem.sh does): ipopt-sys then finds the IPOPT 3.14 + MUMPS 5.7 that
+# scripts/build-ipopt.sh built, instead of trying to download one. As in the checkout,
+# a PKG_CONFIG_PATH set in the environment takes precedence.
+[env]
+PKG_CONFIG_PATH = "$PC"
+EOF
+mv "$DEPS/cargo-config.toml.tmp" "$DEPS/cargo-config.toml"
 echo "setup: done; binaries in target/release (toast-solver, toast-predictor without training, toast-simulator)" >&2
