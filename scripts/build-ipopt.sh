@@ -7,7 +7,12 @@
 # but measured here about 3x slower per iteration: nearly all of it inside MUMPS 5.5's
 # factorization and solve. See README.md, "IPOPT".
 #
-# One small patch of the pinned IPOPT source (scripts/ipopt/toast-linear-solver.patch): the
+# Two small patches of the pinned IPOPT source. scripts/ipopt/fallback-reference-point.patch:
+# when the search direction fails and the line search falls back to the restoration
+# phase, the filter's reference point is set from the current iterate, as on every other
+# way into it (3.14.16 reads it uninitialised on a first iteration, so one solve's answer
+# depended on what the process's heap held, and on the previous solve under
+# ReOptimizeTNLP; docs/linear-solver.md). scripts/ipopt/toast-linear-solver.patch: the
 # option value `linear_solver faer`, which builds scripts/ipopt/IpToastSolverInterface.cpp,
 # a SparseSymLinearSolverInterface whose work is done by Rust code that the toast-rt
 # binaries register at start-up (the toast-kkt crate). MUMPS stays the other choice.
@@ -32,7 +37,7 @@ IPOPT_SHA256=ff4a33d4a8b113005a04cefac6fa133a0c74a45bc29a19517d8b2bb2592eae1d
 MUMPS_VERSION=5.7.3
 MUMPS_URL=http://deb.debian.org/debian/pool/main/m/mumps/mumps_5.7.3.orig.tar.gz
 MUMPS_SHA256=84a47f7c4231b9efdf4d4f631a2cae2bdd9adeaabc088261d15af040143ed112
-STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r4
+STAMP=$PREFIX/.built-ipopt-$IPOPT_VERSION-mumps-$MUMPS_VERSION-r5
 
 say() { echo "build-ipopt: $*" >&2; }
 die() { say "error: $*"; exit 1; }
@@ -92,7 +97,9 @@ IPOPT=$WORK/ipopt-src-0.2.3+$IPOPT_VERSION
 rm -rf "$IPOPT" "$WORK/ipopt-obj"
 tar -xzf "$WORK/ipopt-$IPOPT_VERSION.crate" -C "$WORK"
 SRC=$IPOPT/Ipopt/src
-patch -s -d "$IPOPT" -p1 < "$ROOT/scripts/ipopt/toast-linear-solver.patch" || die "the IPOPT patch does not apply"
+for p in toast-linear-solver fallback-reference-point same-structure-scaling; do
+  patch -s -d "$IPOPT" -p1 < "$ROOT/scripts/ipopt/$p.patch" || die "the IPOPT patch $p.patch does not apply"
+done
 cp "$ROOT"/scripts/ipopt/IpToastSolverInterface.[ch]pp "$SRC/Algorithm/LinearSolvers/"
 mkdir -p "$WORK/ipopt-obj"
 cp "$ROOT/scripts/ipopt/config.h" "$WORK/ipopt-obj/config.h"
