@@ -2,7 +2,14 @@
 
 use crate::sparsity::{Func, HessEntry, MAX_ROWS, MAX_WINDOW, Sparsity, Unit, UnitEval};
 use crate::{BlockSpec, Layout, Ocp, Sampler, Scalar, Stage};
-use num_dual::{Dual64, HyperDual64};
+use num_dual::{Dual64, DualSVec64, HyperDual64};
+
+/// Columns of a unit's Jacobian seeded in one forward-mode evaluation: the unit's
+/// primal part (its `sin`, `sqrt`, ...) is computed once per `LANES` columns instead of
+/// once per column. Each lane's arithmetic is that of a scalar dual number, so the
+/// entries are the same numbers.
+const LANES: usize = 8;
+type Lanes = DualSVec64<LANES>;
 use std::ops::Range;
 
 /// IPOPT's `acceptable_constr_viol_tol` (0.01), taken relative to a bound's size: a
@@ -438,13 +445,14 @@ impl<P: Ocp> Nlp<P> {
         // Constant entries do not depend on where they are evaluated; the cold start is
         // simply a point where every function is defined.
         for unit in &s.cost_units {
-            accumulate_jacobian(&eval, s, unit, unit.constant.clone(), &self.cold, &mut self.grad_const);
+            accumulate_jacobian_lanes(&eval, s, unit, unit.constant.clone(), &self.cold, &mut self.grad_const);
         }
         for unit in &s.constraint_units {
-            accumulate_jacobian(&eval, s, unit, unit.constant.clone(), &self.cold, &mut self.jac_const);
+            accumulate_jacobian_lanes(&eval, s, unit, unit.constant.clone(), &self.cold, &mut self.jac_const);
         }
+        let mut seeds = Seeds::new();
         for unit in s.cost_units.iter().chain(&s.constraint_units) {
-            constant_second_derivatives(&eval, s, unit, &self.cold, &mut self.hess_coef);
+            constant_second_derivatives(&eval, s, unit, &self.cold, &mut self.hess_coef, &mut seeds);
         }
         Ok(())
     }
@@ -474,9 +482,9 @@ impl<P: Ocp> Nlp<P> {
         assert_eq!(w.len(), self.n_w(), "w has the wrong length");
         assert_eq!(grad.len(), self.n_w(), "the gradient has the wrong length");
         grad.copy_from_slice(&self.grad_const);
-        let eval = self.evaluator();
+        let (eval, mut seeds) = (self.evaluator(), Seeds::new());
         for unit in &self.sparsity.cost_units {
-            accumulate_jacobian(&eval, &self.sparsity, unit, unit.varying.clone(), w, grad);
+            accumulate_jacobian(&eval, &self.sparsity, unit, unit.varying.clone(), w, grad, &mut seeds);
         }
     }
 
@@ -496,9 +504,9 @@ impl<P: Ocp> Nlp<P> {
         assert_eq!(w.len(), self.n_w(), "w has the wrong length");
         assert_eq!(values.len(), self.jacobian_nnz(), "the Jacobian has the wrong length");
         values.copy_from_slice(&self.jac_const);
-        let eval = self.evaluator();
+        let (eval, mut seeds) = (self.evaluator(), Seeds::new());
         for unit in &self.sparsity.constraint_units {
-            accumulate_jacobian(&eval, &self.sparsity, unit, unit.varying.clone(), w, values);
+            accumulate_jacobian(&eval, &self.sparsity, unit, unit.varying.clone(), w, values, &mut seeds);
         }
     }
 
@@ -511,13 +519,13 @@ impl<P: Ocp> Nlp<P> {
         values.fill(0.0);
         let eval = self.evaluator();
         let s = &self.sparsity;
-        let sigma = [sigma];
+        let (sigma, mut seeds) = ([sigma], Seeds::new());
         for unit in &s.cost_units {
-            accumulate_hessian(&eval, s, unit, w, &sigma, &self.hess_coef, values);
+            accumulate_hessian(&eval, s, unit, w, &sigma, &self.hess_coef, values, &mut seeds);
         }
         for unit in &s.constraint_units {
             let weights = &lambda[unit.row_offset..unit.row_offset + unit.rows];
-            accumulate_hessian(&eval, s, unit, w, weights, &self.hess_coef, values);
+            accumulate_hessian(&eval, s, unit, w, weights, &self.hess_coef, values, &mut seeds);
         }
     }
 
@@ -580,10 +588,57 @@ fn check_block(problem: &'static str, spec: &BlockSpec, nodes: usize) -> Result<
     Ok(())
 }
 
+/// The seeded variables and the outputs of unit evaluations, made once per derivative
+/// call and reused by its units (filling two 32-wide dual arrays for every unit was a
+/// measurable share of a Jacobian's time).
+struct Seeds<D> {
+    x: [D; MAX_WINDOW],
+    out: [D; MAX_ROWS],
+}
+
+impl<D: Scalar> Seeds<D> {
+    fn new() -> Self {
+        Self { x: [D::from(0.0); MAX_WINDOW], out: [D::from(0.0); MAX_ROWS] }
+    }
+}
+
 /// Adds the Jacobian entries of `columns` of `unit` at `w` into `target` (one directional
 /// dual evaluation per column).
 #[inline]
 fn accumulate_jacobian<E: UnitEval>(
+    eval: &E,
+    s: &Sparsity,
+    unit: &Unit,
+    columns: Range<usize>,
+    w: &[f64],
+    target: &mut [f64],
+    seeds: &mut Seeds<Dual64>,
+) {
+    if columns.is_empty() {
+        return;
+    }
+    let window = &w[unit.window.clone()];
+    let Seeds { x, out } = seeds;
+    for (d, &v) in x.iter_mut().zip(window) {
+        *d = Dual64::from(v);
+    }
+    out[..unit.rows].fill(Dual64::from(0.0));
+    for column in &s.columns[columns] {
+        x[column.col].eps = 1.0;
+        eval.eval(unit, &x[..window.len()], &mut out[..unit.rows]);
+        x[column.col].eps = 0.0;
+        for e in &s.jac_entries[column.entries.clone()] {
+            target[e.nz] += out[e.row].eps;
+        }
+    }
+}
+
+/// [`accumulate_jacobian`] with [`LANES`] columns per evaluation: fewer evaluations of
+/// the unit's primal part, more work per operation. It pays where a unit has many
+/// columns of one kind, as the constant ones of [`Nlp::set_theta`] (measured: about a
+/// third fewer instructions there, and more than the scalar version on the varying
+/// columns of `jacobian_values`).
+fn accumulate_jacobian_lanes<E: UnitEval>(
     eval: &E,
     s: &Sparsity,
     unit: &Unit,
@@ -595,17 +650,24 @@ fn accumulate_jacobian<E: UnitEval>(
         return;
     }
     let window = &w[unit.window.clone()];
-    let mut x = [Dual64::from(0.0); MAX_WINDOW];
+    let mut x = [Lanes::from(0.0); MAX_WINDOW];
     for (d, &v) in x.iter_mut().zip(window) {
-        *d = Dual64::from(v);
+        *d = Lanes::from(v);
     }
-    let mut out = [Dual64::from(0.0); MAX_ROWS];
-    for column in &s.columns[columns] {
-        x[column.col].eps = 1.0;
+    let mut out = [Lanes::from(0.0); MAX_ROWS];
+    for chunk in s.columns[columns].chunks(LANES) {
+        for (lane, column) in chunk.iter().enumerate() {
+            x[column.col] = Lanes::from(window[column.col]).derivative(lane);
+        }
         eval.eval(unit, &x[..window.len()], &mut out[..unit.rows]);
-        x[column.col].eps = 0.0;
-        for e in &s.jac_entries[column.entries.clone()] {
-            target[e.nz] += out[e.row].eps;
+        for (lane, column) in chunk.iter().enumerate() {
+            x[column.col] = Lanes::from(window[column.col]);
+            for e in &s.jac_entries[column.entries.clone()] {
+                // No derivative part: the row does not depend on any seeded column.
+                if let Some(d) = &out[e.row].eps.0 {
+                    target[e.nz] += d[lane];
+                }
+            }
         }
     }
 }
@@ -618,14 +680,15 @@ fn each_second_derivative<E: UnitEval>(
     unit: &Unit,
     w: &[f64],
     entries: &[HessEntry],
+    seeds: &mut Seeds<HyperDual64>,
     mut f: impl FnMut(&HessEntry, &[HyperDual64]),
 ) {
     let window = &w[unit.window.clone()];
-    let mut x = [HyperDual64::from(0.0); MAX_WINDOW];
+    let Seeds { x, out } = seeds;
     for (d, &v) in x.iter_mut().zip(window) {
         *d = HyperDual64::from(v);
     }
-    let mut out = [HyperDual64::from(0.0); MAX_ROWS];
+    out[..unit.rows].fill(HyperDual64::from(0.0));
     for e in entries {
         x[e.a].eps1 = 1.0;
         x[e.b].eps2 = 1.0;
@@ -638,8 +701,15 @@ fn each_second_derivative<E: UnitEval>(
 
 /// Stores the per-row values of the constant second derivatives of `unit` (any point
 /// will do; `w` is one where the functions are defined).
-fn constant_second_derivatives<E: UnitEval>(eval: &E, s: &Sparsity, unit: &Unit, w: &[f64], coef: &mut [f64]) {
-    each_second_derivative(eval, unit, w, &s.hess_entries[unit.hess_const.clone()], |e, out| {
+fn constant_second_derivatives<E: UnitEval>(
+    eval: &E,
+    s: &Sparsity,
+    unit: &Unit,
+    w: &[f64],
+    coef: &mut [f64],
+    seeds: &mut Seeds<HyperDual64>,
+) {
+    each_second_derivative(eval, unit, w, &s.hess_entries[unit.hess_const.clone()], seeds, |e, out| {
         for (c, o) in coef[e.coef..e.coef + unit.rows].iter_mut().zip(out) {
             *c = o.eps1eps2;
         }
@@ -650,6 +720,7 @@ fn constant_second_derivatives<E: UnitEval>(eval: &E, s: &Sparsity, unit: &Unit,
 /// one hyper-dual evaluation per varying entry, a weighted sum of cached values per
 /// constant one. Skips units whose weights are all zero.
 #[inline]
+#[allow(clippy::too_many_arguments)] // the sum's inputs, and the scratch it reuses
 fn accumulate_hessian<E: UnitEval>(
     eval: &E,
     s: &Sparsity,
@@ -658,6 +729,7 @@ fn accumulate_hessian<E: UnitEval>(
     weights: &[f64],
     coef: &[f64],
     values: &mut [f64],
+    seeds: &mut Seeds<HyperDual64>,
 ) {
     if weights.iter().all(|&l| l == 0.0) {
         return;
@@ -665,7 +737,7 @@ fn accumulate_hessian<E: UnitEval>(
     for e in &s.hess_entries[unit.hess_const.clone()] {
         values[e.nz] += coef[e.coef..e.coef + unit.rows].iter().zip(weights).map(|(c, &l)| l * c).sum::<f64>();
     }
-    each_second_derivative(eval, unit, w, &s.hess_entries[unit.hess.clone()], |e, out| {
+    each_second_derivative(eval, unit, w, &s.hess_entries[unit.hess.clone()], seeds, |e, out| {
         values[e.nz] += out.iter().zip(weights).map(|(o, &l)| l * o.eps1eps2).sum::<f64>();
     });
 }
