@@ -23,6 +23,41 @@ pub(crate) struct Adapter<P: Ocp> {
     pub interrupt: Option<Interrupt>,
     /// Whether the running solve was stopped by it.
     pub interrupted: bool,
+    /// The last Jacobian and objective gradient of the running solve, with the point
+    /// they were evaluated at: IPOPT evaluates both twice at the starting point of every
+    /// solve (for its gradient-based scaling, then for the first iterate, whose vector
+    /// is another object), and these answer the second time.
+    jacobian: Memo,
+    gradient: Memo,
+}
+
+/// Values of one derivative at one point, reused when asked again at the same numbers.
+struct Memo {
+    at: Vec<f64>,
+    values: Vec<f64>,
+    valid: bool,
+}
+
+impl Memo {
+    fn new(n: usize, len: usize) -> Self {
+        Self { at: vec![0.0; n], values: vec![0.0; len], valid: false }
+    }
+
+    /// Copies the values at `x` into `out` when they are known, bit for bit the same
+    /// point.
+    fn recall(&self, x: &[f64], out: &mut [f64]) -> bool {
+        let same = self.valid && self.at.iter().zip(x).all(|(a, b)| a.to_bits() == b.to_bits());
+        if same {
+            out.copy_from_slice(&self.values);
+        }
+        same
+    }
+
+    fn keep(&mut self, x: &[f64], values: &[f64]) {
+        self.at.copy_from_slice(x);
+        self.values.copy_from_slice(values);
+        self.valid = true;
+    }
 }
 
 /// A way for another thread to stop a solve at its next iteration: the solve of job
@@ -39,6 +74,7 @@ pub struct Interrupt {
 impl<P: Ocp> Adapter<P> {
     pub fn new(nlp: Nlp<P>) -> Self {
         let (n, m) = (nlp.n_w(), nlp.n_g());
+        let nlp_jac_nnz = nlp.jacobian_nnz();
         Self {
             nlp,
             start_w: vec![0.0; n],
@@ -51,7 +87,28 @@ impl<P: Ocp> Adapter<P> {
             evaluation_time: Duration::ZERO,
             interrupt: None,
             interrupted: false,
+            jacobian: Memo::new(n, nlp_jac_nnz),
+            gradient: Memo::new(n, n),
         }
+    }
+
+    /// The kind of every bound of the NLP, variables then constraints: what IPOPT's
+    /// structure depends on (which bounds are finite, which variables are fixed and which
+    /// constraints are equalities), written into `into`.
+    pub fn bound_pattern(&self, into: &mut Vec<u8>) {
+        // IPOPT's `nlp_lower_bound_inf` and `nlp_upper_bound_inf`.
+        const INF: f64 = 1e19;
+        into.clear();
+        let kind = |l: f64, u: f64| u8::from(l > -INF) | u8::from(u < INF) << 1 | u8::from(l == u) << 2;
+        let ((wl, wu), (gl, gu)) = (self.nlp.w_bounds(), self.nlp.g_bounds());
+        into.extend(wl.iter().zip(wu).map(|(&l, &u)| kind(l, u)));
+        into.extend(gl.iter().zip(gu).map(|(&l, &u)| kind(l, u)));
+    }
+
+    /// Forgets the evaluations of the last solve: the next may have other parameters.
+    pub fn forget(&mut self) {
+        self.jacobian.valid = false;
+        self.gradient.valid = false;
     }
 
     /// Runs an evaluation, adding its time to `evaluation_time`.
@@ -115,8 +172,15 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn objective_gradient(&mut self, x: &[f64], grad: &mut [f64]) -> bool {
+        if self.gradient.recall(x, grad) {
+            return true;
+        }
         self.timed(|nlp| nlp.objective_gradient(x, grad));
-        all_finite(grad)
+        let ok = all_finite(grad);
+        if ok {
+            self.gradient.keep(x, grad);
+        }
+        ok
     }
 
     fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> bool {
@@ -131,8 +195,15 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> bool {
+        if self.jacobian.recall(x, values) {
+            return true;
+        }
         self.timed(|nlp| nlp.jacobian_values(x, values));
-        all_finite(values)
+        let ok = all_finite(values);
+        if ok {
+            self.jacobian.keep(x, values);
+        }
+        ok
     }
 
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {

@@ -43,6 +43,17 @@ pub struct SolverOptions {
     /// integer is set as an Integer option, one that parses as a number as a Number
     /// option (write `1.0`, not `1`, for a Number), anything else as a String option.
     pub extra: Vec<(String, String)>,
+    /// Keep IPOPT's structures between the solves of one solver (its spaces and bound
+    /// classification, the linear solver's structure: IPOPT's `warm_start_same_structure`,
+    /// which this setting manages) wherever the bounds have the same pattern; the answers
+    /// are a new set-up's, bit for bit (solver/tests/reuse.rs). `false`: IPOPT sets
+    /// itself up again for every solve. Not written when `true`.
+    #[serde(skip_serializing_if = "is_true")]
+    pub keep_structure: bool,
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl Default for SolverOptions {
@@ -57,6 +68,7 @@ impl Default for SolverOptions {
             warm: WarmOptions::default(),
             max_wall_time_s: None,
             extra: Vec::new(),
+            keep_structure: true,
         }
     }
 }

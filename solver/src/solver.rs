@@ -1,7 +1,7 @@
 //! The reusable IPOPT solver of one problem: built once, re-solved for each new `theta`.
 
 use crate::adapter::{Adapter, Interrupt};
-use crate::ipopt::{CreateError, IpoptApp, Outputs};
+use crate::ipopt::{CreateError, IpoptApp, Outputs, RawOutcome};
 use crate::{OptionsError, SolveStatus, SolverOptions};
 use std::time::{Duration, Instant};
 use toast_kkt::KktSettings;
@@ -157,7 +157,23 @@ pub struct Solver<P: Ocp> {
     budget: Option<Duration>,
     /// Settings of the `faer` KKT solvers of this solver's IPOPT.
     kkt: KktSettings,
+    /// The bound pattern ([`Adapter::bound_pattern`]) of the structure IPOPT holds from
+    /// its last set-up, once that structure may be kept: used for at least one
+    /// iteration, so that its linear solver has the structure too.
+    kept: Option<Vec<u8>>,
+    /// This solve's bound pattern.
+    pattern: Vec<u8>,
+    /// The last solve ran on a kept structure.
+    last_kept: bool,
 }
+
+/// IPOPT's `Unrecoverable_Exception`: and below, IPOPT threw (as it does when a kept
+/// structure does not fit).
+const UNRECOVERABLE_EXCEPTION: i32 = -100;
+
+/// IPOPT's `Not_Enough_Degrees_Of_Freedom`: and below, the solve did not run the
+/// algorithm.
+const NOT_ENOUGH_DEGREES_OF_FREEDOM: i32 = -10;
 
 impl<P: Ocp> Solver<P> {
     /// Builds the NLP of `problem` and an IPOPT application with `options`.
@@ -190,6 +206,9 @@ impl<P: Ocp> Solver<P> {
             mult_x_u: vec![0.0; n],
             budget: None,
             kkt,
+            kept: None,
+            pattern: Vec::with_capacity(n + m),
+            last_kept: false,
         };
         solver.apply_common_options()?;
         Ok(solver)
@@ -208,6 +227,20 @@ impl<P: Ocp> Solver<P> {
     /// The last solution.
     pub fn solution(&self) -> &Solution {
         &self.solution
+    }
+
+    /// Whether the last solve ran on the structure IPOPT kept from an earlier one
+    /// ([`SolverOptions::keep_structure`]) rather than setting itself up.
+    pub fn kept_structure(&self) -> bool {
+        self.last_kept
+    }
+
+    /// Changes the iteration limit of the solves that follow (a real-time caller may cap
+    /// the iterations of a cycle; the benches stop a solver that has solved before).
+    pub fn set_max_iter(&mut self, max_iter: u32) -> Result<(), OptionsError> {
+        self.set_int("max_iter", i32::try_from(max_iter).unwrap_or(i32::MAX))?;
+        self.options.max_iter = max_iter;
+        Ok(())
     }
 
     fn set_str(&mut self, name: &str, value: &str) -> Result<(), OptionsError> {
@@ -249,6 +282,8 @@ impl<P: Ocp> Solver<P> {
         self.set_num("warm_start_slack_bound_push", o.warm.slack_bound_push)?;
         self.set_num("warm_start_slack_bound_frac", o.warm.slack_bound_frac)?;
         self.set_num("warm_start_mult_bound_push", o.warm.mult_bound_push)?;
+        // The restoration phase sets itself up whenever it starts, as it always did.
+        self.set_str("resto.warm_start_same_structure", "no")?;
         for (name, value) in &o.extra {
             if let Ok(i) = value.parse::<i32>() {
                 self.set_int(name, i)?;
@@ -344,22 +379,26 @@ impl<P: Ocp> Solver<P> {
     }
 
     fn run(&mut self) -> Result<&Solution, SolveError> {
-        self.adapter.iterations = 0;
-        let s = &mut self.solution;
         let started = Instant::now();
         let budget = self.budget.or(self.options.max_wall_time_s.map(Duration::from_secs_f64));
         self.adapter.deadline = budget.map(|b| started + b);
-        self.adapter.ran_out = false;
-        self.adapter.interrupted = false;
         self.adapter.evaluation_time = Duration::ZERO;
-        let outputs =
-            Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u };
-        let (app, adapter) = (&mut self.app, &mut self.adapter);
-        let exclusive = self.options.linear_solver != "faer";
-        let outcome = crate::kkt_ffi::with_settings(self.kkt, || app.solve(adapter, outputs, exclusive));
+        self.adapter.forget();
+        let keep = self.options.keep_structure && self.structure_fits();
+        let mut outcome = self.optimize(keep)?;
+        self.last_kept = keep;
+        if keep && outcome.status <= UNRECOVERABLE_EXCEPTION {
+            // IPOPT refused its kept structure (a state this solver did not foresee):
+            // set it up afresh, within what is left of the budget.
+            self.kept = None;
+            self.last_kept = false;
+            outcome = self.optimize(false)?;
+        }
+        let s = &mut self.solution;
         s.solve_time = started.elapsed();
         s.work = SolveWork { evaluations: self.adapter.evaluation_time, kkt: outcome.kkt };
         if outcome.panicked {
+            self.kept = None;
             return Err(SolveError::CallbackPanicked);
         }
         if !outcome.copied {
@@ -381,5 +420,42 @@ impl<P: Ocp> Solver<P> {
         s.iterations = self.adapter.iterations;
         s.cost = self.adapter.nlp.objective(&s.w);
         Ok(&self.solution)
+    }
+
+    /// Whether IPOPT may keep the structure of its last set-up for this solve: it holds
+    /// one, and this NLP has the same bound pattern. IPOPT then determines only the
+    /// scaling again (scripts/ipopt/same-structure-scaling.patch), and the answer is that
+    /// of a new set-up, bit for bit (tests/reuse.rs).
+    fn structure_fits(&mut self) -> bool {
+        self.adapter.bound_pattern(&mut self.pattern);
+        self.kept.as_ref() == Some(&self.pattern)
+    }
+
+    /// One IPOPT call from the adapter's starting point; `keep`: on the kept structure.
+    fn optimize(&mut self, keep: bool) -> Result<RawOutcome, SolveError> {
+        self.set_str("warm_start_same_structure", if keep { "yes" } else { "no" })?;
+        self.adapter.iterations = 0;
+        self.adapter.ran_out = false;
+        self.adapter.interrupted = false;
+        let s = &mut self.solution;
+        let outputs =
+            Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u };
+        let (app, adapter) = (&mut self.app, &mut self.adapter);
+        let exclusive = self.options.linear_solver != "faer";
+        let outcome = crate::kkt_ffi::with_settings(self.kkt, || app.solve(adapter, outputs, exclusive));
+        if !keep {
+            // A new set-up: worth keeping once it has factored (an iteration ran);
+            // until then, the next solve sets up again.
+            let usable = self.options.keep_structure
+                && self.adapter.iterations >= 1
+                && outcome.status > NOT_ENOUGH_DEGREES_OF_FREEDOM
+                && !outcome.panicked;
+            match (&mut self.kept, usable) {
+                (Some(kept), true) => kept.clone_from(&self.pattern),
+                (kept, true) => *kept = Some(self.pattern.clone()),
+                (kept, false) => *kept = None,
+            }
+        }
+        Ok(outcome)
     }
 }

@@ -108,6 +108,11 @@ pub struct IpoptArgs {
     /// Write Number options with a decimal point (1.0, 1e-6).
     #[arg(long = "ipopt", value_name = "NAME=VALUE", value_parser = parse_option)]
     pub extra: Vec<(String, String)>,
+    /// Set IPOPT up afresh for every solve instead of keeping its structures between
+    /// the solves of one problem where that gives the same answers (the default); for
+    /// measuring what the kept structure saves.
+    #[arg(long)]
+    pub fresh_setup: bool,
 }
 
 fn parse_option(s: &str) -> Result<(String, String), String> {
@@ -131,6 +136,7 @@ impl IpoptArgs {
             warm: WarmOptions { mu_init: self.mu_init.unwrap_or(defaults.mu_init), ..defaults },
             max_wall_time_s: self.max_solve_ms.map(|ms| ms / 1e3),
             extra: self.extra.clone(),
+            keep_structure: !self.fresh_setup,
         }
     }
 }
