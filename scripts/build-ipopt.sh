@@ -156,4 +156,7 @@ rm -rf "$IPOPT" "$MUMPS" "$WORK/ipopt-obj"
 if command -v cargo >/dev/null && [ -d "$ROOT/target" ]; then
   (cd "$ROOT" && cargo clean -p ipopt-sys --quiet && cargo clean -p ipopt-sys --release --quiet) || true
 fi
+# The template's build cache (scripts/check-example.sh) bundles it too.
+rm -rf "$ROOT"/target/example-car/release/build/ipopt-sys-* "$ROOT"/target/example-car/release/.fingerprint/ipopt-sys-* \
+  "$ROOT"/target/example-car/release/deps/*ipopt_sys*
 say "done: $PREFIX ($(du -sh "$PREFIX/lib/libipopt.a" | cut -f1) archive)"
