@@ -3,7 +3,7 @@
 //! output map, dataset fingerprint, training history).
 
 use crate::losses::LossSettings;
-use crate::net::NetShape;
+use crate::net::{MAX_HIDDEN, MAX_LAYERS, NetShape};
 use crate::normalize::Normalization;
 use crate::outputs::OutputMap;
 use serde::{Deserialize, Serialize};
@@ -237,7 +237,19 @@ impl ModelFile {
     /// panic later in `predict` or `serve`.
     pub fn check(&self) -> Result<(), String> {
         let (map, norm, l) = (&self.output_map, &self.normalization, &self.layout);
-        let n_pred = map.n_controls() + map.n_g + map.n_w;
+        // Sizes read from the file: their sums and products are checked, not trusted (a
+        // sum that wrapped could even match the layout's in a release build). Once they
+        // pass, `OutputMap::n_controls` and `n_outputs` cannot overflow.
+        let overflow = || {
+            format!(
+                "output_map: steps {}, width {}, nu {}, n_g {}, n_w {} overflow",
+                map.steps, map.width, map.nu, map.n_g, map.n_w
+            )
+        };
+        let n_pred = (map.steps.checked_mul(map.nu))
+            .and_then(|u| u.checked_add(map.n_g)?.checked_add(map.n_w))
+            .ok_or_else(overflow)?;
+        let n_outputs = map.steps.checked_mul(map.width).ok_or_else(overflow)?;
         let lengths = [
             ("normalization.theta_min", norm.theta_min.len(), l.n_theta),
             ("normalization.theta_scale", norm.theta_scale.len(), l.n_theta),
@@ -260,19 +272,18 @@ impl ModelFile {
                 return Err(format!("{what} is {got}, the layout needs {expected}"));
             }
         }
-        if let Some(k) = map.slot.iter().position(|&s| s >= map.n_outputs()) {
-            return Err(format!(
-                "output_map.slot[{k}] = {} is past the {} network outputs",
-                map.slot[k],
-                map.n_outputs()
-            ));
+        if let Some(k) = map.slot.iter().position(|&s| s >= n_outputs) {
+            return Err(format!("output_map.slot[{k}] = {} is past the {n_outputs} network outputs", map.slot[k]));
         }
         let n = &self.net;
-        if n.hidden == 0
-            || n.layers == 0
+        if !(1..=MAX_HIDDEN).contains(&n.hidden)
+            || !(1..=MAX_LAYERS).contains(&n.layers)
             || (n.arch == crate::net::Arch::Transformer && (n.heads == 0 || n.hidden % n.heads != 0))
         {
-            return Err(format!("net: hidden {}, layers {}, heads {} is not a network", n.hidden, n.layers, n.heads));
+            return Err(format!(
+                "net: hidden {}, layers {}, heads {} is not a network (hidden 1..={MAX_HIDDEN}, layers 1..={MAX_LAYERS})",
+                n.hidden, n.layers, n.heads
+            ));
         }
         let vectors = [
             ("normalization.theta_min", &norm.theta_min),

@@ -108,12 +108,15 @@ impl OutputMap {
         self.slot.len()
     }
 
-    /// Number of controls in a prediction vector.
+    /// Number of controls in a prediction vector. Of a map read from a file, only once
+    /// [`ModelFile::check`](crate::model_file::ModelFile::check) has passed it: the
+    /// product is not checked here.
     pub fn n_controls(&self) -> usize {
         self.steps * self.nu
     }
 
-    /// Outputs of a network: `steps * width`.
+    /// Outputs of a network: `steps * width` (of a map read from a file, checked as
+    /// [`n_controls`](Self::n_controls) is).
     pub fn n_outputs(&self) -> usize {
         self.steps * self.width
     }

@@ -314,3 +314,52 @@ fn patience_stops_training_once_the_validation_loss_stalls_and_records_where() {
     assert!(t.get("stopped").is_none() && t.get("patience").is_none(), "{t}");
     refused(&train(Some("0"), "0").0, &["--patience must be positive"]);
 }
+
+/// Sizes in a model description that overflow when the check adds or multiplies them
+/// (issue 40: `output_map.n_g` of 18446744073709551615 panicked in a debug build and was
+/// refused in a release one only because the wrapped sum missed the layout's): refused
+/// by `ModelFile::read` and by `predict`, exit 2 and one line, in either build.
+#[test]
+fn sizes_that_overflow_in_a_model_description_are_refused_in_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("../models/rover-ff-lagrangian-mse");
+    let original: Value =
+        serde_json::from_str(&std::fs::read_to_string(shipped.with_extension("json")).unwrap()).unwrap();
+    let model = d.join("m");
+    std::fs::copy(shipped.with_extension("safetensors"), model.with_extension("safetensors")).unwrap();
+    let inst = d.join("i.json");
+    let theta = Rover::default().sample_theta(&mut Sampler::for_sample(0, 0));
+    std::fs::write(&inst, serde_json::json!({"problem": "rover", "theta": theta}).to_string()).unwrap();
+    let (m, i) = (model.to_str().unwrap(), inst.to_str().unwrap());
+    let json = model.with_extension("json");
+    std::fs::write(&json, original.to_string()).unwrap();
+    ok(&run(&["predict", "--model", m, "--instance", i]));
+
+    const MAX: u64 = u64::MAX;
+    type Edit = fn(&mut Value);
+    let edits: [(Edit, &str); 6] = [
+        (|v| v["output_map"]["n_g"] = MAX.into(), "overflow"),
+        (|v| v["output_map"]["n_w"] = MAX.into(), "overflow"),
+        (|v| v["output_map"]["steps"] = (MAX / 2 + 1).into(), "overflow"),
+        (|v| v["output_map"]["width"] = MAX.into(), "overflow"),
+        // steps x nu fits (nu 0), steps x width does not; the network says the same steps.
+        (
+            |v| {
+                (v["output_map"]["nu"], v["output_map"]["steps"], v["net"]["steps"]) =
+                    (0.into(), (MAX / 4).into(), (MAX / 4).into())
+            },
+            "overflow",
+        ),
+        // An LSTM's buffers are 4 x hidden long.
+        (|v| (v["net"]["arch"], v["net"]["hidden"]) = ("lstm".into(), (1u64 << 62).into()), "not a network"),
+    ];
+    for (edit, needle) in edits {
+        let mut v = original.clone();
+        edit(&mut v);
+        std::fs::write(&json, v.to_string()).unwrap();
+        let e = toast_predictor::model_file::ModelFile::read(&json).unwrap_err().to_string();
+        assert!(e.contains(needle) && !e.contains('\n'), "{e}");
+        refused(&run(&["predict", "--model", m, "--instance", i]), &["m.json", needle]);
+    }
+}

@@ -82,6 +82,12 @@ impl FromStr for Arch {
     }
 }
 
+/// The largest hidden size a network may have: an LSTM layer of 4096 holds 64M weights
+/// (256 MB in f32), and the inference engines size their buffers from it (`4 * hidden`).
+pub const MAX_HIDDEN: usize = 4096;
+/// The most layers a network may have.
+pub const MAX_LAYERS: usize = 64;
+
 /// Sizes of a network.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NetShape {
