@@ -363,3 +363,23 @@ fn sizes_that_overflow_in_a_model_description_are_refused_in_one_line() {
         refused(&run(&["predict", "--model", m, "--instance", i]), &["m.json", needle]);
     }
 }
+
+/// Flags whose values size the run (epochs, batch, network, threads): out of their
+/// ranges, refused by the parser in one line, before any data is read.
+#[test]
+fn training_flags_out_of_range_are_refused_in_one_line() {
+    let d = tempfile::tempdir().unwrap();
+    let (data, out) = (d.path().join("none"), d.path().join("m"));
+    for (flag, value) in [
+        ("--epochs", "18446744073709551615"),
+        ("--epochs", "0"),
+        ("--batch", "0"),
+        ("--hidden", "4097"),
+        ("--layers", "1000000"),
+        ("--threads", "1000000000000"),
+    ] {
+        let mut a = vec!["train", "--data", data.to_str().unwrap(), "--arch", "lstm", "--loss", "mse"];
+        a.extend(["--out", out.to_str().unwrap(), flag, value]);
+        refused(&run(&a), &[flag, value]);
+    }
+}

@@ -4,12 +4,13 @@ use super::{Failure, Outcome};
 use crate::checkpoint::{CheckpointError, checkpoint_dir, epochs_done};
 use crate::losses::{LossKind, LossSettings};
 use crate::model_file::model_paths;
-use crate::net::Arch;
+use crate::net::{Arch, MAX_HIDDEN, MAX_LAYERS};
 use crate::train::{TrainOptions, train};
+use clap::builder::RangedU64ValueParser;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use toast_planner::dataset::Dataset;
+use toast_planner::dataset::{Dataset, MAX_SAMPLES};
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 
 /// Train a network on a dataset's solved training samples.
@@ -38,11 +39,11 @@ pub struct Args {
     /// Loss: mse, primal-mse, lagrangian, lagrangian-grad or lagrangian-mse.
     #[arg(long, value_parser = |s: &str| s.parse::<LossKind>())]
     loss: LossKind,
-    /// Epochs.
-    #[arg(long, default_value_t = 50)]
+    /// Epochs (1 to 1,000,000).
+    #[arg(long, default_value_t = 50, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_EPOCHS))]
     epochs: usize,
-    /// Batch size.
-    #[arg(long, default_value_t = 64)]
+    /// Batch size (1 to 10,000,000, a dataset's most samples).
+    #[arg(long, default_value_t = 64, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_SAMPLES))]
     batch: usize,
     /// Adam learning rate.
     #[arg(long, default_value = "1e-3")]
@@ -78,11 +79,11 @@ pub struct Args {
     /// Clip the multipliers to [-C, C] (the paper's ablation; off by default).
     #[arg(long, value_name = "C")]
     dual_clip: Option<f64>,
-    /// Hidden size (d_model of the transformer).
-    #[arg(long, default_value_t = 128)]
+    /// Hidden size (d_model of the transformer; 1 to 4096).
+    #[arg(long, default_value_t = 128, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_HIDDEN as u64))]
     hidden: usize,
-    /// Layers.
-    #[arg(long, default_value_t = 3)]
+    /// Layers (1 to 64).
+    #[arg(long, default_value_t = 3, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_LAYERS as u64))]
     layers: usize,
     /// Attention heads (transformer).
     #[arg(long, default_value_t = 4)]
@@ -90,8 +91,8 @@ pub struct Args {
     /// Threads, each taking a share of every batch through the network, the loss and the
     /// backward pass (default: the cores this process may use). Candle's own operations
     /// inside a share run on one thread unless `RAYON_NUM_THREADS` or `CANDLE_NUM_THREADS`
-    /// says otherwise: its threads would only contend with these.
-    #[arg(long)]
+    /// says otherwise: its threads would only contend with these. 1 to 1024.
+    #[arg(long, value_parser = RangedU64ValueParser::<usize>::new().range(1..=1024))]
     threads: Option<usize>,
     /// Show the network each instance in the world frame, as the paper does, instead of
     /// its canonical frame (rover: start pose at the origin, obstacles by distance along
@@ -142,6 +143,10 @@ pub struct Args {
     #[arg(long)]
     resume: bool,
 }
+
+/// The most epochs a run takes: the epoch numbers enter the progress count (epochs x
+/// batches) and a stopped run's `epochs + 1`.
+const MAX_EPOCHS: u64 = 1_000_000;
 
 struct Run<'a> {
     args: &'a Args,
@@ -264,11 +269,8 @@ impl ProblemTask for Run<'_> {
 /// Runs the command.
 pub fn run<R: Registry>(args: Args) -> Outcome {
     let lr_ok = args.lr.is_finite() && args.lr > 0.0 && args.lr_final.is_none_or(|l| l.is_finite() && l > 0.0);
-    if args.epochs == 0 || args.batch == 0 || !lr_ok || args.hidden == 0 || args.layers == 0 || args.patience == Some(0)
-    {
-        return Err(Failure::input(
-            "--epochs, --batch, --lr, --lr-final, --hidden, --layers and --patience must be positive",
-        ));
+    if !lr_ok || args.patience == Some(0) {
+        return Err(Failure::input("--lr, --lr-final and --patience must be positive"));
     }
     if args.clip_grad.is_some_and(|f| !(f.is_finite() && f >= 1.0)) {
         return Err(Failure::input("--clip-grad must be a finite factor of at least 1"));
