@@ -268,6 +268,20 @@ fn resume(
         v.push(c.take(dir, "adam.v", name, like)?);
     }
     let s = c.state;
+    // The counters the run goes on adding to, read from the file: at most what the epochs
+    // done can have made (a step takes at least one sample, a clip is of a step), so that
+    // none of them overflows later.
+    let most = s.epoch.checked_mul(n_train);
+    if most.is_none_or(|most| s.seen > most || s.adam_steps > s.seen || s.clip.is_some_and(|c| c.1 > s.adam_steps)) {
+        return Err(damaged(format!(
+            "its counts (samples seen {}, steps {}, clipped {:?}) are more than {} epochs of {n_train} samples make",
+            s.seen,
+            s.adam_steps,
+            s.clip.map(|c| c.1),
+            s.epoch
+        ))
+        .into());
+    }
     opt.restore(&AdamState { step_t: s.adam_steps, m, v }).map_err(damaged)?;
     match (clip, s.clip) {
         (Some(clip), Some(state)) => clip.restore(state),

@@ -170,3 +170,39 @@ fn a_checkpoint_of_other_settings_or_a_damaged_one_is_refused_in_one_line() {
     std::fs::write(ckpt.join("state.json"), escape).unwrap();
     refused(&call(&short("1e-2")), &["names the tensor file"]);
 }
+
+/// Counts in `state.json` that the run goes on adding to (samples seen, Adam's steps),
+/// set near `u64::MAX`: refused in one line, not added to until they overflow (a panic
+/// in a debug build).
+#[test]
+fn a_checkpoint_with_counts_past_its_epochs_is_refused_in_one_line() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("rover");
+    synthetic_dataset(Rover::default(), &data, 40);
+    let stem = tmp.path().join("m");
+    let mut a: Vec<&str> = args(&data, &stem, "1e-2");
+    let e = a.iter().position(|x| *x == "--epochs").unwrap();
+    a[e + 1] = "3";
+    a.push("--resume");
+    ok(&run(&a));
+    // The checkpoint of a run stopped after its first epoch, with one count too large.
+    let path = stem.with_extension("ckpt").join("state.json");
+    let mut state: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    state["epoch"] = 1.into();
+    state["best_epoch"] = 1.into();
+    state["history"].as_array_mut().unwrap().truncate(1);
+    let per_epoch = |count: &str| state[count].as_u64().unwrap() / 3;
+    (state["seen"], state["adam_steps"]) = (per_epoch("seen").into(), per_epoch("adam_steps").into());
+    state["clip"][1] = 0.into();
+    for count in ["seen", "adam_steps"] {
+        let mut bad = state.clone();
+        bad[count] = u64::MAX.into();
+        std::fs::write(&path, serde_json::to_string(&bad).unwrap()).unwrap();
+        refused(&run(&a), &["m.ckpt", "counts", "more than 1 epochs"]);
+    }
+    // Counts the first epoch can have made: the run goes on from it.
+    std::fs::write(&path, serde_json::to_string(&state).unwrap()).unwrap();
+    let resumed = run(&a);
+    ok(&resumed);
+    assert!(String::from_utf8_lossy(&resumed.stderr).contains("after epoch 1 of 3"));
+}
