@@ -213,8 +213,9 @@ impl<P: Ocp> WarmStarter<P> {
     /// the one [`answer`](Self::answer) sends unless the source selects.
     pub fn candidates(&mut self, seq: u64, mpc_step: u32, theta: &[f64]) -> Result<&[Candidate], ThetaError> {
         self.nlp.set_theta(theta)?;
-        // The shift needs the plan of the cycle just before, in the same scenario.
-        let fresh = mpc_step > 0 && self.last.seq.is_some_and(|s| s + 1 == seq);
+        // The shift needs the plan of the cycle just before, in the same scenario (the seq
+        // is the wire's: u64::MAX has no next cycle).
+        let fresh = mpc_step > 0 && self.last.seq.is_some_and(|s| s.checked_add(1) == Some(seq));
         let mut count = 0;
         let (nlp, last) = (&self.nlp, &self.last);
         let mut push = |source: WarmSource, fill: &mut dyn FnMut(&mut Candidate)| {
