@@ -334,11 +334,17 @@ impl DatasetMeta {
             versions.sort_unstable();
             versions.dedup();
             let whole = shards.len() as u64 == shard_count;
+            // The counts are the files': their sum is checked, not trusted.
+            let sum = |count: fn(&Relabeling) -> u64| {
+                parts.iter().try_fold(0u64, |total, p| total.checked_add(count(p))).ok_or_else(|| {
+                    format!("relabel pass {nth}'s counts of re-solved or improved records overflow when summed")
+                })
+            };
             merged.push(Relabeling {
                 model: pass.model.clone(),
                 rule: pass.rule.clone(),
-                tried: parts.iter().map(|p| p.tried).sum(),
-                improved: parts.iter().map(|p| p.improved).sum(),
+                tried: sum(|p| p.tried)?,
+                improved: sum(|p| p.improved)?,
                 code_version: versions.join("; "),
                 shards: if whole { Vec::new() } else { shards },
             });
@@ -424,6 +430,9 @@ mod tests {
         refused(&[one(pass("a", 8, 1, &[])), one(pass("a", 2, 1, &[1]))], "only some shards");
         refused(&[one(pass("a", 2, 1, &[0])), meta(vec![])], "1 `toast-lab relabel` passes in one input, 0");
         refused(&[one(pass("a", 2, 1, &[7])), one(pass("a", 2, 1, &[1]))], "names shard 7");
+        // Counts that overflow when summed (a crafted dataset.json): refused, no panic.
+        refused(&[one(pass("a", u64::MAX, 1, &[0])), one(pass("a", 2, 1, &[1]))], "overflow");
+        refused(&[one(pass("a", 2, u64::MAX, &[0])), one(pass("a", 2, 1, &[1]))], "overflow");
         // Unrelabeled shards merge as before.
         assert_eq!(merge(&[meta(vec![]), meta(vec![])]).unwrap(), vec![]);
     }

@@ -74,6 +74,6 @@ pub enum DatasetError {
     #[error("{0}")]
     Mismatch(String),
     /// A shard specification like `2/4` that does not parse or is out of range.
-    #[error("bad shard `{0}`: write i/n with 0 <= i < n")]
+    #[error("bad shard `{0}`: write i/n with 0 <= i < n <= {max}", max = MAX_SHARDS)]
     BadShard(String),
 }

@@ -32,7 +32,9 @@ impl FromStr for Shard {
         let bad = || DatasetError::BadShard(s.to_string());
         let (i, n) = s.split_once('/').ok_or_else(bad)?;
         let (index, count): (u64, u64) = (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
-        if count == 0 || index >= count {
+        // At most MAX_SHARDS, as a dataset.json holds: a larger count makes a dataset no
+        // reader opens.
+        if count == 0 || index >= count || count > super::MAX_SHARDS {
             return Err(bad());
         }
         Ok(Shard { index, count })
@@ -98,6 +100,8 @@ mod tests {
         all.sort_unstable();
         assert_eq!(all, (0..10).collect::<Vec<_>>());
         assert!("3/3".parse::<Shard>().is_err() && "1/0".parse::<Shard>().is_err() && "x".parse::<Shard>().is_err());
+        assert!("0/1000000".parse::<Shard>().is_ok() && "0/1000001".parse::<Shard>().is_err());
+        assert!("0/18446744073709551615".parse::<Shard>().is_err());
     }
 
     #[test]
