@@ -223,3 +223,36 @@ fn an_instance_list_is_solved_as_the_sampled_instances_are() {
     assert!(err.contains("line 2: 2 theta values"), "{err}");
     assert!(!other.join("dataset.json").exists());
 }
+
+/// A worker given a `dataset.json` whose layout is not its problem's (the records are
+/// sized by the file, filled by the solver), or a shard past the file's count: it stops
+/// with one line, not a panic.
+#[test]
+fn a_worker_refuses_a_layout_or_shard_its_dataset_does_not_have() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("pdg");
+    ok(&generate(&dir, "pdg", "4", "0", &[]));
+    let meta = std::fs::read_to_string(dir.join("dataset.json")).unwrap();
+    let worker = |line: &str| {
+        let mut child = Command::new(BIN)
+            .args(["dataset-worker", "--dir", dir.to_str().unwrap()])
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        use std::io::Write;
+        child.stdin.take().unwrap().write_all(line.as_bytes()).unwrap();
+        child.wait_with_output().unwrap()
+    };
+    let refused = |out: Output, needle: &str| {
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{err}");
+        assert!(err.trim_end().lines().count() == 1 && err.contains(needle), "{err}");
+    };
+    refused(worker("3 0\n"), "shard 3 of 1");
+    let mut v: Value = serde_json::from_str(&meta).unwrap();
+    v["layout"]["n_w"] = (v["layout"]["n_w"].as_u64().unwrap() + 1).into();
+    std::fs::write(dir.join("dataset.json"), v.to_string()).unwrap();
+    refused(worker("0 0\n"), "its layout is not this build's pdg problem's");
+}

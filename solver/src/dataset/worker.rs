@@ -12,7 +12,8 @@ use std::collections::HashMap;
 use std::io::{BufRead, Write};
 use std::path::Path;
 use toast_planner::dataset::{
-    ChunkPlan, DatasetError, DatasetMeta, InstanceList, LIST_FILE, Record, Records, Shard, chunk_file_name, plan_chunks,
+    ChunkPlan, DatasetError, DatasetMeta, InstanceList, LIST_FILE, LayoutInfo, Record, Records, Shard, chunk_file_name,
+    plan_chunks,
 };
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, Sampler};
 
@@ -50,6 +51,14 @@ impl ProblemTask for Work<'_> {
         let mut solver = Solver::new(problem.clone(), options).map_err(|e| WorkerError::Solver(e.to_string()))?;
         let s = &meta.settings;
         let l = &meta.layout;
+        // The records are sized by the file's layout and filled by this build's solver.
+        if *l != LayoutInfo::of(solver.nlp()) {
+            return Err(WorkerError::Dataset(DatasetError::Mismatch(format!(
+                "{}: its layout is not this build's {} problem's",
+                dir.join("dataset.json").display(),
+                problem.name()
+            ))));
+        }
         let mut plans: HashMap<u64, Vec<ChunkPlan>> = HashMap::new();
         let mut line = String::new();
         loop {
@@ -61,6 +70,9 @@ impl ProblemTask for Work<'_> {
             let (Some(Ok(shard)), Some(Ok(number)), None) = (fields.next(), fields.next(), fields.next()) else {
                 return Err(WorkerError::Protocol(format!("expected `<shard> <chunk>`, got `{}`", line.trim())));
             };
+            if shard >= meta.shard_count {
+                return Err(WorkerError::Protocol(format!("shard {shard} of {}", meta.shard_count)));
+            }
             let shard = Shard { index: shard, count: meta.shard_count };
             let plan = plans
                 .entry(shard.index)
