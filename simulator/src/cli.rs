@@ -252,7 +252,7 @@ pub fn main<R: Registry>() -> ExitCode {
             R::run(&a.problem, &given, Task(&a)).map_err(Failure::input)?
         })(),
         Command::Rounds(a) => {
-            for (r, round) in rounds(a.phases, a.scenarios, a.interleave).iter().enumerate() {
+            for (r, round) in rounds(a.phases, a.scenarios, a.interleave).enumerate() {
                 let (first, end) = (round.scenarios.start, round.scenarios.end);
                 println!("{r} {} {first} {end} {}", round.phase, marker_stem(r, a.interleave));
             }

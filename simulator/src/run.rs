@@ -112,12 +112,13 @@ pub struct Round {
 /// `interleave`, scenario by scenario, each in every phase before the next. Phases run
 /// one after the other take the machine's drift between them into their time ratios;
 /// interleaved, every phase meets the same drift, at the cost of more predictor swaps.
-pub fn rounds(phases: u32, scenarios: u32, interleave: bool) -> Vec<Round> {
-    if interleave {
-        (0..scenarios).flat_map(|s| (0..phases).map(move |phase| Round { phase, scenarios: s..s + 1 })).collect()
-    } else {
-        (0..phases).map(|phase| Round { phase, scenarios: 0..scenarios }).collect()
-    }
+/// Drawn as they are run: interleaved, they number `phases * scenarios` (both flags),
+/// too many to hold for large ones.
+pub fn rounds(phases: u32, scenarios: u32, interleave: bool) -> impl Iterator<Item = Round> {
+    let by_scenario = (0..if interleave { scenarios } else { 0 })
+        .flat_map(move |s| (0..phases).map(move |phase| Round { phase, scenarios: s..s + 1 }));
+    let by_phase = (0..if interleave { 0 } else { phases }).map(move |phase| Round { phase, scenarios: 0..scenarios });
+    by_scenario.chain(by_phase)
 }
 
 /// The file stem of round `r`'s markers in the output folder: the simulator waits for
@@ -159,9 +160,10 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> 
     let mut cycles = 0usize;
     let mut seq = 0u64;
     let mut foreign = 0u64;
-    let order = rounds(cfg.phases, cfg.scenarios, cfg.interleave);
     let marker = |r: usize, what: &str| cfg.out.join(format!("{}.{what}", marker_stem(r, cfg.interleave)));
-    'rounds: for (r, round) in order.iter().enumerate() {
+    let mut last_round = 0;
+    'rounds: for (r, round) in rounds(cfg.phases, cfg.scenarios, cfg.interleave).enumerate() {
+        last_round = r;
         let phase = round.phase;
         if r > 0 {
             let done = marker(r - 1, "done");
@@ -276,7 +278,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> 
     }
     let whole = cfg.out.join("instances.jsonl");
     std::fs::rename(&instances_path, &whole).map_err(io(&whole))?;
-    let last = marker(order.len().saturating_sub(1), "done");
+    let last = marker(last_round, "done");
     std::fs::write(&last, "done\n").map_err(io(&last))?;
     std::fs::remove_file(&incomplete).map_err(io(&incomplete))?;
     stages.note("complete", "yes");
@@ -291,16 +293,21 @@ mod tests {
     #[test]
     fn phases_run_in_turn_or_scenario_by_scenario_covering_every_pair_once() {
         let r = |phase, scenarios| Round { phase, scenarios };
-        assert_eq!(rounds(2, 3, false), vec![r(0, 0..3), r(1, 0..3)]);
-        let interleaved = rounds(2, 3, true);
+        assert_eq!(rounds(2, 3, false).collect::<Vec<_>>(), vec![r(0, 0..3), r(1, 0..3)]);
+        let interleaved: Vec<Round> = rounds(2, 3, true).collect();
         assert_eq!(interleaved, vec![r(0, 0..1), r(1, 0..1), r(0, 1..2), r(1, 1..2), r(0, 2..3), r(1, 2..3)]);
         // Either order poses every (phase, scenario) exactly once.
         for interleave in [false, true] {
             let mut pairs: Vec<(u32, u32)> =
-                rounds(3, 4, interleave).iter().flat_map(|x| x.scenarios.clone().map(move |s| (x.phase, s))).collect();
+                rounds(3, 4, interleave).flat_map(|x| x.scenarios.clone().map(move |s| (x.phase, s))).collect();
             pairs.sort_unstable();
             let all: Vec<(u32, u32)> = (0..3).flat_map(|p| (0..4).map(move |s| (p, s))).collect();
             assert_eq!(pairs, all, "interleave {interleave}");
         }
+        // As many rounds as the flags allow, interleaved (u32::MAX squared): drawn one at
+        // a time, never held.
+        let mut huge = rounds(u32::MAX, u32::MAX, true);
+        assert_eq!((huge.next(), huge.next()), (Some(r(0, 0..1)), Some(r(1, 0..1))));
+        assert_eq!(rounds(u32::MAX, 3, false).next(), Some(r(0, 0..3)));
     }
 }
