@@ -8,6 +8,9 @@ use std::path::Path;
 use toast_figures::{GREY, PALETTE, canvas, err, legend_box, line_key, span};
 use toast_planner::{Layout, PlanView};
 
+/// The most examples [`trajectories`] draws (the first ones).
+pub const MAX_PANELS: usize = 12;
+
 /// Paper Figs. 5 and 8, for any problem with a [`PlanView`]: one panel per example, in
 /// the problem's plane, with the instance's keep-out regions (red), the cold start (grey
 /// dashed), each model's prediction (dashed) and what IPOPT converged to from it (solid,
@@ -21,7 +24,9 @@ pub fn trajectories(
     path: &Path,
 ) -> Result<(), String> {
     let e = err(path);
-    let n = series.iter().map(|s| s.1.len()).min().unwrap_or(0).min(views.len()).max(1);
+    // The examples come from evaluation files: at most MAX_PANELS of them, so that the
+    // canvas's width (520 px a panel, a u32) stays a picture's.
+    let n = series.iter().map(|s| s.1.len()).min().unwrap_or(0).min(views.len()).clamp(1, MAX_PANELS);
     let root = canvas(path, (520 * n as u32, 540))?;
     let root = root.titled(title, ("sans-serif", 22)).map_err(|x| e(&x))?;
     for (k, panel) in root.split_evenly((1, n)).iter().enumerate() {

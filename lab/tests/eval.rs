@@ -93,6 +93,24 @@ fn eval_solves_the_test_split_and_compare_tabulates_it_beside_the_paper() {
         assert!(is_png(&results.join(format!("rover-ff-{figure}.png"))), "{figure}");
     }
 
+    // Evaluations holding many examples (a file's count): the figure draws the first
+    // MAX_PANELS, its width 520 px a panel whatever the files say.
+    let many = tmp.path().join("many");
+    let mut dirs = Vec::new();
+    for (k, e) in evals.iter().enumerate() {
+        let mut v: Value = serde_json::from_str(&std::fs::read_to_string(e.join("eval.json")).unwrap()).unwrap();
+        v["examples"] = Value::Array(vec![v["examples"][0].clone(); 40]);
+        let dir = many.join(k.to_string());
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("eval.json"), v.to_string()).unwrap();
+        dirs.push(dir.to_str().unwrap().to_string());
+    }
+    let drawn = many.join("results");
+    ok(&run(&["compare", &dirs[0], &dirs[1], "--out", drawn.to_str().unwrap()]));
+    let png = std::fs::read(drawn.join("rover-ff-trajectories.png")).unwrap();
+    let width = u32::from_be_bytes(png[16..20].try_into().unwrap());
+    assert_eq!(width as usize, 520 * toast_lab::figures::MAX_PANELS);
+
     // A model of the other problem, and a file that is not an evaluation, are refused.
     let pdg = tmp.path().join("pdg");
     synthetic_dataset(Pdg::default(), &pdg, 10);
