@@ -3,9 +3,13 @@
 //! fields), returns an error or a value and never panics. A panic fails the property.
 //!
 //! Cases per property: `PROPTEST_CASES`, default 1,000 (10,000 bad files over the ten
-//! properties). The good files are made here: instance files and a small dataset by the
-//! `toast-solver` binary that `cargo test` builds beside this test, a shipped model and
-//! evaluation, a latency summary, a record line.
+//! properties), of a fixed seed unless `PROPTEST_RNG_SEED` says otherwise; failures are
+//! kept in `tests/regressions/bad_files.txt` and replayed first (`common`). The cases
+//! found so far are also plain tests at the end. The good files are made here: instance
+//! files and a small dataset by the `toast-solver` binary that `cargo test` builds beside
+//! this test, a shipped model and evaluation, a latency summary, a record line.
+
+mod common;
 
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
@@ -135,8 +139,7 @@ impl Good {
 }
 
 fn config() -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(1000);
-    ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() }
+    common::config(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/regressions/bad_files.txt"), 1000)
 }
 
 /// A bad input: random bytes, or (seed) a damaged version of the good file.
@@ -182,106 +185,156 @@ proptest! {
 
     #[test]
     fn instance_files(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let f = t.path().join("i.json");
-        std::fs::write(&f, json_bytes(&b, &std::fs::read_to_string(&g.instance).unwrap(), false)).unwrap();
-        said(toast_planner::files::read_instance(&f))?;
-        // The same file as a scenario start.
-        std::fs::rename(&f, t.path().join("rover-s0-00000.json")).unwrap();
-        said(toast_simulator::starts::read_starts(t.path(), "rover", 1))?;
+        instance_files_case(&b)?;
     }
 
     #[test]
     fn solution_files(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let f = t.path().join("s.json");
-        std::fs::write(&f, json_bytes(&b, &std::fs::read_to_string(&g.solution).unwrap(), false)).unwrap();
-        said(toast_planner::files::read_solution(&f))?;
+        solution_files_case(&b)?;
     }
 
     #[test]
     fn instance_lists(b in bad()) {
-        let t = tempfile::tempdir().unwrap();
-        let f = t.path().join("l.jsonl");
-        std::fs::write(&f, json_bytes(&b, &good().list, true)).unwrap();
-        said(toast_planner::dataset::InstanceList::read(&f))?;
+        instance_lists_case(&b)?;
     }
 
     #[test]
     fn dataset_descriptions(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let d = t.path().join("d");
-        copy_dir(&g.dataset, &d);
-        let text = std::fs::read_to_string(d.join("dataset.json")).unwrap();
-        std::fs::write(d.join("dataset.json"), json_bytes(&b, &text, false)).unwrap();
-        said(toast_planner::dataset::DatasetMeta::read(&d))?;
-        said(toast_planner::dataset::Dataset::open(&d))?;
+        dataset_descriptions_case(&b)?;
     }
 
     #[test]
     fn dataset_chunks(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let d = t.path().join("d");
-        copy_dir(&g.dataset, &d);
-        let c = d.join(g.chunk.file_name().unwrap());
-        std::fs::write(&c, tensor_bytes(&b, &std::fs::read(&g.chunk).unwrap())).unwrap();
-        said(toast_planner::dataset::Records::read(&c, 19, 486, 669))?;
-        said(toast_planner::dataset::Dataset::open(&d))?;
+        dataset_chunks_case(&b)?;
     }
 
     #[test]
     fn model_descriptions(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let m = t.path().join("m");
-        let text = std::fs::read_to_string(g.model.with_extension("json")).unwrap();
-        std::fs::write(m.with_extension("json"), json_bytes(&b, &text, false)).unwrap();
-        std::fs::copy(g.model.with_extension("safetensors"), m.with_extension("safetensors")).unwrap();
-        said(toast_predictor::model_file::ModelFile::read(&m.with_extension("json")))?;
-        said(toast_predictor::infer::Predictor::load(&m, toast_planner::Rover::default()))?;
+        model_descriptions_case(&b)?;
     }
 
     #[test]
     fn model_weights(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let m = t.path().join("m");
-        std::fs::copy(g.model.with_extension("json"), m.with_extension("json")).unwrap();
-        let w = std::fs::read(g.model.with_extension("safetensors")).unwrap();
-        std::fs::write(m.with_extension("safetensors"), tensor_bytes(&b, &w)).unwrap();
-        said(toast_predictor::infer::Predictor::load(&m, toast_planner::Rover::default()))?;
+        model_weights_case(&b)?;
     }
 
     #[test]
     fn cycle_records(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let f = t.path().join("records.jsonl");
-        std::fs::write(&f, json_bytes(&b, &format!("{}\n{}\n", g.record, g.record), true)).unwrap();
-        said(toast_simulator::record::read_records(&f))?;
+        cycle_records_case(&b)?;
     }
 
     #[test]
     fn latency_summaries(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let text = std::fs::read_to_string(&g.summary).unwrap();
-        std::fs::write(t.path().join("solver-summary.json"), json_bytes(&b, &text, false)).unwrap();
-        said(toast_simulator::record::read_summaries(t.path()))?;
+        latency_summaries_case(&b)?;
     }
 
     #[test]
     fn evaluations(b in bad()) {
-        let g = good();
-        let t = tempfile::tempdir().unwrap();
-        let f = t.path().join("eval.json");
-        std::fs::write(&f, json_bytes(&b, &std::fs::read_to_string(&g.eval).unwrap(), false)).unwrap();
-        said(toast_lab::eval::report::EvalReport::read(&f))?;
+        evaluations_case(&b)?;
     }
+}
+
+fn instance_files_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("i.json");
+    std::fs::write(&f, json_bytes(b, &std::fs::read_to_string(&g.instance).unwrap(), false)).unwrap();
+    said(toast_planner::files::read_instance(&f))?;
+    // The same file as a scenario start.
+    std::fs::rename(&f, t.path().join("rover-s0-00000.json")).unwrap();
+    said(toast_simulator::starts::read_starts(t.path(), "rover", 1))?;
+    Ok(())
+}
+
+fn solution_files_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("s.json");
+    std::fs::write(&f, json_bytes(b, &std::fs::read_to_string(&g.solution).unwrap(), false)).unwrap();
+    said(toast_planner::files::read_solution(&f))?;
+    Ok(())
+}
+
+fn instance_lists_case(b: &Bad) -> Result<(), TestCaseError> {
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("l.jsonl");
+    std::fs::write(&f, json_bytes(b, &good().list, true)).unwrap();
+    said(toast_planner::dataset::InstanceList::read(&f))?;
+    Ok(())
+}
+
+fn dataset_descriptions_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d");
+    copy_dir(&g.dataset, &d);
+    let text = std::fs::read_to_string(d.join("dataset.json")).unwrap();
+    std::fs::write(d.join("dataset.json"), json_bytes(b, &text, false)).unwrap();
+    said(toast_planner::dataset::DatasetMeta::read(&d))?;
+    said(toast_planner::dataset::Dataset::open(&d))?;
+    Ok(())
+}
+
+fn dataset_chunks_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let d = t.path().join("d");
+    copy_dir(&g.dataset, &d);
+    let c = d.join(g.chunk.file_name().unwrap());
+    std::fs::write(&c, tensor_bytes(b, &std::fs::read(&g.chunk).unwrap())).unwrap();
+    said(toast_planner::dataset::Records::read(&c, 19, 486, 669))?;
+    said(toast_planner::dataset::Dataset::open(&d))?;
+    Ok(())
+}
+
+fn model_descriptions_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let m = t.path().join("m");
+    let text = std::fs::read_to_string(g.model.with_extension("json")).unwrap();
+    std::fs::write(m.with_extension("json"), json_bytes(b, &text, false)).unwrap();
+    std::fs::copy(g.model.with_extension("safetensors"), m.with_extension("safetensors")).unwrap();
+    said(toast_predictor::model_file::ModelFile::read(&m.with_extension("json")))?;
+    said(toast_predictor::infer::Predictor::load(&m, toast_planner::Rover::default()))?;
+    Ok(())
+}
+
+fn model_weights_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let m = t.path().join("m");
+    std::fs::copy(g.model.with_extension("json"), m.with_extension("json")).unwrap();
+    let w = std::fs::read(g.model.with_extension("safetensors")).unwrap();
+    std::fs::write(m.with_extension("safetensors"), tensor_bytes(b, &w)).unwrap();
+    said(toast_predictor::infer::Predictor::load(&m, toast_planner::Rover::default()))?;
+    Ok(())
+}
+
+fn cycle_records_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("records.jsonl");
+    std::fs::write(&f, json_bytes(b, &format!("{}\n{}\n", g.record, g.record), true)).unwrap();
+    said(toast_simulator::record::read_records(&f))?;
+    Ok(())
+}
+
+fn latency_summaries_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(&g.summary).unwrap();
+    std::fs::write(t.path().join("solver-summary.json"), json_bytes(b, &text, false)).unwrap();
+    said(toast_simulator::record::read_summaries(t.path()))?;
+    Ok(())
+}
+
+fn evaluations_case(b: &Bad) -> Result<(), TestCaseError> {
+    let g = good();
+    let t = tempfile::tempdir().unwrap();
+    let f = t.path().join("eval.json");
+    std::fs::write(&f, json_bytes(b, &std::fs::read_to_string(&g.eval).unwrap(), false)).unwrap();
+    said(toast_lab::eval::report::EvalReport::read(&f))?;
+    Ok(())
 }
 
 fn copy_dir(from: &Path, to: &Path) {
@@ -290,5 +343,26 @@ fn copy_dir(from: &Path, to: &Path) {
         if e.file_type().unwrap().is_file() {
             std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
         }
+    }
+}
+
+/// The cases the properties found, replayed as they were drawn (the regression file
+/// replays them too, by proptest's seed; these stay whatever the strategies become).
+mod found {
+    use super::*;
+
+    /// Issue 40: `output_map.n_g` set to 18446744073709551615 (the mutation of this seed)
+    /// overflowed `ModelFile::check`'s sum of the sizes (a panic in a debug build).
+    #[test]
+    fn model_description_with_a_size_of_u64_max() {
+        model_descriptions_case(&Bad::Mutated(6204429630278914501)).unwrap();
+    }
+
+    /// Found by a fresh seed before the fix (the `cc b6d2...` line of the regression
+    /// file): `output_map.nu` of 18446744073709551615, whose product `steps x nu`
+    /// overflowed in `OutputMap::n_controls`.
+    #[test]
+    fn model_description_with_steps_x_nu_past_u64() {
+        model_descriptions_case(&Bad::Mutated(17095512709961204100)).unwrap();
     }
 }

@@ -6,7 +6,12 @@
 //! algorithm ([`WarmStarter`], shift and select) is then fed what passes: it answers or
 //! refuses, never panics, and what it sends passes the solver's check.
 //!
-//! Cases per property: `PROPTEST_CASES`, default 4,000 (2,000 for the predictor's).
+//! Cases per property: `PROPTEST_CASES`, default 4,000 (2,000 for the predictor's), of a
+//! fixed seed unless `PROPTEST_RNG_SEED` says otherwise; failures are kept in
+//! `tests/regressions/wire_messages.txt` and replayed first (`common`). The cases found
+//! so far (by the properties, or by reading the code) are also plain tests at the end.
+
+mod common;
 
 use proptest::prelude::*;
 use std::sync::OnceLock;
@@ -17,8 +22,7 @@ use toast_shared::msg::{Dims, Owned, ProblemRef, TrajectoryRef, WarmStartRef};
 use toast_shared::{ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed};
 
 fn cases(default: u32) -> ProptestConfig {
-    let cases = std::env::var("PROPTEST_CASES").ok().and_then(|v| v.parse().ok()).unwrap_or(default);
-    ProptestConfig { cases, failure_persistence: None, ..ProptestConfig::default() }
+    common::config(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/regressions/wire_messages.txt"), default)
 }
 
 fn settings() -> ProblemSettings {
@@ -296,5 +300,31 @@ proptest! {
             }
             Ok(())
         })?;
+    }
+}
+
+/// The cases found so far (by the properties, or by reading the code), as plain tests.
+mod found {
+    use super::*;
+
+    /// A converged trajectory of this run numbered `u64::MAX` (any header word can be
+    /// any value), then a problem of a later step: the shift's test for the cycle just
+    /// before added 1 to the wire's seq (a panic in a debug build). Now no cycle follows
+    /// it, and the starter sends a start the solver takes.
+    #[test]
+    fn a_trajectory_of_the_last_seq_has_no_next_cycle() {
+        let d = dims();
+        let mut s = WarmStarter::new(Rover::default(), &settings(), Source::Shift, "shift").unwrap();
+        let p = problem(&d, 7, 5, 1);
+        let mut m: Owned<WarmStartHeader> = Owned::new(bytemuck::Zeroable::zeroed(), 0);
+        s.answer(&p.view(&d).unwrap(), m.view_mut(&d)).unwrap();
+        let last = trajectory(&d, 7, u64::MAX);
+        s.observe(&last.header, &last.numbers);
+        for seq in [0, 1, u64::MAX] {
+            let p = problem(&d, 7, seq, 1);
+            let source = s.answer(&p.view(&d).unwrap(), m.view_mut(&d)).unwrap();
+            assert_eq!(source, WarmSource::Cold, "seq {seq}: the shift of another cycle's plan");
+            m.view(&p.view(&d).unwrap(), &d).unwrap();
+        }
     }
 }
