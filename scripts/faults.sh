@@ -3,7 +3,8 @@
 # verifies what must hold after it. Each case prints what it did and what it verified;
 # the script exits 1 if any verification failed.
 #
-#   scripts/faults.sh [--quick] [--out DIR] [--files N] [--flags N] [--only LIST] [--no-build]
+#   scripts/faults.sh [--quick] [--out DIR] [--files N] [--flags N] [--cases N] [--seed S]
+#                     [--only LIST] [--no-build]
 #
 # Cases (--only takes a comma-separated list of these names):
 #   alone    a rover run made alone: the reference of the rogue cases
@@ -25,27 +26,44 @@
 #   inputs   toast-bad-inputs: bad files of every kind the binaries read and generated
 #            values of every flag with a value (--files, --flags; default 5000 each), 0
 #            panics, each bad input refused in one line with exit 2
-# --quick: the CI size (shorter runs, 400 + 400 bad inputs, ab.sh and SIGINT cases left
-# out). Outputs in DIR (default out/faults): each case's folder and logs.
+#   props    the property tests of every file reader and of the wire
+#            (faults/tests/bad_files.rs, wire_messages.rs; release build, built here
+#            whatever --no-build says), --cases cases per property (default 1000): 0 failures
+# --quick: the CI size (shorter runs, 400 + 400 bad inputs, 100 cases a property, ab.sh
+# and SIGINT cases left out). Outputs in DIR (default out/faults): each case's folder
+# and logs.
+# --seed S: the seed of the bad inputs and of the property tests' cases (their
+# PROPTEST_RNG_SEED); default a fresh one, drawn from /dev/urandom and printed first, so
+# that every run tries new inputs and any run can be repeated with --seed. A property
+# test's failure is appended by proptest to faults/tests/regressions/<file>.txt (a `cc`
+# line) and replayed first by every later `cargo test`: commit that file, with a plain
+# test of the failing input in the file's `found` module; a sweep's defect keeps its input
+# in DIR/bad-inputs/ (reproduce it with the same --seed).
 set -uo pipefail
-USAGE="scripts/faults.sh [--quick] [--out DIR] [--files N] [--flags N] [--only LIST] [--no-build]"
+USAGE="scripts/faults.sh [--quick] [--out DIR] [--files N] [--flags N] [--cases N] [--seed S] [--only LIST] [--no-build]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
 ROOT=$CLI_ROOT
 B="${TOAST_BIN:-$ROOT/target/release}"
-OUT="" QUICK=0 FILES="" FLAGS="" ONLY="alone,rogue,two,stop,kill,inputs" BUILD=1
+OUT="" QUICK=0 FILES="" FLAGS="" CASES="" SEED="" ONLY="alone,rogue,two,stop,kill,inputs,props" BUILD=1
 while (($#)); do
   case "$1" in
     --quick) QUICK=1; shift ;;
     --out) need "$@"; OUT=$2; shift 2 ;;
     --files) need "$@"; FILES=$2; shift 2 ;;
     --flags) need "$@"; FLAGS=$2; shift 2 ;;
+    --cases) need "$@"; CASES=$2; shift 2 ;;
+    --seed) need "$@"; SEED=$2; shift 2 ;;
     --only) need "$@"; ONLY=$2; shift 2 ;;
     --no-build) BUILD=0; shift ;;
-    -h | --help) sed -n '2,33p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,41p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
-if ((QUICK)); then FILES=${FILES:-400} FLAGS=${FLAGS:-400}; else FILES=${FILES:-5000} FLAGS=${FLAGS:-5000}; fi
+if ((QUICK)); then FILES=${FILES:-400} FLAGS=${FLAGS:-400} CASES=${CASES:-100}; else FILES=${FILES:-5000} FLAGS=${FLAGS:-5000} CASES=${CASES:-1000}; fi
+[[ $CASES =~ ^[1-9][0-9]{0,8}$ ]] || usage_error "--cases $CASES: a number of cases, 1 to 999999999"
+FRESH=""
+if [[ -z $SEED ]]; then SEED=$(od -An -N6 -tu8 /dev/urandom | tr -d ' ') FRESH=" (drawn fresh)"; fi
+[[ $SEED =~ ^[0-9]{1,19}$ ]] || usage_error "--seed $SEED: a seed is a non-negative integer"
 if [[ -n $OUT ]]; then fresh_out "$OUT"; else fresh_out "$ROOT/out/faults" --or-next; fi
 OUT=$FRESH_OUT
 cd "$ROOT" || exit 2
@@ -58,6 +76,7 @@ for b in toast-solver toast-predictor toast-simulator toast-lab toast-rogue toas
   [[ -x $B/$b ]] || { echo "$B/$b is missing (run without --no-build)" >&2; exit 2; }
 done
 echo "fault suite: $(date -u '+%F %T UTC'), $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)), outputs in $OUT"
+echo "seed $SEED$FRESH: --seed $SEED draws the same bad inputs and property cases again"
 
 PASS=0 FAIL=0 FAILED=()
 CASE=""
@@ -320,10 +339,27 @@ if want inputs; then
   echo; echo "== inputs: $FILES bad files and $FLAGS generated flag values through the binaries"
   [[ -d $OUT/alone ]] || { echo "  (needs the alone case's run)"; exit 2; }
   "$B/toast-bad-inputs" --bin "$B" --run-dir "$OUT/alone" --work "$OUT/bad-inputs" --files "$FILES" --flags "$FLAGS" \
-    >"$OUT/bad-inputs.txt" 2>"$OUT/bad-inputs.log"
+    --seed "$SEED" >"$OUT/bad-inputs.txt" 2>"$OUT/bad-inputs.log"
   rc=$?
   sed 's/^/  | /' "$OUT/bad-inputs.txt"
   verify "0 defects over the bad inputs: no panic, no signal, no exit 1, every refusal one line and exit 2 (exit $rc)" test "$rc" = 0
+fi
+
+if want props; then
+  CASE=props
+  echo; echo "== props: the property tests of the file readers and the wire, $CASES cases a property, PROPTEST_RNG_SEED=$SEED"
+  started=$SECONDS
+  PROPTEST_RNG_SEED=$SEED PROPTEST_CASES=$CASES cargo test --release --locked -p toast-faults \
+    --test bad_files --test wire_messages >"$OUT/props.log" 2>&1
+  rc=$?
+  grep -E '^test |^test result' "$OUT/props.log" | sed 's/^/  | /'
+  echo "  ($((SECONDS - started)) s with the build; the log: $OUT/props.log)"
+  verify "0 failures of the properties (exit $rc)" test "$rc" = 0
+  if ((rc)); then
+    echo "  a failing case was appended to faults/tests/regressions/*.txt (git diff shows it):"
+    echo "  commit it with a plain test of its input (the 'minimal failing input' in the log)"
+    echo "  in the file's \`found\` module; PROPTEST_RNG_SEED=$SEED draws the same cases again"
+  fi
 fi
 
 echo
