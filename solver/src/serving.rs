@@ -514,7 +514,11 @@ impl<P: Ocp> SolveServer<P> {
             && self
                 .start
                 .shift_of
-                .is_some_and(|(run, seq, scenario)| run == h.run && seq + 1 == h.seq && scenario == h.scenario);
+                // `checked_add`: a problem numbered u64::MAX has no next one (the seq is
+                // any word a message carries).
+                .is_some_and(|(run, seq, scenario)| {
+                    run == h.run && seq.checked_add(1) == Some(h.seq) && scenario == h.scenario
+                });
         Some((WarmUsed::Own, if fresh { WarmSource::Shift } else { WarmSource::Cold }))
     }
 
