@@ -48,15 +48,20 @@ fn raw(text: &str) -> Value {
     Value::String(format!("{RAW}{text}@@"))
 }
 
-/// The document as text, raw splices included.
+/// The document as text, raw splices included: in one pass (a long array of splices,
+/// replaced one at a time in the whole text, took minutes).
 pub fn to_text(v: &Value) -> String {
-    let mut s = serde_json::to_string(v).unwrap_or_default();
-    while let Some(start) = s.find(&format!("\"{RAW}")) {
-        let Some(len) = s[start + 1..].find("@@\"") else { break };
-        let inner = s[start + 1 + RAW.len()..start + 1 + len].to_string();
-        s.replace_range(start..start + len + 4, &inner);
+    let s = serde_json::to_string(v).unwrap_or_default();
+    let open = format!("\"{RAW}");
+    let (mut out, mut rest) = (String::with_capacity(s.len()), s.as_str());
+    while let Some(start) = rest.find(&open) {
+        let Some(len) = rest[start + 1..].find("@@\"") else { break };
+        out.push_str(&rest[..start]);
+        out.push_str(&rest[start + 1 + RAW.len()..start + 1 + len]);
+        rest = &rest[start + len + 4..];
     }
-    s
+    out.push_str(rest);
+    out
 }
 
 /// A number meant to break whatever reads it: out of every integer and float range,
@@ -117,6 +122,18 @@ pub fn nasty_value(rng: &mut Rng) -> Value {
                 v
             }
         }
+    }
+}
+
+/// The most values an array grows by in one change.
+const MAX_GROWN: usize = 1_000_000;
+
+/// The values in `v`, itself included.
+fn size(v: &Value) -> usize {
+    match v {
+        Value::Array(a) => 1 + a.iter().map(size).sum::<usize>(),
+        Value::Object(m) => 1 + m.values().map(size).sum::<usize>(),
+        _ => 1,
     }
 }
 
@@ -201,7 +218,9 @@ pub fn mutate_json(rng: &mut Rng, v: &Value) -> Value {
             _ => match target {
                 Value::Array(a) if !a.is_empty() => {
                     let x = a[rng.below(a.len())].clone();
-                    let n = *rng.pick(&[1usize, 2, 50, 5000]);
+                    // At most MAX_GROWN values in all: 5000 copies of a long array (an
+                    // earlier change's) were 10^9 values, 32 GB.
+                    let n = (*rng.pick(&[1usize, 2, 50, 5000])).min((MAX_GROWN / size(&x)).max(1));
                     a.extend(std::iter::repeat_n(x, n));
                 }
                 Value::Object(m) => {
@@ -392,5 +411,37 @@ mod tests {
         // Some of many mutations differ from the original: the mutator does change things.
         let changed = (0..50).filter(|&i| mutate_json(&mut Rng::new(1, i), &doc) != doc).count();
         assert!(changed > 40, "{changed}");
+    }
+
+    /// The text of the one-pass [`to_text`] is that of replacing the splices one at a
+    /// time, as it was done before.
+    #[test]
+    fn raw_splices_in_one_pass_as_one_at_a_time() {
+        let before = |v: &Value| {
+            let mut s = serde_json::to_string(v).unwrap_or_default();
+            while let Some(start) = s.find(&format!("\"{RAW}")) {
+                let Some(len) = s[start + 1..].find("@@\"") else { break };
+                let inner = s[start + 1 + RAW.len()..start + 1 + len].to_string();
+                s.replace_range(start..start + len + 4, &inner);
+            }
+            s
+        };
+        let doc = serde_json::json!({"theta": [1.0, 2.0, 3.0], "problem": "rover", "n": {"k": [7, "x"]}});
+        for i in 0..300 {
+            let v = mutate_json(&mut Rng::new(5, i), &doc);
+            assert_eq!(to_text(&v), before(&v), "input {i}");
+        }
+        let torn = serde_json::json!([raw("1e999"), "@@RAW:no end"]);
+        assert_eq!(to_text(&torn), before(&torn));
+    }
+
+    /// An instance file of the property tests whose three changes grew an array by 5000
+    /// copies of a 200,000-long one (32 GB, and the kernel killed the test): the growth
+    /// is bounded now.
+    #[test]
+    fn an_array_grows_by_a_bounded_number_of_values() {
+        let text = r#"{"problem":"rover","theta":[0.41815083085312366,-0.0681565554207797,1.251253896397973,-0.1759315337463313,0.24421695744890423,-0.008137009155228109,-1.5374603099211908,5.058464455333812,2.1738097916427668,-0.29983053854500674,1.1731176756334611,-0.9435084896346878,3.4609284958857556,-0.5036936312954261,1.9031073220841175,-0.5809421063751105,3.0734469897800647,-0.5222901297866626,2.2250221003270494],"r_dist":0.075}"#;
+        let out = mutate_json_file(&mut Rng::new(8806761434348767531, 0), text);
+        assert!(out.len() < 100_000_000, "{} bytes", out.len());
     }
 }

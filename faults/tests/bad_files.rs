@@ -365,4 +365,12 @@ mod found {
     fn model_description_with_steps_x_nu_past_u64() {
         model_descriptions_case(&Bad::Mutated(17095512709961204100)).unwrap();
     }
+
+    /// Found by the release run of 12,000 cases of seed 88803034113765681 (killed by the
+    /// kernel at 24 GB): the mutator grew an array by 5000 copies of a 200,000-long one
+    /// before the reader saw the file. The growth is bounded now (`toast_faults::mutate`).
+    #[test]
+    fn instance_file_whose_damage_grew_without_bound() {
+        instance_files_case(&Bad::Mutated(8806761434348767531)).unwrap();
+    }
 }
