@@ -72,7 +72,10 @@ if ((BUILD)); then
   cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator -p toast-lab -p toast-faults \
     --bins 2>"$OUT/build.log" || { tail -20 "$OUT/build.log"; exit 1; }
 fi
-for b in toast-solver toast-predictor toast-simulator toast-lab toast-rogue toast-records toast-bad-inputs; do
+# The property tests (props) need the solver alone, beside their own test binaries.
+NEED=(toast-solver)
+[[ $ONLY == props ]] || NEED+=(toast-predictor toast-simulator toast-lab toast-rogue toast-records toast-bad-inputs)
+for b in "${NEED[@]}"; do
   [[ -x $B/$b ]] || { echo "$B/$b is missing (run without --no-build)" >&2; exit 2; }
 done
 echo "fault suite: $(date -u '+%F %T UTC'), $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)), outputs in $OUT"
