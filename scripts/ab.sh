@@ -4,7 +4,7 @@
 #
 #   scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S]
 #                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE]
-#                 [--events goal=10,obstacle=0,...] [--interleave] A B [C ...]
+#                 [--events goal=10,obstacle=0,...] [--rate HZ] [--interleave] A B [C ...]
 #
 # Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse),
 # `select:STEM`, the selecting predictor over that model (the best by merit of the
@@ -21,20 +21,28 @@
 # by scenario instead (scenario 0 with every predictor, then scenario 1, ...), so that the
 # machine's drift during the run falls on every phase alike. Prints the per-stage latency table,
 # the A/B table and its split into steady, event and start cycles; outputs in DIR
-# (default out/ab-<problem>). LINEAR_SOLVER=mumps in the environment runs the solver
+# (default out/ab-<problem>). --rate paces the loop at HZ cycles a second, each solve's
+# budget then following the period, but for a scenario's first cycle, which may take 5 s
+# (a controller computes its first plan before it engages; default: as fast as the loop
+# goes, a 5 s budget; scripts/rate-sweep.sh sweeps the rate). LINEAR_SOLVER=mumps in the environment runs the solver
 # with IPOPT's MUMPS instead of the default faer.
 set -euo pipefail
-USAGE="scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [--interleave] A B [C ...]"
+USAGE="scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [--rate HZ] [--interleave] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTORS=()
 INTERLEAVE=""
+RATE=""
 while (($#)); do
   common_option "$@"
   if ((TAKEN)); then shift "$TAKEN"; continue; fi
   case "$1" in
-    -h | --help) sed -n '2,24p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,28p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     --interleave) INTERLEAVE=--interleave; shift ;;
+    --rate)
+      need "$@"
+      [[ $2 =~ ^[0-9]+([.][0-9]+)?$ ]] || usage_error "--rate takes cycles a second ($2)"
+      RATE=$2; shift 2 ;;
     -*) usage_error "unknown option $1 (see --help)" ;;
     *) PREDICTORS+=("$1"); shift ;;
   esac
@@ -55,7 +63,7 @@ if [[ -n $OUT ]]; then fresh_out "$OUT"; else fresh_out "$ROOT/out/ab-$PROBLEM" 
 OUT=$FRESH_OUT
 PREFIX="toast-ab-$$"
 N=${#PREDICTORS[@]}
-echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= ${CYCLES:-one horizon of} cycles each, events $EVENTS, cores $CORES ($(nproc) online), outputs in $OUT"
+echo "toast-rt A/B: $PROBLEM, phases: ${PREDICTORS[*]}; $SCENARIOS scenarios x <= ${CYCLES:-one horizon of} cycles each, events $EVENTS, ${RATE:+at $RATE Hz, }cores $CORES ($(nproc) online), outputs in $OUT"
 
 make_starts
 start_solver
@@ -71,7 +79,7 @@ while read -r R k first _ stem; do
   if ((R == 0)); then
     taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" --exit-with-parent \
       --scenarios "$SCENARIOS" ${CYCLES:+--cycles "$CYCLES"} --seed "$SEED" --out "$OUT" --phases "$N" $SPIN \
-      --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $INTERLEAVE \
+      --events "$EVENTS" --starts "$OUT/starts" "${SETS[@]}" $INTERLEAVE ${RATE:+--rate "$RATE" --start-deadline-ms 5000} \
       2>"$OUT/simulator.log" >/dev/null </dev/null 9>&- &
     SIM=$!
     PIDS+=("$SIM")

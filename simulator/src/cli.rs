@@ -89,6 +89,12 @@ struct RunArgs {
     /// Trajectories that come later are dropped and counted.
     #[arg(long, value_parser = toast_shared::cli::parse_positive_ms)]
     solver_deadline_ms: Option<f64>,
+    /// How long to wait for the trajectory of a scenario's first cycle, ms (default: as
+    /// long as for every cycle). A controller computes its first plan before it engages:
+    /// a loop paced faster than a cold solve can still start (`scripts/rate-sweep.sh`
+    /// gives 5000).
+    #[arg(long, value_parser = toast_shared::cli::parse_positive_ms)]
+    start_deadline_ms: Option<f64>,
     /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
     #[arg(long)]
     spin: bool,
@@ -185,6 +191,7 @@ impl ProblemTask for Task<'_> {
             cycles: a.cycles.unwrap_or_else(|| horizon_cycles(&problem)),
             rate: a.rate,
             solver_deadline: Duration::from_secs_f64(solver_deadline_ms(a) / 1e3),
+            start_deadline: a.start_deadline_ms.map(|ms| Duration::from_secs_f64(ms / 1e3)),
             spin: a.spin,
             out: a.out.clone(),
             phases: a.phases.max(1),

@@ -36,6 +36,9 @@ pub struct Config {
     pub rate: Option<f64>,
     /// How long to wait for a trajectory.
     pub solver_deadline: Duration,
+    /// How long to wait for the trajectory of a scenario's first cycle, if not as long
+    /// as for the others: a controller computes its first plan before it engages.
+    pub start_deadline: Option<Duration>,
     /// Poll instead of blocking.
     pub spin: bool,
     /// Where records, histograms and phase markers go.
@@ -188,12 +191,16 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> 
                 }
                 let started = Instant::now();
                 seq += 1;
-                let deadline = Instant::now() + cfg.solver_deadline;
+                let wait = match cfg.start_deadline {
+                    Some(first) if lp.step() == 0 => first,
+                    _ => cfg.solver_deadline,
+                };
+                let deadline = Instant::now() + wait;
                 let sent = problems.send(|h, numbers| {
                     lp.problem(seq, ProblemMut::new(h, numbers, &dims));
                     h.run = cfg.run;
                     h.sent_ns = now_ns();
-                    h.deadline_ns = h.sent_ns + cfg.solver_deadline.as_nanos() as u64;
+                    h.deadline_ns = h.sent_ns.saturating_add(u64::try_from(wait.as_nanos()).unwrap_or(u64::MAX));
                     h.sent_ns
                 })?;
                 let visited = ListedInstance {
@@ -236,7 +243,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> 
                     break;
                 }
                 if answer.is_none() {
-                    eprintln!("toast-simulator: cycle {seq}: no trajectory within {:?}", cfg.solver_deadline);
+                    eprintln!("toast-simulator: cycle {seq}: no trajectory within {wait:?}");
                 }
                 let view = match &answer {
                     Some(t) => TrajectoryRef::new(t.user_header(), t.payload(), &dims).ok(),
