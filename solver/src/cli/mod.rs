@@ -47,6 +47,9 @@ enum Command {
 /// command, and exits as every toast-rt binary does (0, 2 for bad input with a one-line
 /// message, 1 otherwise).
 pub fn main<R: Registry>() -> ExitCode {
+    // Before the first solve: the resident memory is then its first solves' high-water
+    // mark for the life of the process (crate::allocator).
+    let _ = crate::allocator::keep_freed_pages();
     if let Err(e) = R::check() {
         return toast_shared::exit::finish(
             "toast-solver",
