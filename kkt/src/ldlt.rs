@@ -164,6 +164,14 @@ impl KktSolver {
     /// before. Resets the regularization to the settings'.
     pub fn analyze(&mut self, structure: Triplets<'_>) -> Result<(), FactorError> {
         let analysis = analysis::analyze(structure)?;
+        self.static_reg = self.settings.static_regularization;
+        self.pivot_replacement = self.settings.pivot_replacement;
+        self.factored = false;
+        // The structure this solver holds already (IPOPT hands it over again at the start
+        // of every solve): its buffers fit, and every one is written before it is read.
+        if self.analysis.as_ref().is_some_and(|a| Arc::ptr_eq(a, &analysis)) {
+            return Ok(());
+        }
         let req = analysis.symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default());
         self.factor_mem = MemBuffer::new(req);
         self.values = vec![0.0; analysis.matrix_len()];
@@ -175,9 +183,6 @@ impl KktSolver {
         self.solve_mem = MemBuffer::new(analysis.symbolic.solve_in_place_scratch::<f64>(1, Par::Seq));
         self.ipopt_nonzeros = structure.rows.len();
         self.analysis = Some(analysis);
-        self.static_reg = self.settings.static_regularization;
-        self.pivot_replacement = self.settings.pivot_replacement;
-        self.factored = false;
         Ok(())
     }
 
