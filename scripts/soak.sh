@@ -4,7 +4,7 @@
 # every cycle's record kept. Verifies no unexplained missed cycle (a miss is explained
 # when IPOPT ran out of the cycle's time budget, or answered after the deadline: the
 # problem was harder than the rate allows; unexplained is a cycle that got no answer at
-# all) and every process's resident memory within 2 MB of its value after the first
+# all) and every process's resident memory within 1 MB of its value after the first
 # minute (--settle: the reference sample's time, for short runs in CI or tests).
 #
 #   scripts/soak.sh [--minutes 30] [--rate 10] [--predictor select:models/rover-ff-lagrangian-mse-dagger2]
@@ -88,11 +88,11 @@ stop "$PRED" "$SOLVER"
         d = 0
         for (r = base; r <= n; r++) { x = v[r, k] - v[base, k]; if (x < 0) x = -x; if (x > d) d = x }
         lo = v[2, k]
-        printf "  %-10s first %7d kB, at 1 min %7d kB, last %7d kB: drift %+d kB, largest distance from the 1-min value %d kB (limit 2048) %s\n",
-          name[k - 2], lo, v[base, k], v[n, k], v[n, k] - v[base, k], d, (d <= 2048 ? "ok" : "FAIL")
-        if (d > 2048) bad = 1
+        printf "  %-10s first %7d kB, at 1 min %7d kB, last %7d kB: drift %+d kB, largest distance from the 1-min value %d kB (limit 1024) %s\n",
+          name[k - 2], lo, v[base, k], v[n, k], v[n, k] - v[base, k], d, (d <= 1024 ? "ok" : "FAIL")
+        if (d > 1024) bad = 1
       }
-      if (bad) print "FAIL: resident memory moved by more than 2 MB"
+      if (bad) print "FAIL: resident memory moved by more than 1 MB"
     }' "$OUT/rss.tsv"
   echo "cycles:"
   "$BIN/toast-records" check "$OUT" --unexplained-at-most 0 || echo "FAIL: the records' check (exit $?)"

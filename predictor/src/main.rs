@@ -7,11 +7,12 @@
 #![forbid(unsafe_code)]
 
 /// mimalloc for every allocation of the process: training allocates each batch's
-/// tensors afresh (measured in docs/results.md). The serving build has no use for it.
-#[cfg(feature = "train")]
+/// tensors afresh (measured in docs/results.md), and a serving predictor keeps the pages
+/// it frees (`toast_shared::allocator`), so that its resident memory stays flat.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> std::process::ExitCode {
+    let _ = toast_shared::allocator::keep_freed_pages();
     toast_predictor::cli::main::<toast_planner::Builtin>()
 }

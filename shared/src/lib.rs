@@ -6,14 +6,19 @@
 //! monotonic clock all processes read alike, the start-up cleanup of dead peers, the
 //! per-stage latency histograms, and the rules every binary applies alike ([`exit`]:
 //! failures and exit statuses; [`stats`]: percentiles; [`cli`]: the problem flags and
-//! bounded durations; [`process`]: stopping with the launcher, directory locks).
+//! bounded durations; [`process`]: stopping with the launcher, directory locks;
+//! `allocator`, with the `mimalloc` feature: mimalloc keeps the pages it frees, the one
+//! module with `unsafe` code here).
 //!
 //! ```text
 //! simulator --problem--> predictor --warm start--> solver --trajectory--> simulator
 //!                \_______________________________________/ (solver: cold start if late)
 //! ```
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 
+#[cfg(feature = "mimalloc")]
+#[allow(unsafe_code)]
+pub mod allocator;
 pub mod cli;
 pub mod clock;
 pub mod exit;

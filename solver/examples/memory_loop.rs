@@ -9,7 +9,7 @@
 //!     target/release/examples/memory_loop [draws 600] [settle 60] [seed 11] [purge]
 //!
 //! Like `toast-solver`, it makes mimalloc keep the pages it frees
-//! (`toast_solver::allocator`); `purge` leaves mimalloc's default (freed pages returned
+//! (`toast_shared::allocator`); `purge` leaves mimalloc's default (freed pages returned
 //! to the kernel after 10 ms), the resident memory then climbing in steps.
 use toast_planner::{Ocp, Rover, Sampler};
 use toast_solver::{Solver, SolverOptions, WarmStart};
@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let settle: usize = args.next().map_or(Ok(60), |a| a.parse())?;
     let seed: u64 = args.next().map_or(Ok(11), |a| a.parse())?;
     if args.next().as_deref() != Some("purge") {
-        println!("freed pages: {:?}", toast_solver::allocator::keep_freed_pages());
+        println!("freed pages: {:?}", toast_shared::allocator::keep_freed_pages());
     }
     let problem = Rover::default();
     let thetas: Vec<Vec<f64>> =

@@ -4,12 +4,11 @@
 //!   re-solved for each new parameter vector, cold or warm-started from a full
 //!   primal-dual guess ([`WarmStart`]), with the settings of `SPEC.md` section 8
 //!   ([`SolverOptions`]).
-//! * The FFI is three small modules, the only places in toast-rt with `unsafe` code,
-//!   each with its invariants written at its top: `ipopt` (the NLP callbacks of
-//!   `ipopt-sys`; the `ipopt` crate is not used: version 0.6 prints `dbg!` lines on
-//!   every solve), `kkt_ffi` (the function table through which IPOPT's
-//!   `linear_solver faer` calls [`toast_kkt`]) and [`allocator`] (mimalloc keeps the
-//!   pages it frees: a flat resident memory).
+//! * The FFI is two private modules, with `toast_shared::allocator` the only places in
+//!   toast-rt with `unsafe` code, each with its invariants written at its top: `ipopt`
+//!   (the NLP callbacks of `ipopt-sys`; the `ipopt` crate is not used: version 0.6
+//!   prints `dbg!` lines on every solve) and `kkt_ffi` (the function table through which
+//!   IPOPT's `linear_solver faer` calls [`toast_kkt`]).
 //! * [`dataset`]: generation of datasets of solved instances in worker processes.
 //! * [`serving`]: the solver process's policy ([`serving::SolveServer`]): which warm
 //!   start to solve from, the cold-start fallback, the trajectory sent back.
@@ -19,8 +18,6 @@
 #![deny(unsafe_code)]
 
 mod adapter;
-#[allow(unsafe_code)]
-pub mod allocator;
 pub mod cli;
 pub mod dataset;
 #[allow(unsafe_code)]

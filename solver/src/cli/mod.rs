@@ -48,8 +48,8 @@ enum Command {
 /// message, 1 otherwise).
 pub fn main<R: Registry>() -> ExitCode {
     // Before the first solve: the resident memory is then its first solves' high-water
-    // mark for the life of the process (crate::allocator).
-    let _ = crate::allocator::keep_freed_pages();
+    // mark for the life of the process (toast_shared::allocator).
+    let _ = toast_shared::allocator::keep_freed_pages();
     if let Err(e) = R::check() {
         return toast_shared::exit::finish(
             "toast-solver",

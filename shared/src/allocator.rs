@@ -1,4 +1,5 @@
-//! mimalloc keeps the pages it frees (`purge_delay` -1), in the processes that link it.
+//! mimalloc keeps the pages it frees (`purge_delay` -1), in the processes that link it
+//! (the solver and the predictor: this crate's `mimalloc` feature).
 //!
 //! By default mimalloc returns freed pages to the kernel a second after they empty. IPOPT
 //! allocates and frees its vectors in every iteration, so a solver's resident memory then
@@ -62,7 +63,7 @@ mod tests {
 
     #[test]
     fn the_purge_delay_is_found_and_set() {
-        // The test binary links mimalloc too (the crate's `override` feature).
+        // The test binary links mimalloc too (`extern crate` above).
         if std::env::var_os("MIMALLOC_PURGE_DELAY").is_some() {
             return;
         }
