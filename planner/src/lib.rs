@@ -60,7 +60,7 @@ pub use merit::{Merit, MeritWork};
 pub use metrics::{DualSignReport, Violations};
 pub use metrics::{KktReport, LAGRANGIAN_GAP_TOLERANCE, VIOLATION_TOLERANCE};
 pub use mission::Mission;
-pub use mission::NEAR_GOAL_DISTANCE;
+pub use mission::{ITERATE_TOLERANCE, NEAR_GOAL_DISTANCE};
 pub use nlp::{BlockInfo, BlockKind, BuildError, Nlp, Scratch, ThetaError};
 pub use ocp::{BlockSpec, Ocp, Stage};
 pub use plan_view::{PlanView, Region};

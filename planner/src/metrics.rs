@@ -120,6 +120,41 @@ impl<P: Ocp> Nlp<P> {
         v
     }
 
+    /// The constraint violation of `w`, whose rows are `g` (`g(w)`, the
+    /// [`constraints`](Nlp::constraints) of `w` at this NLP's `theta`): the largest amount
+    /// by which any row leaves its bounds, `max_i max(g_L,i - g_i, g_i - g_U,i, 0)`, or any
+    /// variable its bounds, `max_j max(w_L,j - w_j, w_j - w_U,j, 0)`, in the units of the
+    /// rows and variables as the problem writes them (unscaled; initial-state and dynamics
+    /// rows included; an infinite bound is never left). Zero for a feasible point; a row or
+    /// variable that is NaN makes it infinite. What a solve stopped by its budget compares
+    /// with the problem's [`iterate_tolerance`](crate::Mission::iterate_tolerance). No
+    /// allocation.
+    ///
+    /// # Panics
+    /// If `w` or `g` is not of the NLP's length.
+    pub fn constraint_violation(&self, w: &[f64], g: &[f64]) -> f64 {
+        assert!(w.len() == self.n_w() && g.len() == self.n_g(), "w or g is not of this NLP's length");
+        let excess = |x: f64, l: f64, u: f64| {
+            let v = (l - x).max(x - u);
+            // `max` drops a NaN operand, and an infinite value minus an infinite bound
+            // is NaN: a row or variable not finite is caught here.
+            if x.is_finite() { v.max(0.0) } else { f64::INFINITY }
+        };
+        let (g_lower, g_upper) = self.g_bounds();
+        let (w_lower, w_upper) = self.w_bounds();
+        let rows = g.iter().zip(g_lower.iter().zip(g_upper)).map(|(&x, (&l, &u))| excess(x, l, u));
+        let vars = w.iter().zip(w_lower.iter().zip(w_upper)).map(|(&x, (&l, &u))| excess(x, l, u));
+        rows.chain(vars).fold(0.0, f64::max)
+    }
+
+    /// The violation of [`constraint_violation`](Self::constraint_violation) within which
+    /// a solve stopped by its budget answers with its iterate: the problem's
+    /// [`Mission::iterate_tolerance`](crate::Mission::iterate_tolerance), or for a
+    /// problem without a mission its default, [`ITERATE_TOLERANCE`](crate::ITERATE_TOLERANCE).
+    pub fn iterate_tolerance(&self) -> f64 {
+        self.problem().mission().map_or(crate::ITERATE_TOLERANCE, |m| m.iterate_tolerance())
+    }
+
     /// Multipliers of one-sided inequalities (rows and bounds) with the wrong sign.
     pub fn dual_signs(&self, lambda: &[f64], nu: &[f64]) -> DualSignReport {
         let mut report = DualSignReport::default();
@@ -150,13 +185,9 @@ impl<P: Ocp> Nlp<P> {
         let stationarity = residual.iter().fold(0.0_f64, |m, x| m.max(x.abs())) / scale;
 
         self.constraints(w, &mut scratch.g);
+        let primal = self.constraint_violation(w, &scratch.g);
         let (g_lower, g_upper) = self.g_bounds();
         let (w_lower, w_upper) = self.w_bounds();
-        let excess = |x: f64, l: f64, u: f64| (l - x).max(x - u).max(0.0);
-        let primal = (0..self.n_g())
-            .map(|i| excess(scratch.g[i], g_lower[i], g_upper[i]))
-            .chain((0..n_w).map(|j| excess(w[j], w_lower[j], w_upper[j])))
-            .fold(0.0_f64, f64::max);
 
         let f = self.objective(w);
         let l = self.lagrangian(w, lambda, nu, scratch);
@@ -169,5 +200,59 @@ impl<P: Ocp> Nlp<P> {
             + (0..self.n_g()).map(|i| weight(lambda[i], g_lower[i], g_upper[i])).sum::<f64>()
             + (0..n_w).map(|j| weight(nu[j], w_lower[j], w_upper[j])).sum::<f64>();
         KktReport { stationarity, primal, lagrangian_gap: (l - f).abs() / scale }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Nlp, Ocp, Rover, Sampler};
+
+    #[test]
+    fn the_constraint_violation_is_the_largest_excess_of_any_row_or_variable_bound() {
+        let mut nlp = Nlp::new(Rover::default()).unwrap();
+        let theta = nlp.problem().sample_theta(&mut Sampler::for_sample(3, 0));
+        nlp.set_theta(&theta).unwrap();
+        // A point inside every bound, with rows inside theirs: no violation.
+        let ((wl, wu), (gl, gu)) = (nlp.w_bounds(), nlp.g_bounds());
+        let inside = |l: f64, u: f64| match (l.is_finite(), u.is_finite()) {
+            (true, true) => 0.5 * (l + u),
+            (true, false) => l + 1.0,
+            (false, true) => u - 1.0,
+            (false, false) => 0.25,
+        };
+        let mut w: Vec<f64> = wl.iter().zip(wu).map(|(&l, &u)| inside(l, u)).collect();
+        let mut g: Vec<f64> = gl.iter().zip(gu).map(|(&l, &u)| inside(l, u)).collect();
+        assert_eq!(nlp.constraint_violation(&w, &g), 0.0);
+        // The largest excess counts, of a row or of a variable, on either side.
+        let row = gl.iter().position(|l| l.is_finite()).unwrap();
+        g[row] = gl[row] - 0.25;
+        let var = wu.iter().position(|u| u.is_finite()).unwrap();
+        w[var] = wu[var] + 0.75;
+        assert_eq!(nlp.constraint_violation(&w, &g), 0.75);
+        g[row] = gl[row] - 2.0;
+        assert_eq!(nlp.constraint_violation(&w, &g), 2.0);
+        // A free row is never violated; a row or variable not finite is infinitely so.
+        if let Some(free) = (0..g.len()).find(|&i| gl[i] == f64::NEG_INFINITY && gu[i] == f64::INFINITY) {
+            g[free] = 1e300;
+            assert_eq!(nlp.constraint_violation(&w, &g), 2.0);
+        }
+        for bad in [f64::NAN, f64::INFINITY] {
+            let mut g2 = g.clone();
+            g2[row + 1] = bad;
+            assert_eq!(nlp.constraint_violation(&w, &g2), f64::INFINITY);
+            let mut w2 = w.clone();
+            w2[0] = bad;
+            assert_eq!(nlp.constraint_violation(&w2, &g), f64::INFINITY);
+        }
+        // The cold start's rows, evaluated: the same number as the KKT report's primal part.
+        let mut cold = vec![0.0; nlp.n_w()];
+        nlp.cold_start(&mut cold);
+        let mut rows = vec![0.0; nlp.n_g()];
+        nlp.constraints(&cold, &mut rows);
+        let v = nlp.constraint_violation(&cold, &rows);
+        let mut scratch = nlp.scratch();
+        let zeros = (vec![0.0; nlp.n_g()], vec![0.0; nlp.n_w()]);
+        assert!(v > 0.0 && v == nlp.kkt(&cold, &zeros.0, &zeros.1, &mut scratch).primal, "{v}");
+        assert_eq!(nlp.iterate_tolerance(), crate::ITERATE_TOLERANCE);
     }
 }

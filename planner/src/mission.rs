@@ -13,6 +13,11 @@ use crate::{EventSpec, Sampler};
 /// rover sampler's least goal distance in metres.
 pub const NEAR_GOAL_DISTANCE: f64 = 3.0;
 
+/// The default of [`Mission::iterate_tolerance`]: 1e-4, IPOPT's own `constr_viol_tol`,
+/// the largest constraint violation (unscaled) IPOPT accepts at an optimum it reports as
+/// `Solve_Succeeded`. A feasible iterate is then as feasible as a converged answer.
+pub const ITERATE_TOLERANCE: f64 = 1e-4;
+
 /// The closed-loop facts of a problem. Object-safe (plain `f64` slices), so that the
 /// simulator asks any problem through `Option<&dyn Mission>`.
 pub trait Mission {
@@ -29,6 +34,19 @@ pub trait Mission {
     /// yours from your sampler's least goal distance.
     fn near_goal_distance(&self) -> f64 {
         NEAR_GOAL_DISTANCE
+    }
+
+    /// The largest constraint violation ([`Nlp::constraint_violation`](crate::Nlp::constraint_violation),
+    /// in the units of the problem's rows and variables) at which the iterate of a solve
+    /// stopped by its budget (iterations or time) still answers its cycle as a plan: the
+    /// solver marks the best such iterate as a feasible iterate, and the closed loop
+    /// follows it instead of the rest of its last plan. Default: [`ITERATE_TOLERANCE`],
+    /// 1e-4 (IPOPT's `constr_viol_tol`); a problem whose rows are in large units (metres
+    /// of kilometre-long approaches) may allow more, one whose constraints guard safety
+    /// at a finer scale less. Zero: only an exactly feasible iterate answers; below zero,
+    /// none does (a budget stop is then never followed, as before this fact).
+    fn iterate_tolerance(&self) -> f64 {
+        ITERATE_TOLERANCE
     }
 
     /// Whether a closed-loop run of instance `theta` is over at state `z`. Default:

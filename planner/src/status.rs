@@ -79,6 +79,14 @@ impl SolveStatus {
         matches!(self, SolveStatus::MaximumWallTimeExceeded | SolveStatus::MaximumCpuTimeExceeded)
     }
 
+    /// The solve reached its budget: its iteration limit or its time
+    /// ([`is_out_of_time`](Self::is_out_of_time)). Its point is an iterate, which may
+    /// still answer its cycle where it is feasible enough
+    /// ([`Mission::iterate_tolerance`](crate::Mission::iterate_tolerance)).
+    pub fn is_budget_stop(self) -> bool {
+        self == SolveStatus::MaximumIterationsExceeded || self.is_out_of_time()
+    }
+
     /// [`is_success`](Self::is_success) of a stored or received code.
     pub fn code_is_success(code: i32) -> bool {
         Self::from_code(code).is_success()
@@ -115,5 +123,19 @@ mod tests {
             assert_eq!(s.name().parse::<SolveStatus>(), Ok(s));
         }
         assert_eq!(SolveStatus::from_code(12345), SolveStatus::InternalError);
+    }
+
+    #[test]
+    fn a_budget_stop_is_the_iteration_limit_or_the_time() {
+        let budget: Vec<SolveStatus> = SolveStatus::ALL.iter().copied().filter(|s| s.is_budget_stop()).collect();
+        assert_eq!(
+            budget,
+            [
+                SolveStatus::MaximumIterationsExceeded,
+                SolveStatus::MaximumCpuTimeExceeded,
+                SolveStatus::MaximumWallTimeExceeded
+            ]
+        );
+        assert!(budget.iter().all(|s| !s.is_success()));
     }
 }
