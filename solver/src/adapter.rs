@@ -1,6 +1,6 @@
 //! Feeds IPOPT from any planner OCP: the NLP callbacks over [`toast_planner::Nlp`].
 
-use crate::ipopt::{Callbacks, Sizes};
+use crate::ipopt::{Callbacks, Progress, Sizes};
 use std::time::{Duration, Instant};
 use toast_planner::{Nlp, Ocp};
 
@@ -29,6 +29,38 @@ pub(crate) struct Adapter<P: Ocp> {
     /// is another object), and these answer the second time.
     jacobian: Memo,
     gradient: Memo,
+    /// The constraints of the last point IPOPT evaluated them at, with the point: the
+    /// rows of the iterate each intermediate callback reports on ([`Adapter::track`]).
+    rows: Memo,
+    /// The violation within which an iterate is feasible enough to answer a budget stop
+    /// ([`Nlp::iterate_tolerance`]).
+    pub tolerance: f64,
+    /// The best feasible iterate of the running solve.
+    pub best: BestIterate,
+}
+
+/// The best iterate of a solve within the problem's tolerance (its buffer allocated once):
+/// of the iterates whose [`constraint_violation`](Nlp::constraint_violation) is at most
+/// [`Adapter::tolerance`], the one of the lowest objective (of equal ones, the later).
+///
+/// The objective ranks them, not the violation, because the tolerance already says what
+/// is feasible enough for the problem, and the least violation would mostly be the
+/// starting point: a warm start (the shift of the last plan) is often more feasible than
+/// the iterates that trade its defects for a lower cost, and answering with it would
+/// throw the solve's work away. Within the tolerance, the objective is what the solve
+/// itself improves, as at convergence.
+#[derive(Debug, Clone)]
+pub(crate) struct BestIterate {
+    /// Its primal point.
+    pub w: Vec<f64>,
+    /// Its objective.
+    pub objective: f64,
+    /// Its constraint violation.
+    pub violation: f64,
+    /// IPOPT's iteration counter at it.
+    pub iteration: usize,
+    /// Whether any iterate of the running solve was feasible enough.
+    pub found: bool,
 }
 
 /// Values of one derivative at one point, reused when asked again at the same numbers.
@@ -76,7 +108,6 @@ impl<P: Ocp> Adapter<P> {
         let (n, m) = (nlp.n_w(), nlp.n_g());
         let nlp_jac_nnz = nlp.jacobian_nnz();
         Self {
-            nlp,
             start_w: vec![0.0; n],
             start_z_l: vec![0.0; n],
             start_z_u: vec![0.0; n],
@@ -89,6 +120,16 @@ impl<P: Ocp> Adapter<P> {
             interrupted: false,
             jacobian: Memo::new(n, nlp_jac_nnz),
             gradient: Memo::new(n, n),
+            rows: Memo::new(n, m),
+            tolerance: nlp.iterate_tolerance(),
+            best: BestIterate {
+                w: vec![0.0; n],
+                objective: f64::INFINITY,
+                violation: f64::INFINITY,
+                iteration: 0,
+                found: false,
+            },
+            nlp,
         }
     }
 
@@ -109,6 +150,52 @@ impl<P: Ocp> Adapter<P> {
     pub fn forget(&mut self) {
         self.jacobian.valid = false;
         self.gradient.valid = false;
+        self.rows.valid = false;
+        self.best.found = false;
+    }
+
+    /// The constraints of `w` into `g`: from the last evaluation where it was at `w`, bit
+    /// for bit (the final iterate's, mostly), else evaluated.
+    pub fn rows_at(&mut self, w: &[f64], g: &mut [f64]) {
+        if !self.rows.recall(w, g) {
+            self.nlp.constraints(w, g);
+        }
+    }
+
+    /// Keeps IPOPT's current iterate as the best so far if it is feasible enough and its
+    /// objective the lowest ([`BestIterate`]). The intermediate callback gives no point,
+    /// so the iterate is found from the evaluations before it: IPOPT evaluates the rows
+    /// of each iterate as a trial point of its line search (the one accepted is the last
+    /// evaluated) and its objective gradient afterwards, for the dual infeasibility it
+    /// reports in the callback. Where both were last evaluated at the same point, bit for
+    /// bit, and its objective is the one IPOPT reports, that point is the iterate;
+    /// otherwise (a watchdog's return to an older iterate, whose derivatives IPOPT had)
+    /// the iteration is not a candidate. Restoration iterates are not candidates either
+    /// (they minimize the violation alone). No allocation; about one pass over the point
+    /// and its rows a candidate, and an objective evaluation for a new best.
+    fn track(&mut self, progress: Progress) {
+        let (rows, gradient) = (&self.rows, &self.gradient);
+        let same =
+            rows.valid && gradient.valid && rows.at.iter().zip(&gradient.at).all(|(a, b)| a.to_bits() == b.to_bits());
+        if progress.restoration || !same || (self.best.found && progress.objective > self.best.objective) {
+            return;
+        }
+        let violation = self.nlp.constraint_violation(&rows.at, &rows.values);
+        // False for a NaN on either side.
+        let within = violation <= self.tolerance;
+        if !within {
+            return;
+        }
+        let started = Instant::now();
+        let f = self.nlp.objective(&self.rows.at);
+        self.evaluation_time += started.elapsed();
+        let reported = (f - progress.objective).abs() <= 1e-9 * f.abs().max(1.0);
+        if !reported {
+            return;
+        }
+        let b = &mut self.best;
+        b.w.copy_from_slice(&self.rows.at);
+        (b.objective, b.violation, b.iteration, b.found) = (f, violation, progress.iteration, true);
     }
 
     /// Runs an evaluation, adding its time to `evaluation_time`.
@@ -185,7 +272,13 @@ impl<P: Ocp> Callbacks for Adapter<P> {
 
     fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> bool {
         self.timed(|nlp| nlp.constraints(x, g));
-        all_finite(g)
+        let ok = all_finite(g);
+        if ok {
+            self.rows.keep(x, g);
+        } else {
+            self.rows.valid = false;
+        }
+        ok
     }
 
     fn jacobian_structure(&self, rows: &mut [i32], cols: &mut [i32]) {
@@ -217,10 +310,12 @@ impl<P: Ocp> Callbacks for Adapter<P> {
         all_finite(values)
     }
 
-    /// Stops the solve once its deadline has passed: IPOPT asks once per iteration, so a
-    /// solve overruns its budget by at most the iteration it is in.
-    fn iteration(&mut self, iteration: usize) -> bool {
-        self.iterations = iteration;
+    /// Keeps the best feasible iterate ([`Adapter::track`]) and stops the solve once its
+    /// deadline has passed: IPOPT asks once per iteration, so a solve overruns its budget
+    /// by at most the iteration it is in.
+    fn iteration(&mut self, progress: Progress) -> bool {
+        self.iterations = progress.iteration;
+        self.track(progress);
         self.ran_out = self.deadline.is_some_and(|d| Instant::now() >= d);
         self.interrupted =
             self.interrupt.as_ref().is_some_and(|i| i.flag.load(std::sync::atomic::Ordering::Acquire) > i.job);

@@ -60,8 +60,21 @@ pub(crate) trait Callbacks {
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> bool;
     fn hessian_structure(&self, rows: &mut [i32], cols: &mut [i32]);
     fn hessian_values(&mut self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) -> bool;
-    /// Called once per iteration with IPOPT's iteration counter; false stops the solve.
-    fn iteration(&mut self, iteration: usize) -> bool;
+    /// Called once per iteration (IPOPT's intermediate callback); false stops the solve.
+    fn iteration(&mut self, progress: Progress) -> bool;
+}
+
+/// What IPOPT reports at the end of an iteration, from its intermediate callback.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Progress {
+    /// IPOPT's iteration counter.
+    pub iteration: usize,
+    /// The iteration is one of the restoration phase (IPOPT's `RestorationPhaseMode`),
+    /// whose iterates minimize the constraint violation, not the objective.
+    pub restoration: bool,
+    /// The objective at the current iterate, in the problem's units (IPOPT's
+    /// `unscaled_curr_f`).
+    pub objective: f64,
 }
 
 /// What one `cnlp_solve` returned.
@@ -413,9 +426,9 @@ unsafe extern "C" fn eval_h_cb<C: Callbacks>(
 
 #[allow(clippy::too_many_arguments)] // IPOPT's signature
 unsafe extern "C" fn intermediate_cb<C: Callbacks>(
-    _mode: sys::CNLP_AlgorithmMode,
+    mode: sys::CNLP_AlgorithmMode,
     iteration: sys::CNLP_Index,
-    _obj: sys::CNLP_Number,
+    obj: sys::CNLP_Number,
     _inf_pr: sys::CNLP_Number,
     _inf_du: sys::CNLP_Number,
     _mu: sys::CNLP_Number,
@@ -426,7 +439,12 @@ unsafe extern "C" fn intermediate_cb<C: Callbacks>(
     _ls_trials: sys::CNLP_Index,
     user_data: sys::CNLP_UserDataPtr,
 ) -> sys::CNLP_Bool {
-    let body = |s: &mut Session<'_, C>| s.callbacks.iteration(usize::try_from(iteration).unwrap_or(0));
+    let progress = Progress {
+        iteration: usize::try_from(iteration).unwrap_or(0),
+        restoration: mode != sys::CNLP_AlgorithmMode_CNLP_REGULAR_MODE,
+        objective: obj,
+    };
+    let body = |s: &mut Session<'_, C>| s.callbacks.iteration(progress);
     // SAFETY: IPOPT passes our session (invariant 2).
     unsafe { with_session::<C>(user_data, body) }
 }

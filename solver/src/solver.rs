@@ -30,9 +30,32 @@ pub struct Solution {
     pub lambda: Vec<f64>,
     /// Net bound multipliers `mult_x_U - mult_x_L`.
     pub nu: Vec<f64>,
+    /// The constraint violation of `w` ([`Nlp::constraint_violation`], in the problem's
+    /// units; infinite where IPOPT gave no point).
+    pub violation: f64,
+    /// `Some(k)`: the solve stopped at its budget ([`SolveStatus::is_budget_stop`]) and `w`
+    /// is its best feasible iterate, that of IPOPT's iteration `k`: of the iterates whose
+    /// violation is within the problem's
+    /// [`iterate_tolerance`](toast_planner::Mission::iterate_tolerance), the one of the
+    /// lowest objective (why the objective: `adapter::BestIterate`). Its multipliers are
+    /// IPOPT's last (those of `w` where `k` is the last iteration, `iterations`; of a
+    /// later iterate otherwise: IPOPT's callback gives no multipliers). `None`: `w` is
+    /// IPOPT's final point under `status`.
+    pub feasible_iterate: Option<usize>,
 }
 
 impl Solution {
+    /// Copies `other` into this solution, reusing its buffers (of the same problem).
+    pub fn copy_from(&mut self, other: &Solution) {
+        (self.status, self.cost, self.iterations, self.solve_time, self.work) =
+            (other.status, other.cost, other.iterations, other.solve_time, other.work);
+        (self.violation, self.feasible_iterate) = (other.violation, other.feasible_iterate);
+        for (to, from) in [(&mut self.w, &other.w), (&mut self.lambda, &other.lambda), (&mut self.nu, &other.nu)] {
+            to.clear();
+            to.extend_from_slice(from);
+        }
+    }
+
     /// The solution file of SPEC section 5.
     pub fn to_file(&self) -> SolutionFile {
         SolutionFile {
@@ -152,6 +175,8 @@ pub struct Solver<P: Ocp> {
     options: SolverOptions,
     mode: Option<Mode>,
     solution: Solution,
+    /// The rows `g(w)` of the solution's point, for its violation.
+    rows: Vec<f64>,
     mult_x_l: Vec<f64>,
     mult_x_u: Vec<f64>,
     budget: Option<Duration>,
@@ -201,7 +226,10 @@ impl<P: Ocp> Solver<P> {
                 w: vec![0.0; n],
                 lambda: vec![0.0; m],
                 nu: vec![0.0; n],
+                violation: f64::INFINITY,
+                feasible_iterate: None,
             },
+            rows: vec![0.0; m],
             mult_x_l: vec![0.0; n],
             mult_x_u: vec![0.0; n],
             budget: None,
@@ -322,7 +350,8 @@ impl<P: Ocp> Solver<P> {
     /// The budget is kept by IPOPT's per-iteration callback, not by its `max_wall_time`
     /// option: ipopt-sys 0.6 reports IPOPT 3.14's `Maximum_WallTime_Exceeded` as an
     /// internal error. A solve stopped by it ends as
-    /// [`SolveStatus::MaximumWallTimeExceeded`] with its last iterate.
+    /// [`SolveStatus::MaximumWallTimeExceeded`] with its best feasible iterate
+    /// ([`Solution::feasible_iterate`]), or else its last.
     pub fn set_time_budget(&mut self, budget: Option<Duration>) {
         self.budget = budget;
     }
@@ -418,6 +447,20 @@ impl<P: Ocp> Solver<P> {
             status => status,
         };
         s.iterations = self.adapter.iterations;
+        let best = &self.adapter.best;
+        if s.status.is_budget_stop() && outcome.copied && best.found {
+            // The answer at the budget: the best feasible iterate, mostly the last.
+            s.w.copy_from_slice(&best.w);
+            (s.violation, s.feasible_iterate) = (best.violation, Some(best.iteration));
+        } else {
+            s.feasible_iterate = None;
+            s.violation = if outcome.copied {
+                self.adapter.rows_at(&s.w, &mut self.rows);
+                self.adapter.nlp.constraint_violation(&s.w, &self.rows)
+            } else {
+                f64::INFINITY
+            };
+        }
         s.cost = self.adapter.nlp.objective(&s.w);
         Ok(&self.solution)
     }
@@ -435,6 +478,7 @@ impl<P: Ocp> Solver<P> {
     fn optimize(&mut self, keep: bool) -> Result<RawOutcome, SolveError> {
         self.set_str("warm_start_same_structure", if keep { "yes" } else { "no" })?;
         self.adapter.iterations = 0;
+        self.adapter.best.found = false;
         self.adapter.ran_out = false;
         self.adapter.interrupted = false;
         let s = &mut self.solution;
