@@ -19,7 +19,7 @@ use toast_planner::{Ocp, ProblemSettings, Rover, Sampler};
 use toast_predictor::infer::Predictor;
 use toast_predictor::serving::{Source, WarmStarter};
 use toast_shared::msg::{Dims, Owned, ProblemRef, TrajectoryRef, WarmStartRef};
-use toast_shared::{ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed};
+use toast_shared::{PointKind, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed};
 
 fn cases(default: u32) -> ProptestConfig {
     common::config(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/regressions/wire_messages.txt"), default)
@@ -229,6 +229,8 @@ proptest! {
                 prop_assert_eq!(h.problem, d.problem);
                 prop_assert!((h.n_w as usize, h.n_g as usize) == (d.n_w, d.n_g));
                 prop_assert!(WarmUsed::from_code(h.warm).is_some());
+                prop_assert!(PointKind::from_code(h.point).is_some());
+                prop_assert!(h.violation >= 0.0, "violation {}", h.violation);
                 prop_assert!(all_finite(v.w) && all_finite(v.lambda) && all_finite(v.nu));
                 prop_assert_eq!((v.w.len(), v.lambda.len(), v.nu.len()), (d.n_w, d.n_g, d.n_w));
             }
@@ -237,6 +239,8 @@ proptest! {
                 let intact = h.problem == d.problem
                     && (h.n_w as usize, h.n_g as usize) == (d.n_w, d.n_g)
                     && WarmUsed::from_code(h.warm).is_some()
+                    && PointKind::from_code(h.point).is_some()
+                    && h.violation >= 0.0
                     && t.numbers.len() == d.trajectory_len()
                     && all_finite(&t.numbers);
                 prop_assert!(!intact, "an intact trajectory refused: {e}");

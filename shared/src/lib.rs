@@ -25,7 +25,8 @@ pub mod process;
 pub mod stats;
 
 pub use msg::{
-    Dims, LaneReport, LaneState, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags,
+    Dims, LaneReport, LaneState, PointKind, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed,
+    warm_flags,
 };
 pub use names::Services;
 

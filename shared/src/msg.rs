@@ -202,12 +202,15 @@ pub enum LaneState {
     Outrun = 4,
     /// Its start was refused (malformed).
     Refused = 5,
+    /// Stopped at its budget (iterations or time) with a feasible iterate
+    /// ([`PointKind::FeasibleIterate`]).
+    Iterate = 6,
 }
 
 impl LaneState {
     /// The state of a wire code.
     pub fn from_code(code: u32) -> Option<Self> {
-        [Self::Idle, Self::Running, Self::Converged, Self::Failed, Self::Outrun, Self::Refused]
+        [Self::Idle, Self::Running, Self::Converged, Self::Failed, Self::Outrun, Self::Refused, Self::Iterate]
             .into_iter()
             .find(|s| *s as u32 == code)
     }
@@ -221,6 +224,36 @@ impl LaneState {
             Self::Failed => "failed",
             Self::Outrun => "outrun",
             Self::Refused => "refused",
+            Self::Iterate => "iterate",
+        }
+    }
+}
+
+/// What the point of a trajectory is ([`TrajectoryHeader::point`]).
+#[repr(u32)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PointKind {
+    /// IPOPT's final point, under the trajectory's status: the optimum where it
+    /// converged, else the last iterate (no plan).
+    Final = 0,
+    /// The solve stopped at its budget (the status says which: iterations or time) and
+    /// answers with its best iterate whose constraint violation
+    /// ([`TrajectoryHeader::violation`]) is within the problem's iterate tolerance: a plan
+    /// the plant may follow.
+    FeasibleIterate = 1,
+}
+
+impl PointKind {
+    /// The kind of a wire code.
+    pub fn from_code(code: u32) -> Option<Self> {
+        [Self::Final, Self::FeasibleIterate].into_iter().find(|s| *s as u32 == code)
+    }
+
+    /// Lower-case name for records.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Final => "final",
+            Self::FeasibleIterate => "feasible-iterate",
         }
     }
 }
@@ -274,6 +307,14 @@ pub struct TrajectoryHeader {
     pub predictor: [u8; NAME_LEN],
     /// What each lane did for this problem, when the answer went out.
     pub lanes: [LaneReport; LANES],
+    /// The constraint violation of `w` as the solver measured it (the largest excess of
+    /// any row or variable over its bounds, in the problem's units; infinite where the
+    /// solver had no point). At least 0, never NaN.
+    pub violation: f64,
+    /// [`PointKind`] code: what `w` is.
+    pub point: u32,
+    /// Zero.
+    pub reserved: u32,
 }
 
 impl Default for TrajectoryHeader {
@@ -330,6 +371,16 @@ pub enum Malformed {
     /// The echoed theta differs from the problem's.
     #[error("theta echo differs from the problem's at entry {0}")]
     Theta(usize),
+    /// A number outside the range its field allows.
+    #[error("{field} is {value}, outside its range ({range})")]
+    Range {
+        /// Field name.
+        field: &'static str,
+        /// Value found.
+        value: f64,
+        /// The range allowed.
+        range: &'static str,
+    },
     /// An unknown code.
     #[error("unknown {field} code {code}")]
     Code {
@@ -577,8 +628,8 @@ impl<'a> WarmStartMut<'a> {
 
 impl<'a> TrajectoryRef<'a> {
     /// The trajectory of `header` and `numbers`, if it is one of `dims`' problem (the
-    /// fingerprint, lengths, a known warm code, finite numbers); its run and cycle are
-    /// the reader's to judge.
+    /// fingerprint, lengths, known warm and point codes, a violation of at least 0 and not
+    /// NaN, finite numbers); its run and cycle are the reader's to judge.
     pub fn new(header: &'a TrajectoryHeader, numbers_: &'a [f64], dims: &Dims) -> Result<Self, Malformed> {
         if header.problem != dims.problem {
             return Err(Malformed::Problem { got: header.problem, expected: dims.problem });
@@ -588,6 +639,12 @@ impl<'a> TrajectoryRef<'a> {
         numbers(numbers_.len(), dims.trajectory_len())?;
         if WarmUsed::from_code(header.warm).is_none() {
             return Err(Malformed::Code { field: "warm", code: header.warm });
+        }
+        if PointKind::from_code(header.point).is_none() {
+            return Err(Malformed::Code { field: "point", code: header.point });
+        }
+        if header.violation.is_nan() || header.violation < 0.0 {
+            return Err(Malformed::Range { field: "violation", value: header.violation, range: ">= 0, not NaN" });
         }
         let (w, rest) = numbers_.split_at(dims.n_w);
         let (lambda, nu) = rest.split_at(dims.n_g);

@@ -74,6 +74,22 @@ fn malformed_messages_are_refused_with_the_reason() {
     t.header.warm = WarmUsed::FallbackLate as u32;
     assert!(t.view(&d).is_ok());
     assert!(TrajectoryRef::new(&t.header, &t.numbers[1..], &d).is_err());
+    // The point's kind is a known code, its violation at least 0 (infinite: no point).
+    t.header.point = PointKind::FeasibleIterate as u32;
+    assert!(t.view(&d).is_ok());
+    t.header.point = 2;
+    assert_eq!(t.view(&d).unwrap_err(), Malformed::Code { field: "point", code: 2 });
+    t.header.point = PointKind::Final as u32;
+    for ok in [0.0, 1e-9, f64::INFINITY] {
+        t.header.violation = ok;
+        assert!(t.view(&d).is_ok(), "{ok}");
+    }
+    for bad in [f64::NAN, -1e-12, f64::NEG_INFINITY] {
+        t.header.violation = bad;
+        let e = t.view(&d).unwrap_err();
+        assert!(matches!(e, Malformed::Range { field: "violation", .. }), "{bad}: {e}");
+        assert!(!e.to_string().contains('\n'));
+    }
 }
 
 #[test]
