@@ -14,7 +14,8 @@
 //! next iteration. Otherwise the own lane waits for the predictor's lane, at most half
 //! the problem's budget and the warm-start deadline, and solves from the cold start only
 //! if no warm start came (a late one still races it). No solve outlives the problem's
-//! budget; a problem the planner finds infeasible without solving is answered at once.
+//! budget, and one that reaches it answers with its best feasible iterate where it has
+//! one; a problem the planner finds infeasible without solving is answered at once.
 
 use crate::{Interrupt, Solution, SolveStatus, Solver, SolverError, SolverOptions, WarmStart};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
@@ -27,7 +28,7 @@ use thiserror::Error;
 use toast_planner::{Nlp, Ocp, ProblemSettings};
 use toast_shared::msg::{Dims, LANES, Malformed, Owned, ProblemRef, TrajectoryMut, WarmStartRef};
 use toast_shared::{
-    LaneReport, LaneState, ProblemHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags, write_name,
+    LaneReport, LaneState, PointKind, ProblemHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags, write_name,
 };
 
 /// The own lane's index in [`LaneReport`]s.
@@ -85,16 +86,27 @@ impl Answer<'_> {
             }
         }
         h.status = self.status.code();
+        h.reserved = 0;
         match self.solution {
             Some(s) => {
                 (h.cost, h.iterations, h.ipopt_ns) = (s.cost, s.iterations as u32, s.solve_time.as_nanos() as u64);
+                h.violation = if s.violation.is_nan() { f64::INFINITY } else { s.violation };
+                h.point = point_kind(s) as u32;
                 t.w.copy_from_slice(&s.w);
                 t.lambda.copy_from_slice(&s.lambda);
                 t.nu.copy_from_slice(&s.nu);
             }
-            None => (h.cost, h.iterations, h.ipopt_ns) = (0.0, 0, 0),
+            None => {
+                (h.cost, h.iterations, h.ipopt_ns) = (0.0, 0, 0);
+                (h.violation, h.point) = (f64::INFINITY, PointKind::Final as u32);
+            }
         }
     }
+}
+
+/// What the point of `s` is on the wire.
+fn point_kind(s: &Solution) -> PointKind {
+    if s.feasible_iterate.is_some() { PointKind::FeasibleIterate } else { PointKind::Final }
 }
 
 /// Where answers go: the adapter's trajectory publisher. Called from either lane's thread.
@@ -131,6 +143,8 @@ pub struct Answered {
     pub raced: bool,
     /// Time spent waiting for the predictor's warm start before solving cold, ns.
     pub waited_ns: u64,
+    /// The answer is a solve's feasible iterate at its budget ([`PointKind::FeasibleIterate`]).
+    pub iterate: bool,
 }
 
 /// Why a [`SolveServer`] cannot be built, or stopped.
@@ -167,8 +181,9 @@ struct Current {
 enum LaneEvent {
     /// The predictor's lane took a warm start for `job` (or refused one).
     Started { job: u64, refused: bool },
-    /// It finished `job`: how, and whether its solve was the answer.
-    Done { job: u64, status: SolveStatus, ipopt_ns: u64, answered: bool },
+    /// It finished `job`: how, and whether its solve was the answer (and a feasible
+    /// iterate).
+    Done { job: u64, status: SolveStatus, ipopt_ns: u64, answered: bool, iterate: bool },
 }
 
 /// Where the server's messages come from and go to.
@@ -198,6 +213,20 @@ struct Shared {
     /// Warm starts refused as malformed, and taken for a problem no longer open.
     refused: AtomicU64,
     stale: AtomicU64,
+    /// The predictor's lane's feasible iterate of a problem the own lane solves too,
+    /// which it leaves to the own lane to answer with or not ([`Shared::finish`]).
+    spare: Mutex<Spare>,
+}
+
+/// A feasible iterate of the predictor's lane kept for the own lane's choice, its buffers
+/// allocated once.
+struct Spare {
+    /// The job it is of (0: none).
+    job: u64,
+    solution: Solution,
+    source: WarmSource,
+    warm: WarmStartHeader,
+    warm_received_ns: u64,
 }
 
 /// A converged answer: which problem it answered and its point.
@@ -222,6 +251,13 @@ impl Shared {
 
     /// Lane `lane` finished `job` with `s`: answers if it is the first to converge (or,
     /// where it may, the first to end), and keeps a converged point as the plan to shift.
+    ///
+    /// An unconverged end answers only where `may_answer_failure` and no other lane is
+    /// left to answer better: the predictor's lane leaves it to the own lane wherever that
+    /// one solves the same problem (a race, or a warm start that came after the own lane
+    /// had started cold), keeping a feasible iterate aside ([`Shared::spare`]) for the own
+    /// lane's choice (`SolveServer::serve`: converged, else the feasible iterate of lower
+    /// objective, else the own lane's end).
     #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
@@ -235,13 +271,40 @@ impl Shared {
         may_answer_failure: bool,
     ) -> Result<bool, String> {
         let converged = s.status.is_success();
-        let state = match s.status {
-            st if st.is_success() => LaneState::Converged,
-            SolveStatus::Outrun => LaneState::Outrun,
-            _ => LaneState::Failed,
-        };
-        self.report(job, lane, lane_report(source, state, s));
-        if !(converged || may_answer_failure) || self.answered.fetch_max(job, Ordering::AcqRel) >= job {
+        self.report(job, lane, lane_report(source, lane_state(s), s));
+        let own_lane_solves = lane != OWN_LANE && self.lanes.lock()[OWN_LANE].state != LaneState::Idle as u32;
+        if !converged && (!may_answer_failure || own_lane_solves) {
+            if lane == PREDICTOR_LANE && s.feasible_iterate.is_some() {
+                let current = self.current.lock().job == job;
+                if current && self.answered.load(Ordering::Acquire) < job {
+                    let mut spare = self.spare.lock();
+                    spare.solution.copy_from(s);
+                    (spare.job, spare.source, spare.warm_received_ns) = (job, source, warm_received_ns);
+                    if let Some(w) = warm {
+                        spare.warm = *w;
+                    }
+                }
+            }
+            return Ok(false);
+        }
+        self.answer(job, lane, s, used, source, warm, warm_received_ns)
+    }
+
+    /// Answers `job` with lane `lane`'s `s` if no lane has answered it yet; keeps a
+    /// converged point as the plan to shift.
+    #[allow(clippy::too_many_arguments)]
+    fn answer(
+        &self,
+        job: u64,
+        lane: usize,
+        s: &Solution,
+        used: WarmUsed,
+        source: WarmSource,
+        warm: Option<&WarmStartHeader>,
+        warm_received_ns: u64,
+    ) -> Result<bool, String> {
+        let converged = s.status.is_success();
+        if self.answered.fetch_max(job, Ordering::AcqRel) >= job {
             return Ok(false);
         }
         // First: the others stop at their next iteration.
@@ -274,6 +337,23 @@ impl Shared {
     }
 }
 
+/// Whether the predictor's lane's unconverged `spare` answers rather than the own lane's
+/// unconverged `own`: it is a feasible iterate, and `own` is none or of a higher
+/// objective (the rule within one solve, `Solution::feasible_iterate`).
+fn spare_is_better(own: &Solution, spare: &Solution) -> bool {
+    spare.feasible_iterate.is_some() && (own.feasible_iterate.is_none() || spare.cost < own.cost)
+}
+
+/// How a lane's solve ended.
+fn lane_state(s: &Solution) -> LaneState {
+    match s.status {
+        st if st.is_success() => LaneState::Converged,
+        SolveStatus::Outrun => LaneState::Outrun,
+        _ if s.feasible_iterate.is_some() => LaneState::Iterate,
+        _ => LaneState::Failed,
+    }
+}
+
 fn lane_report(source: WarmSource, state: LaneState, s: &Solution) -> LaneReport {
     LaneReport {
         source: source as u32,
@@ -297,8 +377,13 @@ struct OwnStart {
 ///
 /// No solve outlives its problem's budget: what is left until the problem's deadline less
 /// the reply margin, or the fixed budget of the options
-/// ([`SolverOptions::max_wall_time_s`]). A solve that runs out returns its last iterate
-/// under its own status ([`SolveStatus::is_out_of_time`]), which no one takes for a plan.
+/// ([`SolverOptions::max_wall_time_s`]). A solve that runs out (of its time or its
+/// iterations, [`SolveStatus::is_budget_stop`]) answers under its own status with its
+/// best feasible iterate ([`Solution::feasible_iterate`], marked
+/// [`PointKind::FeasibleIterate`]: a plan the plant follows) where one was within the
+/// problem's tolerance, else with its last iterate, which no one takes for a plan. Where
+/// both lanes solved and neither converged, the feasible iterate of lower objective
+/// answers.
 /// A problem that cannot be feasible ([`Nlp::infeasibility`]: the lander short of fuel)
 /// is answered at once as [`SolveStatus::ScreenedInfeasible`] where the server screens.
 pub struct SolveServer<P: Ocp> {
@@ -333,6 +418,13 @@ impl<P: Ocp + Clone + 'static> SolveServer<P> {
         let Mailboxes { inbox, outbox, waker } = mail;
         let own = Solver::new(problem.clone(), options.clone())?;
         let lane = Solver::new(problem.clone(), options)?;
+        let spare = Spare {
+            job: 0,
+            solution: lane.solution().clone(),
+            source: WarmSource::Network,
+            warm: WarmStartHeader::default(),
+            warm_received_ns: 0,
+        };
         let nlp = own.nlp().clone();
         let dims = Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g());
         let (n, m) = (dims.n_w, dims.n_g);
@@ -347,6 +439,7 @@ impl<P: Ocp + Clone + 'static> SolveServer<P> {
             last: Mutex::new(Plan { w: vec![0.0; n], lambda: vec![0.0; m], nu: vec![0.0; n], ..Plan::default() }),
             refused: AtomicU64::new(0),
             stale: AtomicU64::new(0),
+            spare: Mutex::new(spare),
         });
         let (tx, events) = crossbeam_channel::unbounded();
         let lane_shared = shared.clone();
@@ -489,7 +582,8 @@ impl<P: Ocp> SolveServer<P> {
                 return self.answer_failed(job, &h, budget, waited_ns);
             }
         };
-        let ours = Answered { lane: OWN_LANE, used: own_used, status, ipopt_ns, raced, waited_ns };
+        let iterate = self.own.solution().feasible_iterate.is_some();
+        let ours = Answered { lane: OWN_LANE, used: own_used, status, ipopt_ns, raced, waited_ns, iterate };
         if answered {
             self.close(job);
             return Ok(ours);
@@ -498,11 +592,46 @@ impl<P: Ocp> SolveServer<P> {
         if let Some(theirs) = self.wait_for_predictor(job, deadline, waited_ns, raced)? {
             return Ok(theirs);
         }
+        // Neither converged: the feasible iterate of lower objective (the predictor's
+        // lane kept its own aside), else the own lane's end.
         let s = self.own.solution();
+        let theirs = {
+            let spare = self.shared.spare.lock();
+            if spare.job == job && spare_is_better(s, &spare.solution) {
+                let sent = self
+                    .shared
+                    .answer(
+                        job,
+                        PREDICTOR_LANE,
+                        &spare.solution,
+                        WarmUsed::Predictor,
+                        spare.source,
+                        Some(&spare.warm),
+                        spare.warm_received_ns,
+                    )
+                    .map_err(ServeError::Send)?;
+                Some(Answered {
+                    lane: PREDICTOR_LANE,
+                    used: WarmUsed::Predictor,
+                    status: spare.solution.status,
+                    ipopt_ns: spare.solution.solve_time.as_nanos() as u64,
+                    raced,
+                    waited_ns,
+                    iterate: true,
+                })
+                .filter(|_| sent)
+            } else {
+                None
+            }
+        };
+        if let Some(theirs) = theirs {
+            self.close(job);
+            return Ok(theirs);
+        }
         let answered =
             self.shared.finish(job, OWN_LANE, s, own_used, source, None, 0, true).map_err(ServeError::Send)?;
         self.close(job);
-        Ok(if answered { ours } else { Answered { status: SolveStatus::Outrun, ..ours } })
+        Ok(if answered { ours } else { Answered { status: SolveStatus::Outrun, iterate: false, ..ours } })
     }
 
     /// The own lane's start in a race: the shift of the plan that answered the cycle
@@ -555,7 +684,7 @@ impl<P: Ocp> SolveServer<P> {
         loop {
             let left = until.map_or(Duration::from_secs(3600), |u| u.saturating_duration_since(Instant::now()));
             match self.events.recv_timeout(left) {
-                Ok(LaneEvent::Done { job: j, status, ipopt_ns, answered }) if j == job => {
+                Ok(LaneEvent::Done { job: j, status, ipopt_ns, answered, iterate }) if j == job => {
                     if !answered {
                         return Ok(None);
                     }
@@ -567,6 +696,7 @@ impl<P: Ocp> SolveServer<P> {
                         ipopt_ns,
                         raced,
                         waited_ns,
+                        iterate,
                     }));
                 }
                 Ok(_) => continue,
@@ -621,7 +751,15 @@ impl<P: Ocp> SolveServer<P> {
             };
             self.shared.outbox.send(&answer).map_err(ServeError::Send)?;
         }
-        Ok(Answered { lane: OWN_LANE, used: WarmUsed::FallbackLate, status, ipopt_ns: 0, raced: false, waited_ns })
+        Ok(Answered {
+            lane: OWN_LANE,
+            used: WarmUsed::FallbackLate,
+            status,
+            ipopt_ns: 0,
+            raced: false,
+            waited_ns,
+            iterate: false,
+        })
     }
 }
 
@@ -783,7 +921,7 @@ fn predictor_lane<P: Ocp>(
         solver.set_time_budget(deadline.map(|d| d.saturating_duration_since(Instant::now())));
         let s = &start;
         let solved = solver.solve_warm(&s.theta, WarmStart { w: &s.w, lambda: &s.lambda, nu: &s.nu });
-        let (status, ipopt_ns, answered) = match solved {
+        let (status, ipopt_ns, answered, iterate) = match solved {
             Ok(s) => {
                 let answered = shared
                     .finish(
@@ -800,21 +938,21 @@ fn predictor_lane<P: Ocp>(
                         eprintln!("toast-solver: sending: {e}");
                         false
                     });
-                (s.status, s.solve_time.as_nanos() as u64, answered)
+                (s.status, s.solve_time.as_nanos() as u64, answered, s.feasible_iterate.is_some())
             }
             Err(e) => {
                 eprintln!("toast-solver: problem {}: {e}", header.seq);
-                (SolveStatus::InternalError, 0, false)
+                (SolveStatus::InternalError, 0, false, false)
             }
         };
-        let _ = events.send(LaneEvent::Done { job, status, ipopt_ns, answered });
+        let _ = events.send(LaneEvent::Done { job, status, ipopt_ns, answered, iterate });
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use toast_planner::{Pdg, Sampler};
+    use toast_planner::{Mission, Ocp, Pdg, Sampler};
     use toast_shared::TrajectoryHeader;
 
     const MARGIN: Duration = Duration::from_millis(5);
@@ -1013,6 +1151,60 @@ mod tests {
                 .any(|s| *s as u32 == loser),
             "{loser}"
         );
+    }
+
+    #[test]
+    fn a_warm_start_stopped_at_its_budget_answers_its_feasible_iterate_marked_as_such() {
+        let d = *rig(SolverOptions::default(), Duration::from_millis(10)).server.dims();
+        let (p, optimum) = solvable(&mut rig(SolverOptions::default(), Duration::from_millis(10)), 6);
+        let o = optimum.view(&d).unwrap();
+        // An iteration limit of 0: every solve stops at its start.
+        let mut r = rig(SolverOptions { max_iter: 0, ..SolverOptions::default() }, Duration::from_secs(5));
+        r.warm.send(warm_for(&d, &p, Some((o.w, o.lambda, o.nu)), 0)).unwrap();
+        let (a, t) = serve(&mut r, &p);
+        assert_eq!((a.lane, a.status, a.iterate), (PREDICTOR_LANE, SolveStatus::MaximumIterationsExceeded, true));
+        let h = t.header;
+        assert_eq!(
+            (h.status, h.point),
+            (SolveStatus::MaximumIterationsExceeded.code(), PointKind::FeasibleIterate as u32)
+        );
+        assert!(h.violation <= Pdg::default().iterate_tolerance(), "{}", h.violation);
+        assert_eq!(h.lanes[PREDICTOR_LANE].state, LaneState::Iterate as u32);
+        assert!(t.view(&d).is_ok(), "the simulator's check passes it");
+        // The cold start, far from feasible, stopped at once: its last iterate, unmarked.
+        let mut next = p.clone();
+        next.header.seq = p.header.seq + 1;
+        let mut cold = vec![0.0; d.n_w];
+        Pdg::default().cold_start(&next.numbers, &mut cold);
+        let (lambda, nu) = (vec![0.0; d.n_g], vec![0.0; d.n_w]);
+        r.warm.send(warm_for(&d, &next, Some((&cold, &lambda, &nu)), 0)).unwrap();
+        let (a, t) = serve(&mut r, &next);
+        assert_eq!((a.status, a.iterate), (SolveStatus::MaximumIterationsExceeded, false));
+        assert_eq!(t.header.point, PointKind::Final as u32);
+        assert!(t.header.violation > Pdg::default().iterate_tolerance(), "{}", t.header.violation);
+        assert_eq!(t.header.lanes[PREDICTOR_LANE].state, LaneState::Failed as u32);
+    }
+
+    #[test]
+    fn of_two_unconverged_lanes_the_feasible_iterate_of_lower_objective_answers() {
+        let solution = |iterate: Option<usize>, cost: f64| Solution {
+            status: SolveStatus::MaximumWallTimeExceeded,
+            cost,
+            iterations: 3,
+            solve_time: Duration::ZERO,
+            work: Default::default(),
+            w: vec![],
+            lambda: vec![],
+            nu: vec![],
+            violation: if iterate.is_some() { 0.0 } else { 1.0 },
+            feasible_iterate: iterate,
+        };
+        let (own_none, own_2) = (solution(None, 1.0), solution(Some(2), 5.0));
+        assert!(spare_is_better(&own_none, &solution(Some(1), 9.0)), "a feasible iterate over none");
+        assert!(!spare_is_better(&own_none, &solution(None, 0.5)), "no iterate over no iterate: the own lane's");
+        assert!(spare_is_better(&own_2, &solution(Some(1), 4.0)), "the lower objective");
+        assert!(!spare_is_better(&own_2, &solution(Some(1), 5.0)), "a tie is the own lane's");
+        assert!(!spare_is_better(&own_2, &solution(None, 0.1)), "an infeasible point never");
     }
 
     #[test]

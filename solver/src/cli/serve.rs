@@ -30,8 +30,11 @@ use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader, W
 /// came or it is malformed (other run or sequence, lengths, theta echo, NaN), saying so
 /// in the trajectory (`fallback-late` / `fallback-invalid`): the loop never stalls on the
 /// predictor. Nor on IPOPT: each solve gets what is left of its cycle (see
-/// --reply-margin-ms, --max-solve-ms) and one that runs out answers with its last iterate
-/// as `Maximum_WallTime_Exceeded`, which the simulator does not follow. A problem that
+/// --reply-margin-ms, --max-solve-ms) and one that runs out (or reaches --max-iter)
+/// answers under its status (`Maximum_WallTime_Exceeded`) with its best feasible
+/// iterate, marked as such, which the simulator follows (of the iterates within the
+/// problem's iterate tolerance, 1e-4 unless the problem says, the one of least
+/// objective), else with its last iterate, which it does not. A problem that
 /// cannot be feasible (the lander short of the fuel the minimum thrust burns over the
 /// horizon, an initial state outside its bounds) is answered at once as
 /// `Screened_Infeasible`, without IPOPT, unless --no-screen.
@@ -226,8 +229,8 @@ impl ProblemTask for Serve<'_> {
                 },
             );
         }
-        let (mut answered, mut refused, mut fallbacks, mut screened, mut raced, mut own_won) =
-            (0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
+        let (mut answered, mut refused, mut fallbacks, mut screened, mut raced, mut own_won, mut iterates) =
+            (0u64, 0u64, 0u64, 0u64, 0u64, 0u64, 0u64);
         let mut foreign = 0u64;
         // The problem of this cycle, copied out of shared memory (its buffer reused).
         let mut problem_msg: Owned<ProblemHeader> = Owned::new(ProblemHeader::default(), dims.problem_len());
@@ -275,6 +278,7 @@ impl ProblemTask for Serve<'_> {
                 fallbacks += 1;
             }
             raced += u64::from(a.raced);
+            iterates += u64::from(a.iterate);
             own_won += u64::from(a.raced && a.lane == OWN_LANE);
             answered += 1;
             // Off the critical path: the next cycle's shift.
@@ -284,7 +288,8 @@ impl ProblemTask for Serve<'_> {
         drop(server);
         eprintln!(
             "toast-solver: answered {answered} problems ({fallbacks} from its own cold start, {screened} screened \
-             infeasible; {raced} raced, its own start first in {own_won}), refused {refused} problems and \
+             infeasible, {iterates} with a feasible iterate at their budget; {raced} raced, its own start first in \
+             {own_won}), refused {refused} problems and \
              {bad_warm} warm starts, dropped {stale_warm} late ones, {foreign} problems and {} warm starts of other runs",
             foreign_warm.load(Ordering::Relaxed)
         );
