@@ -6,7 +6,7 @@ use crate::plant::Plant;
 use crate::record::{CycleRecord, LaneRecord};
 use toast_planner::{EventSchedule, Mission, Nlp, Ocp, ProblemSettings, Sampler, SolveStatus};
 use toast_shared::msg::{Dims, ProblemMut, TrajectoryRef};
-use toast_shared::{LaneState, WarmSource, WarmUsed, read_name};
+use toast_shared::{LaneState, PointKind, WarmSource, WarmUsed, read_name};
 
 /// The status of a cycle without a trajectory.
 pub const NO_STATUS: i32 = i32::MIN;
@@ -41,7 +41,10 @@ struct Plan {
 /// message; [`apply`](Self::apply) takes the trajectory of that cycle, if one came in
 /// time, applies its first control (without one: the next control of the last good plan,
 /// else the problem's safe command), steps the dynamics, adds process noise and returns
-/// the cycle's record. Only converged trajectories become the plan.
+/// the cycle's record. Converged trajectories become the plan, and so do the feasible
+/// iterates of solves stopped at their budget ([`PointKind::FeasibleIterate`], within
+/// the problem's [`iterate_tolerance`](Mission::iterate_tolerance)); other answers leave
+/// the last plan in place.
 ///
 /// Scenario events ([`with_events`](Self::with_events)) change the problem at the
 /// cycles of their schedule, before it is sent: the record of that cycle names them.
@@ -61,6 +64,8 @@ pub struct ClosedLoop<P: Ocp> {
     next: Vec<f64>,
     u: Vec<f64>,
     plan: Plan,
+    /// The violation within which a feasible iterate is followed ([`Nlp::iterate_tolerance`]).
+    tolerance: f64,
     noise: Sampler,
     /// The scheduled events, as names of the problem's events, in its order.
     events: Vec<&'static str>,
@@ -106,6 +111,7 @@ impl<P: Ocp> ClosedLoop<P> {
             next: vec![0.0; layout.nx],
             u: vec![0.0; layout.nu],
             plan: Plan { w: vec![0.0; nlp.n_w()], used: None },
+            tolerance: nlp.iterate_tolerance(),
             noise: Sampler::for_sample(seed ^ NOISE_SEED, 0),
             events: Vec::new(),
             schedule: EventSchedule::none(),
@@ -247,6 +253,7 @@ impl<P: Ocp> ClosedLoop<P> {
             answered: false,
             status: NO_STATUS,
             solved: false,
+            iterate: false,
             iterations: 0,
             ipopt_us: 0.0,
             warm: "none".into(),
@@ -255,6 +262,7 @@ impl<P: Ocp> ClosedLoop<P> {
             predictor_compute_us: 0.0,
             applied: "stop".into(),
             cost: None,
+            violation: None,
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
             distance: None,
@@ -282,6 +290,7 @@ impl<P: Ocp> ClosedLoop<P> {
             rec.predictor = read_name(&t.predictor).into();
             rec.predictor_compute_us = t.predictor_compute_ns as f64 / 1e3;
             rec.cost = Some(t.cost);
+            rec.violation = Some(t.violation).filter(|v| v.is_finite());
             rec.budget_ms = f64::from(t.budget_us) / 1e3;
             rec.timed_out = SolveStatus::from_code(t.status).is_out_of_time();
             rec.lane = Some(t.lane);
@@ -301,7 +310,11 @@ impl<P: Ocp> ClosedLoop<P> {
             if ran.len() > 1 {
                 rec.lanes = ran;
             }
-            if rec.solved {
+            // A solve stopped at its budget with a point feasible enough: a new plan.
+            rec.iterate = !rec.solved
+                && PointKind::from_code(t.point) == Some(PointKind::FeasibleIterate)
+                && t.violation <= self.tolerance;
+            if rec.solved || rec.iterate {
                 self.plan.w.copy_from_slice(a.w);
                 self.plan.used = Some(0);
             }
@@ -310,7 +323,12 @@ impl<P: Ocp> ClosedLoop<P> {
         match self.plan.used {
             Some(k) if k < layout.intervals() => {
                 self.u.copy_from_slice(&self.plan.w[layout.controls(k)]);
-                rec.applied = if rec.solved { "solver" } else { "last-plan" }.into();
+                rec.applied = match (rec.solved, rec.iterate) {
+                    (true, _) => "solver",
+                    (false, true) => "iterate",
+                    _ => "last-plan",
+                }
+                .into();
                 self.plan.used = Some(k + 1);
             }
             _ => {
@@ -420,6 +438,65 @@ mod tests {
         let rec = lp.apply(4, None).unwrap();
         assert_eq!(rec.applied, "stop");
         assert_eq!(lp.u[0], lp.theta()[3]);
+    }
+
+    #[test]
+    fn a_feasible_iterate_at_the_budget_is_a_new_plan_and_the_report_counts_each_kind() {
+        let mut lp = ClosedLoop::new(Rover::default(), &rover(), 3, Plant { noise: 0.0 }).unwrap();
+        lp.start(0, 1);
+        let mut m: Owned<ProblemHeader> = Owned::default();
+        pose(&mut lp, 1, &mut m);
+        let layout = lp.nlp.layout();
+        let mut cold = vec![0.0; lp.dims.n_w];
+        lp.nlp.problem().cold_start(lp.theta(), &mut cold);
+        let plan = |u: [f64; 2]| {
+            let mut w = cold.clone();
+            for k in 0..layout.intervals() {
+                w[layout.controls(k)].copy_from_slice(&u);
+            }
+            w
+        };
+        let tol = toast_planner::ITERATE_TOLERANCE;
+        assert_eq!(lp.tolerance, tol, "the rover's own");
+        // A solve stopped at its budget (Maximum_WallTime_Exceeded) with its point marked.
+        let at_budget = |lp: &ClosedLoop<Rover>, u, point: PointKind, violation: f64| {
+            let mut t = trajectory(lp, &plan(u), SolveStatus::MaximumWallTimeExceeded.code());
+            (t.header.point, t.header.violation) = (point as u32, violation);
+            t
+        };
+        let mut recs = Vec::new();
+        let t = trajectory(&lp, &plan([0.1, 0.2]), 0);
+        recs.push(answer(&mut lp, 1, &t));
+        assert_eq!((recs[0].applied.as_str(), recs[0].iterate), ("solver", false));
+        // A feasible iterate: followed from its first control, recorded as such.
+        pose(&mut lp, 2, &mut m);
+        let t = at_budget(&lp, [0.3, -0.1], PointKind::FeasibleIterate, tol / 2.0);
+        let rec = answer(&mut lp, 2, &t);
+        assert_eq!((rec.applied.as_str(), rec.solved, rec.iterate, rec.timed_out), ("iterate", false, true, true));
+        assert_eq!((rec.violation, lp.u.as_slice()), (Some(tol / 2.0), &[0.3, -0.1][..]));
+        recs.push(rec);
+        // Marked but beyond the problem's tolerance, or within it but unmarked: no plan;
+        // the rest of the iterate's plan moves the plant.
+        for (seq, point, violation) in [(3, PointKind::FeasibleIterate, 2.0 * tol), (4, PointKind::Final, 0.0)] {
+            pose(&mut lp, seq, &mut m);
+            let t = at_budget(&lp, [9.0, 9.0], point, violation);
+            let rec = answer(&mut lp, seq, &t);
+            assert_eq!((rec.applied.as_str(), rec.iterate), ("last-plan", false), "{point:?} {violation}");
+            assert_eq!(lp.u, [0.3, -0.1]);
+            recs.push(rec);
+        }
+        pose(&mut lp, 5, &mut m);
+        recs.push(lp.apply(5, None).unwrap());
+        assert_eq!((recs[4].applied.as_str(), recs[4].violation), ("last-plan", None));
+        let reports = crate::record::phases(&recs);
+        let a = reports[0].applied;
+        assert_eq!((a.solver, a.iterate, a.last_plan, a.stop), (1, 1, 3, 0));
+        assert_eq!(reports[0].missed, 3, "a feasible iterate is no miss");
+        let table = crate::record::phase_table(&reports, "rover");
+        assert!(
+            table.contains("1 converged plans, 1 feasible iterates, 3 times on the rest of the last plan"),
+            "{table}"
+        );
     }
 
     #[test]

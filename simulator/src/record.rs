@@ -23,6 +23,10 @@ pub struct CycleRecord {
     pub status: i32,
     /// Whether IPOPT converged.
     pub solved: bool,
+    /// Whether the answer is a solve's feasible iterate at its budget, within the
+    /// problem's iterate tolerance (followed as a plan; absent in older records).
+    #[serde(default)]
+    pub iterate: bool,
     /// IPOPT iterations.
     pub iterations: u32,
     /// IPOPT wall time, microseconds.
@@ -35,11 +39,16 @@ pub struct CycleRecord {
     pub predictor: String,
     /// Prediction time of that warm start, microseconds.
     pub predictor_compute_us: f64,
-    /// What moved the plant: `solver`, `last-plan` (the rest of the last good
-    /// trajectory), or `stop` (the safe command).
+    /// What moved the plant: `solver` (a converged plan), `iterate` (a feasible iterate
+    /// of a solve stopped at its budget), `last-plan` (the rest of the last plan followed),
+    /// or `stop` (the safe command).
     pub applied: String,
     /// Objective of the trajectory (none without one).
     pub cost: Option<f64>,
+    /// The trajectory's constraint violation as the solver measured it, in the problem's
+    /// units (none without a trajectory or a point; absent in older records).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub violation: Option<f64>,
     /// Problem sent -> trajectory received, microseconds (0 without one).
     pub cycle_us: f64,
     /// Solver send -> simulator receive, microseconds.
@@ -172,8 +181,12 @@ pub struct PhaseReport {
     pub solved: usize,
     /// Cycles the solver solved from its own cold start (late or malformed warm start).
     pub fallbacks: usize,
-    /// Cycles moved by the last plan or the stop command.
+    /// Cycles moved without a new plan: by the rest of the last plan or the stop command
+    /// (a feasible iterate is a new plan).
     pub missed: usize,
+    /// What moved the plant, by kind (absent in older reports).
+    #[serde(default)]
+    pub applied: Applied,
     /// Scenarios that reached the goal.
     pub reached: usize,
     /// Cycles whose solve ran out of its time budget.
@@ -205,6 +218,40 @@ pub struct PhaseReport {
     /// every answer is the predictor's and the count says nothing).
     #[serde(default)]
     pub predictor_won: usize,
+}
+
+/// What moved the plant over some cycles, by kind ([`CycleRecord::applied`]).
+#[derive(Debug, Clone, Copy, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub struct Applied {
+    /// A converged plan (`solver`).
+    pub solver: usize,
+    /// A feasible iterate of a solve stopped at its budget (`iterate`).
+    pub iterate: usize,
+    /// The rest of the last plan followed (`last-plan`).
+    pub last_plan: usize,
+    /// The safe command (`stop`, or a kind this build does not know).
+    pub stop: usize,
+}
+
+impl Applied {
+    /// The kinds of `rs`.
+    pub fn of<'a>(rs: impl IntoIterator<Item = &'a CycleRecord>) -> Self {
+        let mut a = Self::default();
+        for r in rs {
+            match r.applied.as_str() {
+                "solver" => a.solver += 1,
+                "iterate" => a.iterate += 1,
+                "last-plan" => a.last_plan += 1,
+                _ => a.stop += 1,
+            }
+        }
+        a
+    }
+
+    /// Cycles moved without a new plan: the last plan's rest or the safe command.
+    pub fn missed(&self) -> usize {
+        self.last_plan + self.stop
+    }
 }
 
 /// The class name of the cycles after the start that begin within the problem's
@@ -276,7 +323,11 @@ pub struct ClassReport {
     pub cycles: usize,
     /// Solved from the solver's own cold start.
     pub fallbacks: usize,
-    /// Moved without a new plan.
+    /// Moved by a feasible iterate of a solve stopped at its budget (absent in older
+    /// reports).
+    #[serde(default)]
+    pub iterates: usize,
+    /// Moved without a new plan (the last plan's rest, the safe command).
     pub missed: usize,
     /// IPOPT iterations over answered cycles.
     pub iterations: Stats,
@@ -294,11 +345,13 @@ pub struct ClassReport {
 impl ClassReport {
     fn of(class: String, rs: &[&CycleRecord]) -> Self {
         let answered: Vec<&&CycleRecord> = rs.iter().filter(|r| r.answered).collect();
+        let applied = Applied::of(rs.iter().copied());
         Self {
             class,
             cycles: rs.len(),
             fallbacks: rs.iter().filter(|r| r.warm.starts_with("fallback")).count(),
-            missed: rs.iter().filter(|r| r.applied != "solver").count(),
+            iterates: applied.iterate,
+            missed: applied.missed(),
             iterations: Stats::of(answered.iter().map(|r| r.iterations as f64).collect()),
             ipopt_ms: Stats::of(answered.iter().map(|r| r.ipopt_us / 1e3).collect()),
             cycle_ms: Stats::of(answered.iter().map(|r| r.cycle_us / 1e3).collect()),
@@ -374,6 +427,7 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
             let cycle: f64 = answered.iter().map(|r| r.cycle_us).sum();
             let busy: f64 = answered.iter().map(|r| r.ipopt_us + r.predictor_compute_us).sum();
             let raced = rs.iter().filter(|r| r.lanes.len() > 1).count();
+            let applied = Applied::of(rs.iter().copied());
             PhaseReport {
                 phase,
                 predictors,
@@ -381,7 +435,8 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 answered: answered.len(),
                 solved: rs.iter().filter(|r| r.solved).count(),
                 fallbacks: rs.iter().filter(|r| r.warm.starts_with("fallback")).count(),
-                missed: rs.iter().filter(|r| r.applied != "solver").count(),
+                missed: applied.missed(),
+                applied,
                 reached: rs.iter().filter(|r| r.reached).count(),
                 timed_out: rs.iter().filter(|r| r.timed_out).count(),
                 late: rs.iter().map(|r| r.late as usize).sum(),
@@ -412,11 +467,12 @@ pub fn paper_claim(problem: &str) -> Option<f64> {
 pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
-        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
+        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
         "phase",
         "predictor",
         "cycles",
         "fall",
+        "iter",
         "miss",
         "out",
         "late",
@@ -440,11 +496,12 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             .filter(|c| c.phase != r.phase)
             .map_or("-".to_string(), |c| format!("{:.0}%", 100.0 * (1.0 - r.ipopt_ms.mean / c.ipopt_ms.mean)));
         out += &format!(
-            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
+            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
             r.phase,
             r.label(),
             r.cycles,
             r.fallbacks,
+            r.applied.iterate,
             r.missed,
             r.timed_out,
             r.late,
@@ -477,9 +534,18 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             r.phase, r.raced, r.cycles, r.own_won, r.predictor_won
         );
     }
-    out += "fall: solved from the solver's own cold start; miss: the plant moved without a new plan; \
-            out: the solve ran out of its time budget; late: trajectories dropped after their deadline; \
-            cyc: the cycle, problem sent to trajectory received, ms\n";
+    for r in reports {
+        let a = &r.applied;
+        out += &format!(
+            "phase {}: the plant moved on {} converged plans, {} feasible iterates, {} times on the rest of the last \
+             plan, {} on the safe command\n",
+            r.phase, a.solver, a.iterate, a.last_plan, a.stop
+        );
+    }
+    out += "fall: solved from the solver's own cold start; iter: the plant moved on a feasible iterate of a solve \
+            stopped at its budget (a new plan); miss: the plant moved without a new plan (the last plan's rest or \
+            the safe command); out: the solve ran out of its time budget; late: trajectories dropped after their \
+            deadline; cyc: the cycle, problem sent to trajectory received, ms\n";
     out += &format!("percentiles: {}\n", toast_shared::stats::PERCENTILE_METHOD);
     out
 }
@@ -491,12 +557,13 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
     let shift = PhaseReport::find(reports, "shift");
     let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
-        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>8}\n",
+        "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>9} {:>9} {:>8}\n",
         "phase",
         "predictor",
         "class",
         "cycles",
         "fall",
+        "iter",
         "miss",
         "it mean",
         "it p50",
@@ -521,12 +588,13 @@ pub fn class_table(reports: &[PhaseReport]) -> String {
             let (base, base_cold) = (same(shift), same(cold));
             let ratio = |a: f64, b: Option<f64>| b.map_or("-".to_string(), |b| format!("{:.2}x", a / b));
             out += &format!(
-                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9} {:>8}\n",
+                "{:<6} {:<28} {:<15} {:>6} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>9} {:>9} {:>8}\n",
                 r.phase,
                 r.label(),
                 c.class,
                 c.cycles,
                 c.fallbacks,
+                c.iterates,
                 c.missed,
                 c.iterations.mean,
                 c.iterations.p50,
@@ -584,6 +652,7 @@ mod tests {
             answered: true,
             status: 0,
             solved: true,
+            iterate: false,
             iterations,
             ipopt_us: 1e3 * f64::from(iterations),
             warm: "predictor".into(),
@@ -592,6 +661,7 @@ mod tests {
             predictor_compute_us: 0.0,
             applied: "solver".into(),
             cost: Some(1.0),
+            violation: Some(0.0),
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
             distance: Some(1.0),

@@ -42,6 +42,9 @@ pub struct PhaseAcross {
     pub fallbacks: usize,
     /// Cycles that missed their plan, summed over the runs.
     pub missed: usize,
+    /// Cycles moved by a feasible iterate of a solve stopped at its budget, summed over
+    /// the runs.
+    pub iterates: usize,
 }
 
 /// One metric of one phase over the seeds.
@@ -92,6 +95,7 @@ pub fn across(runs: &[Vec<PhaseReport>], baseline: &str) -> Result<Vec<PhaseAcro
                 .collect(),
             fallbacks: runs.iter().map(|run| run[k].fallbacks).sum(),
             missed: runs.iter().map(|run| run[k].missed).sum(),
+            iterates: runs.iter().map(|run| run[k].applied.iterate).sum(),
         })
         .collect())
 }
@@ -113,7 +117,10 @@ pub fn across_table(phases: &[PhaseAcross], seeds: &[String], baseline: &str) ->
             }
             out += &format!("   {} [{}, {}]\n", fmt(m.mean), fmt(m.min), fmt(m.max));
         }
-        out += &format!("{:<44} fallbacks {} and missed cycles {} over the seeds\n", "", p.fallbacks, p.missed);
+        out += &format!(
+            "{:<44} fallbacks {}, feasible iterates followed {} and missed cycles {} over the seeds\n",
+            "", p.fallbacks, p.iterates, p.missed
+        );
     }
     out
 }
@@ -140,6 +147,7 @@ mod tests {
             solved: 10,
             fallbacks: 1,
             missed: 0,
+            applied: Default::default(),
             reached: 1,
             timed_out: 0,
             late: 0,

@@ -3,11 +3,12 @@
 //! - `check DIR [--cycles N] [--misses-within A-B] [--misses-at-least K]`: every line
 //!   whole (the file ends with a newline, every line parses), the cycles numbered 1, 2,
 //!   ... without a gap (so the records hold every finished cycle), and where asked: their
-//!   count, that every missed cycle (no trajectory, or one that ran out of time) lies in
-//!   the cycles A..=B, that at least K cycles missed, that at most K misses are
-//!   unexplained (`--unexplained-at-most K`: a miss is explained when its solve ran out
-//!   of its time budget, or its trajectory came after the deadline, counted `late` in the
-//!   next cycle; an unexplained one got no answer at all). Prints the counts.
+//!   count, that every missed cycle (no trajectory, or one that ran out of time without
+//!   a feasible iterate to follow) lies in the cycles A..=B, that at least K cycles
+//!   missed, that at most K misses are unexplained (`--unexplained-at-most K`: a miss is
+//!   explained when its solve ran out of its time budget, or its trajectory came after
+//!   the deadline, counted `late` in the next cycle; an unexplained one got no answer at
+//!   all). Prints the counts, and how many cycles a feasible iterate answered.
 //! - `same A B`: the two runs' records agree cycle by cycle on what the plant did and
 //!   what IPOPT did (status, iterations, warm start and its source, what was applied, the
 //!   plan's cost, the plant's distance after the step, events, clamps, faults, the lane);
@@ -19,7 +20,7 @@ use serde_json::Value;
 use std::path::Path;
 
 /// The fields two runs of the same scenarios must agree on (timings excluded).
-const SAME: [&str; 19] = [
+const SAME: [&str; 20] = [
     "phase",
     "scenario",
     "step",
@@ -27,6 +28,7 @@ const SAME: [&str; 19] = [
     "answered",
     "status",
     "solved",
+    "iterate",
     "iterations",
     "warm",
     "warm_source",
@@ -54,8 +56,10 @@ fn read(dir: &Path) -> Result<(Vec<Value>, bool), String> {
     Ok((out, whole))
 }
 
+/// No answer, or one out of time that the plant did not follow (a feasible iterate at
+/// the budget is a new plan: `applied` is `iterate`).
 fn missed(r: &Value) -> bool {
-    r["answered"] != Value::Bool(true) || r["timed_out"] == Value::Bool(true)
+    (r["answered"] != Value::Bool(true) || r["timed_out"] == Value::Bool(true)) && r["applied"] != "iterate"
 }
 
 fn check(args: &[String]) -> Result<bool, String> {
@@ -72,9 +76,11 @@ fn check(args: &[String]) -> Result<bool, String> {
     say(gapless, "cycles numbered 1.. without a gap: every finished cycle is there".to_string());
     let misses: Vec<u64> = recs.iter().filter(|r| missed(r)).map(|r| r["seq"].as_u64().unwrap_or(0)).collect();
     let fallbacks = recs.iter().filter(|r| r["warm"].as_str().is_some_and(|w| w.starts_with("fallback"))).count();
+    let iterates = recs.iter().filter(|r| r["applied"] == "iterate").count();
     let shown: Vec<u64> = misses.iter().copied().take(30).collect();
     println!(
-        "    {} missed (no trajectory or out of time): {shown:?}{}; {fallbacks} solved from the solver's own cold start",
+        "    {} missed (no trajectory, or out of time without a feasible iterate): {shown:?}{}; {iterates} answered \
+         by a feasible iterate at the budget; {fallbacks} solved from the solver's own cold start",
         misses.len(),
         if misses.len() > shown.len() { " ..." } else { "" }
     );
