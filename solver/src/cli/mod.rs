@@ -100,8 +100,9 @@ pub struct IpoptArgs {
     #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u8).range(0..=12))]
     pub print_level: u8,
     /// Wall-time budget of each solve, ms (default: none). A solve that runs out returns
-    /// its last iterate as `Maximum_WallTime_Exceeded` (checked once per IPOPT
-    /// iteration). In `serve` it replaces the budget taken from each cycle's deadline.
+    /// as `Maximum_WallTime_Exceeded` (checked once per IPOPT iteration) its best feasible
+    /// iterate (within the problem's iterate tolerance, of least objective), else its
+    /// last iterate. In `serve` it replaces the budget taken from each cycle's deadline.
     #[arg(long, value_name = "MS", value_parser = toast_shared::cli::parse_positive_ms)]
     pub max_solve_ms: Option<f64>,
     /// Any other IPOPT option, as NAME=VALUE (repeatable), e.g. --ipopt mumps_pivot_order=5.
