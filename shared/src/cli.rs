@@ -61,7 +61,13 @@ pub fn parse_or_exit<C: clap::Parser>(program: &str) -> C {
             if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
                 || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
             {
-                e.exit();
+                // Clap's own `exit` drops a write error: a help that did not reach a
+                // refused stdout is exit 2, as every refused output.
+                if let Err(err) = e.print() {
+                    eprintln!("{program}: error: stdout: {err}");
+                    std::process::exit(2);
+                }
+                std::process::exit(e.exit_code());
             }
             eprintln!("{program}: error: {}", one_line(&e.render().to_string()));
             std::process::exit(2);

@@ -13,6 +13,9 @@
 //!                \_______________________________________/ (solver: cold start if late)
 //! ```
 #![forbid(unsafe_code)]
+// What a command prints goes through `toast_shared::out!` / `outln!` (an output the system
+// refuses is exit 2, not `println!`'s panic).
+#![cfg_attr(not(test), deny(clippy::print_stdout))]
 
 pub mod cli;
 pub mod clock;
