@@ -14,6 +14,9 @@
 //! * [`figures`]: the paper's figures as PNG.
 //! * [`cli`]: the `toast-lab` command line for any registry of problems.
 #![forbid(unsafe_code)]
+// What a command prints goes through `toast_shared::out!` / `outln!` (an output the system
+// refuses is exit 2, not `println!`'s panic).
+#![cfg_attr(not(test), deny(clippy::print_stdout))]
 
 pub mod candidates;
 pub mod check;

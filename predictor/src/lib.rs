@@ -22,6 +22,9 @@
 //!   registry of problems: `cli::main::<R>()`.
 // Denied, not forbidden: `candle_threads` allows it for its one `std::env::set_var`.
 #![deny(unsafe_code)]
+// What a command prints goes through `toast_shared::out!` / `outln!` (an output the system
+// refuses is exit 2, not `println!`'s panic).
+#![cfg_attr(not(test), deny(clippy::print_stdout))]
 
 #[cfg(feature = "train")]
 pub mod adam;

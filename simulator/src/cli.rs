@@ -14,6 +14,7 @@ use std::time::Duration;
 use toast_planner::{EventSchedule, Ocp, Problem, ProblemSettings, ProblemTask, Registry};
 use toast_shared::cli::SetArgs;
 use toast_shared::exit::{Failure, Outcome};
+use toast_shared::{out, outln};
 
 /// The plant and receding-horizon loop of toast-rt, talking to `toast-predictor serve`
 /// and `toast-solver serve` over iceoryx2 shared memory (see scripts/run.sh).
@@ -205,14 +206,14 @@ impl ProblemTask for Task<'_> {
             Err(e @ crate::run::RunError::Interrupted { .. }) => {
                 return Err(Failure { code: 130, message: e.to_string() });
             }
+            // The run's outputs (its --out folder and files) refused by the system.
+            Err(e @ crate::run::RunError::Io(_)) => return Err(Failure::output(e)),
             Err(e) => return Err(Failure::internal(e)),
         }
         // The tables from the file the run wrote (the run keeps no records in memory).
         let records = read_records(&cfg.out.join("records.jsonl")).map_err(Failure::internal)?;
         let reports = phases(&records);
-        print!("{}", phase_table(&reports, name));
-        print!("{}", class_table(&reports));
-        Ok(())
+        out!("{}{}", phase_table(&reports, name), class_table(&reports))
     }
 }
 
@@ -251,39 +252,35 @@ pub fn main<R: Registry>() -> ExitCode {
             let given = ProblemSettings::parse(&a.set.set).map_err(|e| Failure::input(format!("--set: {e}")))?;
             R::run(&a.problem, &given, Task(&a)).map_err(Failure::input)?
         })(),
-        Command::Rounds(a) => {
+        Command::Rounds(a) => (|| {
             for (r, round) in rounds(a.phases, a.scenarios, a.interleave).enumerate() {
                 let (first, end) = (round.scenarios.start, round.scenarios.end);
-                println!("{r} {} {first} {end} {}", round.phase, marker_stem(r, a.interleave));
+                outln!("{r} {} {first} {end} {}", round.phase, marker_stem(r, a.interleave))?;
             }
             Ok(())
-        }
+        })(),
         Command::Cleanup => toast_shared::ipc::remove_dead_nodes()
-            .map(|n| println!("removed the stale resources of {n} dead process(es)"))
-            .map_err(Failure::internal),
+            .map_err(Failure::internal)
+            .and_then(|n| outln!("removed the stale resources of {n} dead process(es)")),
         Command::Report(a) => (|| {
             let records = read_records(&a.dir.join("records.jsonl")).map_err(Failure::input)?;
             if let Ok(why) = std::fs::read_to_string(a.dir.join(crate::run::INCOMPLETE)) {
-                println!("INCOMPLETE RUN: {} ({} cycles recorded)\n", why.trim(), records.len());
+                outln!("INCOMPLETE RUN: {} ({} cycles recorded)\n", why.trim(), records.len())?;
             }
             let summaries = read_summaries(&a.dir).map_err(Failure::input)?;
-            print!("{}", stage_table(&summaries));
-            println!();
             let reports = phases(&records);
-            print!("{}", phase_table(&reports, &a.problem));
-            println!();
-            print!("{}", class_table(&reports));
+            out!("{}\n{}\n{}", stage_table(&summaries), phase_table(&reports, &a.problem), class_table(&reports))?;
             if let Some(path) = &a.plot {
                 let title = format!("toast-rt pipeline latency by stage, {}", a.problem);
                 // The tables above are the result; a missing font only costs the figure.
                 match crate::plot::latency_figure(&summaries, &title, path) {
-                    Ok(()) => println!("latency figure: {}", path.display()),
+                    Ok(()) => outln!("latency figure: {}", path.display())?,
                     Err(e) => eprintln!("toast-simulator: figure not drawn: {e}"),
                 }
             }
             if let Some(path) = &a.json {
                 let json = serde_json::to_string_pretty(&reports).map_err(Failure::internal)?;
-                std::fs::write(path, json + "\n").map_err(|e| Failure::internal(format!("{}: {e}", path.display())))?;
+                std::fs::write(path, json + "\n").map_err(|e| Failure::output(format!("{}: {e}", path.display())))?;
             }
             Ok(())
         })(),
@@ -298,11 +295,11 @@ pub fn main<R: Registry>() -> ExitCode {
                 seeds.push(dir.file_name().map_or_else(|| dir.display().to_string(), |n| n.to_string_lossy().into()));
             }
             let across = crate::seeds::across(&runs, &a.baseline).map_err(Failure::input)?;
-            print!("{}", crate::seeds::across_table(&across, &seeds, &a.baseline));
+            out!("{}", crate::seeds::across_table(&across, &seeds, &a.baseline))?;
             if let Some(path) = &a.json {
                 let json = serde_json::json!({ "baseline": a.baseline, "runs": seeds, "phases": across });
                 let text = serde_json::to_string_pretty(&json).map_err(Failure::internal)?;
-                std::fs::write(path, text + "\n").map_err(|e| Failure::internal(format!("{}: {e}", path.display())))?;
+                std::fs::write(path, text + "\n").map_err(|e| Failure::output(format!("{}: {e}", path.display())))?;
             }
             Ok(())
         })(),

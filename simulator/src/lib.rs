@@ -16,6 +16,9 @@
 //! - [`plot`]: the latency figure (PNG).
 //! - [`cli`]: the `toast-simulator` command line for any registry of problems.
 #![forbid(unsafe_code)]
+// What a command prints goes through `toast_shared::out!` / `outln!` (an output the system
+// refuses is exit 2, not `println!`'s panic).
+#![cfg_attr(not(test), deny(clippy::print_stdout))]
 
 pub use closed_loop::ClosedLoop;
 

@@ -16,6 +16,9 @@
 //!   `dataset`, `serve`) over instance and solution files (`SPEC.md` section 5), for any
 //!   registry of problems: `cli::main::<R>()`.
 #![deny(unsafe_code)]
+// What a command prints goes through `toast_shared::out!` / `outln!` (an output the system
+// refuses is exit 2, not `println!`'s panic).
+#![cfg_attr(not(test), deny(clippy::print_stdout))]
 
 mod adapter;
 pub mod cli;

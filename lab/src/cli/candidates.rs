@@ -95,7 +95,7 @@ impl ProblemTask for Run<'_> {
         let (cycles, report) =
             study(problem, settings, model, solver, &opts, |n| bar.inc(u64::from(n))).map_err(Failure::input)?;
         bar.finish_and_clear();
-        std::fs::create_dir_all(out).map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
+        std::fs::create_dir_all(out).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
         let mut lines = String::new();
         for c in &cycles {
             lines += &serde_json::to_string(c).map_err(Failure::internal)?;
@@ -103,7 +103,7 @@ impl ProblemTask for Run<'_> {
         }
         let write = |name: &str, text: String| {
             let path = out.join(name);
-            std::fs::write(&path, text).map_err(|e| Failure::internal(format!("{}: {e}", path.display())))
+            std::fs::write(&path, text).map_err(|e| Failure::output(format!("{}: {e}", path.display())))
         };
         write("candidates.jsonl", lines)?;
         write("candidates.json", serde_json::to_string_pretty(&report).map_err(Failure::internal)? + "\n")?;
@@ -122,7 +122,7 @@ impl ProblemTask for Run<'_> {
         );
         let md = markdown(&report, &what);
         write("candidates.md", md.clone())?;
-        print!("{md}");
+        toast_shared::out!("{md}")?;
         eprintln!("candidates: wrote {}", out.display());
         Ok(())
     }

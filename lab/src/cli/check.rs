@@ -4,6 +4,7 @@ use super::{Failure, Outcome};
 use crate::check::{CheckOptions, Verdict, check};
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 use toast_shared::cli::SetArgs;
+use toast_shared::outln;
 use toast_solver::SolverOptions;
 
 /// Run the checklist of a new problem (docs/your-problem.md) and print PASS, FAIL or SKIP
@@ -65,18 +66,25 @@ impl ProblemTask for Run<'_> {
             solver: SolverOptions::default(),
         };
         options.solver.validate().map_err(Failure::internal)?;
-        println!(
+        outln!(
             "toast-lab check: {} (settings {settings}), {} samples of seed {}",
             problem.name(),
             options.count,
             options.seed
-        );
-        let items = check(problem, &options, |item| println!("{item}"));
+        )?;
+        // Each item as it is done; the first output error stops the printing and ends
+        // the command once the checks are over.
+        let mut printed: Outcome = Ok(());
+        let items = check(problem, &options, |item| {
+            if printed.is_ok() {
+                printed = outln!("{item}");
+            }
+        });
+        printed?;
         let failed: Vec<&str> = items.iter().filter(|i| i.verdict == Verdict::Fail).map(|i| i.name).collect();
         let passed = items.iter().filter(|i| i.verdict == Verdict::Pass).count();
         if failed.is_empty() {
-            println!("check: {passed} of {} checks passed", items.len());
-            Ok(())
+            outln!("check: {passed} of {} checks passed", items.len())
         } else {
             Err(Failure::internal(format!("{} of {} checks failed: {}", failed.len(), items.len(), failed.join(", "))))
         }

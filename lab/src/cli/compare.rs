@@ -124,7 +124,7 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     for r in &reports {
         groups.entry((r.problem.clone(), r.arch.clone())).or_default().push(r);
     }
-    std::fs::create_dir_all(&args.out).map_err(|e| Failure::internal(format!("{}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Failure::output(format!("{}: {e}", args.out.display())))?;
     let mut md = String::from(
         "# TOAST evaluations against the paper\n\nOurs / paper per cell (paper: Tables 4-6 of \
          shared/paper/toast-paper.tex). MSE is in min-max units of the test optima; the paper does not say \
@@ -164,8 +164,8 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
         }
     }
     std::fs::write(args.out.join("compare.md"), &md)
-        .map_err(|e| Failure::internal(format!("{}: {e}", args.out.display())))?;
-    print!("{md}");
+        .map_err(|e| Failure::output(format!("{}: {e}", args.out.display())))?;
+    toast_shared::out!("{md}")?;
     eprintln!("compare: wrote {}", args.out.display());
     Ok(())
 }

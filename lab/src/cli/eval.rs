@@ -91,8 +91,8 @@ impl ProblemTask for Run<'_> {
         .map_err(Failure::input)?;
         bar.finish_and_clear();
         let views: Vec<PlanView> = report.examples.iter().filter_map(|x| viewer.plan_view(&x.theta)).collect();
-        write_outputs(&report, &layout, &views, &self.out).map_err(Failure::internal)?;
-        print!("{}", report.markdown());
+        write_outputs(&report, &layout, &views, &self.out)?;
+        toast_shared::out!("{}", report.markdown())?;
         eprintln!("eval: wrote {}", self.out.display());
         Ok(())
     }
@@ -112,23 +112,27 @@ pub fn progress_bar(what: &str) -> ProgressBar {
     bar
 }
 
-/// eval.json, eval.md and the figures of one model.
-fn write_outputs(report: &EvalReport, layout: &Layout, views: &[PlanView], out: &Path) -> Result<(), String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    toast_planner::files::write_json(&out.join("eval.json"), report).map_err(|e| e.to_string())?;
-    std::fs::write(out.join("eval.md"), report.markdown()).map_err(|e| format!("{}: {e}", out.display()))?;
+/// eval.json, eval.md and the figures of one model (a folder or file the system refuses:
+/// [`Failure::output`]; a figure not drawn: internal).
+fn write_outputs(report: &EvalReport, layout: &Layout, views: &[PlanView], out: &Path) -> Outcome {
+    std::fs::create_dir_all(out).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
+    toast_planner::files::write_json(&out.join("eval.json"), report).map_err(Failure::output)?;
+    std::fs::write(out.join("eval.md"), report.markdown())
+        .map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
     let title = format!("{}: warm starts on the test split", report.model);
     if !views.is_empty() && views.len() == report.examples.len() {
         let series = vec![(report.loss.clone(), report.examples.clone())];
-        figures::trajectories(&series, views, layout, &title, &out.join("trajectories.png"))?;
+        figures::trajectories(&series, views, layout, &title, &out.join("trajectories.png"))
+            .map_err(Failure::internal)?;
     }
     let points = report.samples.iter().map(|s| (s.cv_percent, s.cost_diff)).collect();
-    figures::cost_vs_violation(&[(report.loss.clone(), points)], &title, &out.join("cost-vs-cv.png"))?;
+    figures::cost_vs_violation(&[(report.loss.clone(), points)], &title, &out.join("cost-vs-cv.png"))
+        .map_err(Failure::internal)?;
     if report.solve.is_some() {
         let cold = report.samples.iter().filter_map(|s| s.cold.as_ref().map(|c| c.time_ms)).collect();
         let warm = report.samples.iter().filter_map(|s| s.warm.as_ref().map(|c| c.time_ms)).collect();
         let series = [("cold start".to_string(), cold), (report.loss.clone(), warm)];
-        figures::solve_time_distributions(&series, &title, &out.join("solve-times.png"))?;
+        figures::solve_time_distributions(&series, &title, &out.join("solve-times.png")).map_err(Failure::internal)?;
     }
     Ok(())
 }

@@ -61,12 +61,11 @@ impl ProblemTask for Run<'_> {
         })
         .map_err(Failure::input)?;
         bar.finish_and_clear();
-        std::fs::create_dir_all(out).map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
-        toast_planner::files::write_json(&out.join("heldout.json"), &report).map_err(Failure::internal)?;
+        std::fs::create_dir_all(out).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
+        toast_planner::files::write_json(&out.join("heldout.json"), &report).map_err(Failure::output)?;
         let md = report.markdown();
-        std::fs::write(out.join("heldout.md"), &md)
-            .map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
-        print!("{md}");
+        std::fs::write(out.join("heldout.md"), &md).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
+        toast_shared::out!("{md}")?;
         eprintln!("heldout: wrote {}", out.display());
         Ok(())
     }

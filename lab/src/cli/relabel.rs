@@ -132,8 +132,8 @@ fn open_out(out: &Path, marker: &serde_json::Value) -> Result<(), Failure> {
         }
         return Ok(());
     }
-    std::fs::create_dir_all(out).map_err(|e| Failure::internal(format!("{}: {e}", out.display())))?;
-    toast_planner::files::write_json(&path, marker).map_err(Failure::internal)
+    std::fs::create_dir_all(out).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
+    toast_planner::files::write_json(&path, marker).map_err(Failure::output)
 }
 
 /// An earlier run's chunk at `path`, if it is complete and holds `planned`'s samples.
@@ -166,7 +166,11 @@ impl ProblemTask for Run<'_> {
         let bar = progress_bar("relabel");
         bar.set_length(records.status.iter().filter(|&&s| s == solved).count() as u64);
         let (mut tally, mut kept) = (Tally::default(), 0usize);
-        let internal = |e: DatasetError| Failure::internal(e);
+        // What is written into --out: refused by the system (`exit::refused`), or not.
+        let internal = |e: DatasetError| match &e {
+            DatasetError::Io { source, .. } if toast_shared::exit::refused(source) => Failure::output(e),
+            _ => Failure::internal(e),
+        };
         for shard in meta.shard_list() {
             for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
                 let mut source = Records::new(records.n_theta, records.n_w, records.n_g);
@@ -213,7 +217,7 @@ impl ProblemTask for Run<'_> {
         } else {
             String::new()
         };
-        println!(
+        toast_shared::outln!(
             "relabel: {} of {} solved records{} got a lower-cost optimum ({} warm solves failed and kept their label{kept_note}); \
              mean cost {before:.6} -> {after:.6}; wrote {}",
             tally.improved,
@@ -221,8 +225,7 @@ impl ProblemTask for Run<'_> {
             a.shard.map(|s| format!(" of shard {s}")).unwrap_or_default(),
             tally.warm_failed,
             a.out.display()
-        );
-        Ok(())
+        )
     }
 }
 

@@ -33,8 +33,8 @@ pub fn run(args: Args) -> Outcome {
     // Within 2..=10,000 (the parser's range): fits any usize.
     let scales = usize::try_from(args.scales).map_err(|_| Failure::input("--scales is too large"))?;
     let study = sensitivity::run(args.seed, scales).map_err(Failure::internal)?;
-    std::fs::create_dir_all(&args.out).map_err(|e| Failure::internal(format!("{}: {e}", args.out.display())))?;
-    toast_planner::files::write_json(&args.out.join("sensitivity.json"), &study).map_err(Failure::internal)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Failure::output(format!("{}: {e}", args.out.display())))?;
+    toast_planner::files::write_json(&args.out.join("sensitivity.json"), &study).map_err(Failure::output)?;
     let panels: Vec<_> = sensitivity::GROUPS
         .iter()
         .map(|g| {
@@ -58,7 +58,7 @@ pub fn run(args: Args) -> Outcome {
         let _ = writeln!(md, "| {} | {} | {:.3e} | {:.3e} | {:.3e} |", c.group, c.loss, at(-6.0), at(-4.0), at(-2.0));
     }
     std::fs::write(args.out.join("sensitivity.md"), &md)
-        .map_err(|e| Failure::internal(format!("{}: {e}", args.out.display())))?;
-    print!("{md}");
+        .map_err(|e| Failure::output(format!("{}: {e}", args.out.display())))?;
+    toast_shared::out!("{md}")?;
     Ok(())
 }

@@ -56,10 +56,9 @@ impl ProblemTask for Predict<'_> {
             nu: predictor.nu.clone(),
         };
         if let Some(out) = &a.out {
-            write_json(out, &file).map_err(Failure::internal)?;
+            write_json(out, &file).map_err(Failure::output)?;
         }
-        println!("{}", serde_json::to_string(&file).map_err(Failure::internal)?);
-        Ok(())
+        toast_shared::outln!("{}", serde_json::to_string(&file).map_err(Failure::internal)?)
     }
 }
 

@@ -158,7 +158,7 @@ impl ProblemTask for Serve<'_> {
             h.run = args.run.unwrap_or(0);
         })
         .map_err(Failure::internal)?;
-        ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
+        ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::output)?;
         eprintln!("toast-predictor: serving {name} for {} ({settings})", starter.problem().name());
         let mut stages = Stages::new("predictor", &STAGES);
         let (mut answered, mut refused, mut foreign, mut foreign_plans) = (0u64, 0u64, 0u64, 0u64);
@@ -168,7 +168,7 @@ impl ProblemTask for Serve<'_> {
             if let Some(dir) = args.out.as_deref()
                 && saved.elapsed() >= Duration::from_secs(10)
             {
-                stages.finish_quietly(dir).map_err(Failure::internal)?;
+                stages.finish_quietly(dir).map_err(Failure::output)?;
                 saved = Instant::now();
             }
             // This run's newest problem: another run's never hides it.
@@ -222,6 +222,6 @@ impl ProblemTask for Serve<'_> {
             "toast-predictor: answered {answered} problems, refused {refused}, dropped {foreign} problems and \
              {foreign_plans} trajectories of other runs"
         );
-        stages.finish(args.out.as_deref()).map_err(Failure::internal)
+        stages.finish(args.out.as_deref()).map_err(Failure::output)
     }
 }

@@ -239,6 +239,8 @@ impl ProblemTask for Run<'_> {
             crate::train::TrainError::Checkpoint(
                 e @ (CheckpointError::Damaged { .. } | CheckpointError::Settings { .. }),
             ) => Failure::input(e),
+            // A checkpoint the system refuses to write (the --out it lives under).
+            crate::train::TrainError::Checkpoint(e @ CheckpointError::Write { .. }) => Failure::output(e),
             other => Failure::internal(other),
         })?;
         bar.finish_and_clear();
@@ -246,7 +248,7 @@ impl ProblemTask for Run<'_> {
             eprintln!("{note}: no epoch was left to train");
         }
         let (json, weights) = model_paths(&a.out);
-        trained.save(&json, &weights).map_err(Failure::internal)?;
+        trained.save(&json, &weights).map_err(Failure::output)?;
         let t = &trained.model.training;
         if let (Some(stopped), Some(p)) = (t.stopped, t.patience) {
             eprintln!("train {name}: stopped after epoch {stopped}: {p} epochs without a lower validation loss");

@@ -9,6 +9,14 @@ use std::collections::BTreeMap;
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, Sampler};
 use toast_shared::cli::SetArgs;
 
+/// Appends a formatted line to a `String` (which cannot fail).
+macro_rules! say {
+    ($out:expr, $($arg:tt)*) => {{
+        $out.push_str(&format!($($arg)*));
+        $out.push('\n');
+    }};
+}
+
 /// Solve sampled instances cold (the SPEC's cold start) and report success rate and the
 /// median / mean / p90 / p99 of IPOPT iterations and time.
 ///
@@ -199,31 +207,47 @@ impl ProblemTask for Bench<'_> {
             warm_from_optimum: args.warm_from_optimum.then(|| warm.report()),
         };
         if args.json {
-            println!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?);
+            toast_shared::outln!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?)
         } else {
-            print_table(&report);
-            if args.breakdown {
-                print_breakdown(&report);
-            }
+            let extra = if args.breakdown { breakdown(&report) } else { String::new() };
+            toast_shared::out!("{}{extra}", table(&report))
         }
-        Ok(())
     }
 }
 
-fn print_table(r: &Report) {
-    println!(
+/// The table of `r`.
+fn table(r: &Report) -> String {
+    let mut out = String::new();
+    say!(
+        out,
         "toast-solver bench: {}, {} sampled instances (seed {}), IPOPT + {} on {} solver thread ({} cores available)",
-        r.problem, r.count, r.seed, r.options.linear_solver, r.solver_threads, r.cores_available
+        r.problem,
+        r.count,
+        r.seed,
+        r.options.linear_solver,
+        r.solver_threads,
+        r.cores_available
     );
-    println!("{:<22} {:>9} | {:>28} | {:>36}", "", "", "IPOPT iterations", "IPOPT wall time, ms");
-    println!(
+    say!(out, "{:<22} {:>9} | {:>28} | {:>36}", "", "", "IPOPT iterations", "IPOPT wall time, ms");
+    say!(
+        out,
         "{:<22} {:>9} | {:>6} {:>7} {:>6} {:>6} | {:>8} {:>8} {:>8} {:>8}",
-        "start", "success", "median", "mean", "p90", "p99", "median", "mean", "p90", "p99"
+        "start",
+        "success",
+        "median",
+        "mean",
+        "p90",
+        "p99",
+        "median",
+        "mean",
+        "p90",
+        "p99"
     );
-    let row = |name: &str, s: &StartReport, it: &Option<Summary>, t: &Option<Summary>| {
+    let row = |out: &mut String, name: &str, s: &StartReport, it: &Option<Summary>, t: &Option<Summary>| {
         let success = format!("{}/{}", s.solved, s.solves);
         match (it, t) {
-            (Some(i), Some(t)) => println!(
+            (Some(i), Some(t)) => say!(
+                out,
                 "{:<22} {:>9} | {:>6.1} {:>7.2} {:>6.1} {:>6.1} | {:>8.2} {:>8.2} {:>8.2} {:>8.2}",
                 name,
                 success,
@@ -236,28 +260,43 @@ fn print_table(r: &Report) {
                 t.p90 * 1e3,
                 t.p99 * 1e3
             ),
-            _ => println!("{name:<22} {success:>9} | (no solves)"),
+            _ => say!(out, "{name:<22} {success:>9} | (no solves)"),
         }
     };
-    row("cold, all", &r.cold, &r.cold.iterations, &r.cold.time_s);
-    row("cold, solved", &r.cold, &r.cold.solved_iterations, &r.cold.solved_time_s);
+    row(&mut out, "cold, all", &r.cold, &r.cold.iterations, &r.cold.time_s);
+    row(&mut out, "cold, solved", &r.cold, &r.cold.solved_iterations, &r.cold.solved_time_s);
     if let Some(w) = &r.warm_from_optimum {
-        row("warm from optimum", w, &w.iterations, &w.time_s);
+        row(&mut out, "warm from optimum", w, &w.iterations, &w.time_s);
     }
     let statuses: Vec<String> = r.cold.statuses.iter().map(|(k, v)| format!("{k} {v}")).collect();
-    println!("cold statuses: {}", statuses.join(", "));
-    println!("percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
+    say!(out, "cold statuses: {}", statuses.join(", "));
+    say!(out, "percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
+    out
 }
 
-fn print_breakdown(r: &Report) {
-    println!("\nwhere a mean solve's time went, ms; n: count per solve");
-    println!(
+/// Where `r`'s mean solve time went.
+fn breakdown(r: &Report) -> String {
+    let mut out = String::new();
+    say!(out, "\nwhere a mean solve's time went, ms; n: count per solve");
+    say!(
+        out,
         "{:<18} {:>7} {:>6} | {:>4} {:>6} | {:>5} {:>7} | {:>5} {:>6} {:>7} | {:>7}",
-        "start", "total", "evals", "n", "anal.", "n", "factor", "n", "refine", "solve", "rest"
+        "start",
+        "total",
+        "evals",
+        "n",
+        "anal.",
+        "n",
+        "factor",
+        "n",
+        "refine",
+        "solve",
+        "rest"
     );
-    let row = |name: &str, b: &Option<Breakdown>| {
+    let row = |out: &mut String, name: &str, b: &Option<Breakdown>| {
         if let Some(b) = b {
-            println!(
+            say!(
+                out,
                 "{:<18} {:>7.3} {:>6.3} | {:>4.2} {:>6.3} | {:>5.1} {:>7.3} | {:>5.1} {:>6.1} {:>7.3} | {:>7.3}",
                 name,
                 b.total_ms,
@@ -273,13 +312,14 @@ fn print_breakdown(r: &Report) {
             );
         }
     };
-    row("cold", &r.cold.breakdown);
+    row(&mut out, "cold", &r.cold.breakdown);
     if let Some(w) = &r.warm_from_optimum {
-        row("warm from optimum", &w.breakdown);
+        row(&mut out, "warm from optimum", &w.breakdown);
     }
     if r.options.linear_solver != "faer" {
-        println!("(the KKT columns count the faer solver only: MUMPS's work is in `rest`)");
+        say!(out, "(the KKT columns count the faer solver only: MUMPS's work is in `rest`)");
     }
+    out
 }
 
 /// Runs the command.

@@ -12,6 +12,15 @@ use std::time::Instant;
 use toast_planner::dataset::{Dataset, DatasetError, DatasetMeta, InstanceList, Shard, chunk_file_name, plan_chunks};
 use toast_planner::{LAGRANGIAN_GAP_TOLERANCE, Nlp, Problem, ProblemSettings, ProblemTask, Registry, SolveStatus};
 use toast_shared::cli::SetArgs;
+use toast_shared::{out, outln};
+
+/// Appends a formatted line to a `String` (which cannot fail).
+macro_rules! say {
+    ($out:expr, $($arg:tt)*) => {{
+        $out.push_str(&format!($($arg)*));
+        $out.push('\n');
+    }};
+}
 
 /// Generate a dataset: sample theta per SPEC (or read it from --instances, such as the
 /// states a closed loop visited), solve each sample cold, keep every record.
@@ -115,12 +124,12 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 }
 
 fn dataset_failure(e: DatasetError) -> Failure {
-    use std::io::ErrorKind::{InvalidData, InvalidFilename, NotFound, PermissionDenied};
     match &e {
-        // What the user's files or paths are (missing, unreadable, not text, a name the
-        // system refuses) is a bad input; anything else of the system is not.
+        // What the user's files or paths are (missing, unreadable, not text, a name or an
+        // output the system refuses: `exit::refused`) is a bad input; anything else of
+        // the system is not.
         DatasetError::Io { source, .. }
-            if matches!(source.kind(), InvalidData | InvalidFilename | NotFound | PermissionDenied) =>
+            if toast_shared::exit::refused(source) || source.kind() == std::io::ErrorKind::InvalidData =>
         {
             Failure::input(e)
         }
@@ -337,7 +346,7 @@ fn merge(m: MergeArgs) -> Outcome {
     let relabeled = DatasetMeta::merged_relabelings(&all, first.shard_count).map_err(|diff| {
         Failure::input(format!("{} and the other inputs cannot be merged ({diff})", first_dir.display()))
     })?;
-    std::fs::create_dir_all(&m.out).map_err(|e| Failure::internal(format!("{}: {e}", m.out.display())))?;
+    std::fs::create_dir_all(&m.out).map_err(|e| Failure::output(format!("{}: {e}", m.out.display())))?;
     let mut merged = first.clone();
     merged.relabeled = relabeled;
     merged.shards = owner.keys().copied().collect();
@@ -350,7 +359,14 @@ fn merge(m: MergeArgs) -> Outcome {
                 let name = chunk_file_name(shard, plan.number);
                 let (from, to) = (dir.join(&name), m.out.join(&name));
                 if std::fs::hard_link(&from, &to).is_err() {
-                    std::fs::copy(&from, &to).map_err(|e| Failure::internal(format!("{}: {e}", from.display())))?;
+                    std::fs::copy(&from, &to).map_err(|e| {
+                        let message = format!("{} -> {}: {e}", from.display(), to.display());
+                        if toast_shared::exit::refused(&e) {
+                            Failure::output(message)
+                        } else {
+                            Failure::internal(message)
+                        }
+                    })?;
                 }
             }
         }
@@ -490,9 +506,9 @@ fn info<R: Registry>(a: InfoArgs) -> Outcome {
         relabeled: meta.relabeled.clone(),
     };
     if a.json {
-        println!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?);
+        outln!("{}", serde_json::to_string_pretty(&report).map_err(Failure::internal)?)?;
     } else {
-        print_info(&a.dir, &report, meta);
+        out!("{}", info_text(&a.dir, &report, meta))?;
     }
     match &report.check {
         // The dataset's optima are what is wrong: a bad input, as any damaged file.
@@ -503,9 +519,12 @@ fn info<R: Registry>(a: InfoArgs) -> Outcome {
     }
 }
 
-fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
+/// The text of `dataset info` (without --json).
+fn info_text(dir: &Path, r: &InfoReport, meta: &DatasetMeta) -> String {
+    let mut out = String::new();
     let s = &meta.settings;
-    println!(
+    say!(
+        out,
         "dataset {}: {} (seed {}, {} samples, chunks of {})",
         dir.display(),
         r.problem,
@@ -513,7 +532,8 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
         s.samples,
         s.chunk_size
     );
-    println!(
+    say!(
+        out,
         "records: {} of {} planned for shards {:?} of {}{}",
         r.records,
         r.samples_planned,
@@ -525,13 +545,14 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
             String::new()
         }
     );
-    println!("solved: {} ({:.1}%)", r.solved, 100.0 * r.solve_rate);
+    say!(out, "solved: {} ({:.1}%)", r.solved, 100.0 * r.solve_rate);
     for (status, n) in &r.statuses {
-        println!("  {status:<34} {n}");
+        say!(out, "  {status:<34} {n}");
     }
-    let line = |what: &str, x: &Option<Summary>, scale: f64, unit: &str| {
+    let line = |out: &mut String, what: &str, x: &Option<Summary>, scale: f64, unit: &str| {
         if let Some(x) = x {
-            println!(
+            say!(
+                out,
                 "{what:<22} median {:.2}{unit}  mean {:.2}{unit}  p90 {:.2}{unit}  p99 {:.2}{unit}  max {:.2}{unit}",
                 x.median * scale,
                 x.mean * scale,
@@ -541,22 +562,27 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
             );
         }
     };
-    line("iterations (solved)", &r.iterations_solved, 1.0, "");
-    line("IPOPT time (solved)", &r.time_s_solved, 1e3, " ms");
-    line("iterations (all)", &r.iterations_all, 1.0, "");
-    line("IPOPT time (all)", &r.time_s_all, 1e3, " ms");
-    println!("percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
+    line(&mut out, "iterations (solved)", &r.iterations_solved, 1.0, "");
+    line(&mut out, "IPOPT time (solved)", &r.time_s_solved, 1e3, " ms");
+    line(&mut out, "iterations (all)", &r.iterations_all, 1.0, "");
+    line(&mut out, "IPOPT time (all)", &r.time_s_all, 1e3, " ms");
+    say!(out, "percentiles: {}", toast_shared::stats::PERCENTILE_METHOD);
     let sp = &r.split;
     let by = if r.instances.as_ref().is_some_and(|i| i.groups > 0) { "by group" } else { "by sample index" };
-    println!(
+    say!(
+        out,
         "split (80:20 {by}): train {} ({} solved), test {} ({} solved)",
-        sp.train_samples, sp.train_solved, sp.test_samples, sp.test_solved
+        sp.train_samples,
+        sp.train_solved,
+        sp.test_samples,
+        sp.test_solved
     );
     if let Some(i) = &r.instances {
-        println!("instances: the {} of the list {} ({} groups)", i.count, i.file, i.groups);
+        say!(out, "instances: the {} of the list {} ({} groups)", i.count, i.file, i.groups);
     }
     if let Some(c) = &r.check {
-        println!(
+        say!(
+            out,
             "KKT check of {} optima: {} failed; max stationarity {:.1e}, max primal violation {:.1e}, max L - f gap {:.1e}",
             c.checked,
             c.failed.len(),
@@ -565,11 +591,16 @@ fn print_info(dir: &Path, r: &InfoReport, meta: &DatasetMeta) {
             c.max_lagrangian_gap
         );
     }
-    println!("made by {}", r.code_version);
+    say!(out, "made by {}", r.code_version);
     for pass in &meta.relabeled {
-        println!(
+        say!(
+            out,
             "relabeled from the warm starts of {} ({}): {} of {} labels replaced by lower-cost optima",
-            pass.model, pass.code_version, pass.improved, pass.tried
+            pass.model,
+            pass.code_version,
+            pass.improved,
+            pass.tried
         );
     }
+    out
 }

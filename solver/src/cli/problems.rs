@@ -2,6 +2,7 @@
 
 use super::Outcome;
 use toast_planner::Registry;
+use toast_shared::outln;
 
 /// List the problems this binary serves: their sizes (states, controls, nodes; theta,
 /// w and g), their settings with defaults, whether they have the closed-loop part, and
@@ -14,14 +15,14 @@ pub fn run<R: Registry>(_: Args) -> Outcome {
     let infos = R::describe().map_err(super::Failure::internal)?;
     for p in infos {
         let l = p.layout;
-        println!("{}: nx {}, nu {}, N {}; theta {}, w {}, g {}", p.name, l.nx, l.nu, l.nodes, p.n_theta, p.n_w, p.n_g);
+        outln!("{}: nx {}, nu {}, N {}; theta {}, w {}, g {}", p.name, l.nx, l.nu, l.nodes, p.n_theta, p.n_w, p.n_g)?;
         for s in p.settings {
-            println!("  --set {}={} (default): {}", s.name, s.default, s.about);
+            outln!("  --set {}={} (default): {}", s.name, s.default, s.about)?;
         }
         match (p.mission, p.events.is_empty()) {
-            (false, _) => println!("  closed loop: no mission part (no goal distance, arrival, noise scale or events)"),
-            (true, true) => println!("  closed loop: mission part, no scenario events"),
-            (true, false) => println!("  closed loop: mission part; events {}", p.events.join(", ")),
+            (false, _) => outln!("  closed loop: no mission part (no goal distance, arrival, noise scale or events)")?,
+            (true, true) => outln!("  closed loop: mission part, no scenario events")?,
+            (true, false) => outln!("  closed loop: mission part; events {}", p.events.join(", "))?,
         }
     }
     Ok(())

@@ -45,7 +45,7 @@ impl ProblemTask for Write<'_> {
 
     fn run<P: Problem>(self, problem: P, settings: &ProblemSettings) -> Outcome {
         let a = self.0;
-        std::fs::create_dir_all(&a.out).map_err(|e| Failure::internal(format!("{}: {e}", a.out.display())))?;
+        std::fs::create_dir_all(&a.out).map_err(|e| Failure::output(format!("{}: {e}", a.out.display())))?;
         let mut solver = if a.feasible {
             Some(Solver::new(problem.clone(), SolverOptions::default()).map_err(Failure::internal)?)
         } else {
@@ -62,7 +62,7 @@ impl ProblemTask for Write<'_> {
             if keep {
                 let file = InstanceFile { problem: problem.name().into(), theta, settings: settings.clone() };
                 let path = a.out.join(format!("{}-s{}-{i:05}.json", problem.name(), a.seed));
-                write_json(&path, &file).map_err(Failure::internal)?;
+                write_json(&path, &file).map_err(Failure::output)?;
                 kept += 1;
             }
             i += 1;

@@ -217,7 +217,7 @@ impl ProblemTask for Serve<'_> {
         )
         .map_err(Failure::input)?
         .with_screen(!args.no_screen);
-        ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::internal)?;
+        ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::output)?;
         {
             let mut s = stages.lock();
             s.note("warm-start deadline (ms)", args.warm_deadline_ms.to_string());
@@ -240,7 +240,7 @@ impl ProblemTask for Serve<'_> {
             if let Some(dir) = args.out.as_deref()
                 && saved.elapsed() >= Duration::from_secs(10)
             {
-                stages.lock().finish_quietly(dir).map_err(Failure::internal)?;
+                stages.lock().finish_quietly(dir).map_err(Failure::output)?;
                 saved = std::time::Instant::now();
             }
             // This run's newest problem: another run's never hides it.
@@ -293,7 +293,7 @@ impl ProblemTask for Serve<'_> {
              {bad_warm} warm starts, dropped {stale_warm} late ones, {foreign} problems and {} warm starts of other runs",
             foreign_warm.load(Ordering::Relaxed)
         );
-        stages.lock().finish(args.out.as_deref()).map_err(Failure::internal)
+        stages.lock().finish(args.out.as_deref()).map_err(Failure::output)
     }
 }
 

@@ -78,11 +78,13 @@ impl ProblemTask for Solve<'_> {
             };
             let file = solution.to_file();
             if let Some(out) = &args.out {
-                write_json(out, &file).map_err(Failure::internal)?;
+                write_json(out, &file).map_err(Failure::output)?;
             }
             let json = serde_json::to_string(&file).map_err(Failure::internal)?;
             // Line by line, so that a reader of a long batch sees each result as it lands.
-            writeln!(stdout, "{json}").and_then(|()| stdout.flush()).map_err(Failure::internal)?;
+            writeln!(stdout, "{json}")
+                .and_then(|()| stdout.flush())
+                .map_err(|e| Failure::output(format!("stdout: {e}")))?;
             if std::io::stderr().is_terminal() {
                 eprintln!(
                     "{}: {} in {} iterations, {:.2} ms, cost {:.6e}",
