@@ -15,6 +15,9 @@
 //!                \_______________________________________/ (solver: cold start if late)
 //! ```
 #![deny(unsafe_code)]
+// What a command prints goes through `toast_shared::out!` / `outln!` (an output the system
+// refuses is exit 2, not `println!`'s panic).
+#![cfg_attr(not(test), deny(clippy::print_stdout))]
 
 #[cfg(feature = "mimalloc")]
 #[allow(unsafe_code)]
@@ -30,7 +33,8 @@ pub mod process;
 pub mod stats;
 
 pub use msg::{
-    Dims, LaneReport, LaneState, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags,
+    Dims, LaneReport, LaneState, PointKind, ProblemHeader, TrajectoryHeader, WarmSource, WarmStartHeader, WarmUsed,
+    warm_flags,
 };
 pub use names::Services;
 
