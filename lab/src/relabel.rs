@@ -90,6 +90,11 @@ impl<P: Ocp + Clone + 'static> Relabeler<P> {
         Ok(Self { predictor, solver })
     }
 
+    /// Applies `c`'s overrides to the model's warm-start conditioning.
+    pub fn condition(&mut self, c: toast_predictor::infer::Conditioning) {
+        self.predictor.condition(c);
+    }
+
     /// Re-solves every solved record of `records` from the model's warm start and keeps
     /// the better optimum ([`RULE`]); `progress()` after each solve. The records with
     /// the improved labels in place, and what was found.

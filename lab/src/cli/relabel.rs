@@ -8,6 +8,7 @@ use toast_planner::dataset::{
     Dataset, DatasetError, DatasetMeta, Records, Relabeling, Shard, chunk_file_name, plan_chunks,
 };
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry, SolveStatus};
+use toast_predictor::infer::Conditioning;
 use toast_solver::SolverOptions;
 
 /// Re-solve a dataset from a model's warm starts and keep the better optima as labels.
@@ -87,18 +88,29 @@ fn plan_output(dataset: &Dataset, shard: Option<Shard>) -> Result<(DatasetMeta, 
 
 /// What identifies a run into OUT: the model (its path and description), the rule, the
 /// source dataset and the shard.
-fn progress_marker(args: &Args, source: &DatasetMeta) -> Result<serde_json::Value, Failure> {
-    let model_json = toast_predictor::model_file::model_paths(&args.model).0;
+fn progress_marker(
+    model: &Path,
+    shard: Option<Shard>,
+    conditioning: Conditioning,
+    source: &DatasetMeta,
+) -> Result<serde_json::Value, Failure> {
+    let model_json = toast_predictor::model_file::model_paths(model).0;
     let text = std::fs::read(&model_json).map_err(|e| Failure::input(format!("{}: {e}", model_json.display())))?;
-    Ok(serde_json::json!({
-        "model": args.model.display().to_string(),
+    let mut marker = serde_json::json!({
+        "model": model.display().to_string(),
         "model_description_bytes": text.len(),
         "model_description_fnv": fnv(&text),
         "rule": RULE,
         "data": toast_predictor::model_file::fingerprint(source),
         "data_relabeled": source.relabeled,
-        "shard": args.shard.map(|s| s.to_string()),
-    }))
+        "shard": shard.map(|s| s.to_string()),
+    });
+    // Overrides of the model's conditioning (the recipe's); none: the marker as before.
+    if conditioning != Conditioning::default() {
+        marker["conditioning"] =
+            serde_json::json!({ "repair": conditioning.repair, "floor_duals": conditioning.floor_duals });
+    }
+    Ok(marker)
 }
 
 fn fnv(bytes: &[u8]) -> String {
@@ -143,6 +155,87 @@ fn kept_chunk(path: &Path, planned: &Records) -> Option<Records> {
     same.then_some(chunk)
 }
 
+/// What one relabel pass did: the tally over its records and how many chunks an
+/// earlier, interrupted run of it had already written.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PassReport {
+    /// What the pass found (the kept chunks' records included).
+    pub tally: Tally,
+    /// Chunks taken over from an earlier run of the same pass.
+    pub kept: usize,
+}
+
+/// One relabel pass of `dataset` (read from `data`) from `model`'s warm starts (its own
+/// conditioning with `conditioning`'s overrides) into `out`, as `toast-lab relabel`
+/// runs it: the chunks an unfinished run of the same pass left are kept,
+/// `out/dataset.json` is written last. `progress(done, total)` after every record.
+#[allow(clippy::too_many_arguments)] // the pass's inputs, each of its own kind
+pub fn pass<P: Problem>(
+    problem: P,
+    model: &Path,
+    data: &Path,
+    dataset: &Dataset,
+    out: &Path,
+    shard: Option<Shard>,
+    conditioning: Conditioning,
+    mut progress: impl FnMut(u64, u64),
+) -> Result<PassReport, Failure> {
+    let solver: SolverOptions = serde_json::from_value(dataset.meta.settings.solver.clone())
+        .map_err(|e| Failure::input(format!("{}: IPOPT options: {e}", data.display())))?;
+    let (mut meta, records) =
+        plan_output(dataset, shard).map_err(|e| Failure::input(format!("{}: {e}", data.display())))?;
+    let mut relabeler = Relabeler::new(problem, model, &dataset.meta, solver)
+        .map_err(|e| Failure::input(format!("{}: {e}", data.display())))?;
+    relabeler.condition(conditioning);
+    open_out(out, &progress_marker(model, shard, conditioning, &dataset.meta)?)?;
+
+    let solved = SolveStatus::SolveSucceeded.code();
+    let total = records.status.iter().filter(|&&s| s == solved).count() as u64;
+    let (mut report, mut done) = (PassReport::default(), 0u64);
+    let internal = |e: DatasetError| Failure::internal(e);
+    for shard in meta.shard_list() {
+        for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
+            let mut source = Records::new(records.n_theta, records.n_w, records.n_g);
+            for index in &plan.indices {
+                let k = records.index.binary_search(index).map_err(|_| {
+                    Failure::input(format!("{}: sample {index} is planned but not among its records", data.display()))
+                })?;
+                source.push_from(&records, k);
+            }
+            let path = out.join(chunk_file_name(shard, plan.number));
+            if let Some(chunk) = kept_chunk(&path, &source) {
+                let t = Tally::of_relabeled(&source, &chunk);
+                done += t.tried;
+                progress(done, total);
+                report.tally.add(&t);
+                report.kept += 1;
+                continue;
+            }
+            let (relabeled, t) = relabeler
+                .relabel(&source, || {
+                    done += 1;
+                    progress(done, total);
+                })
+                .map_err(|e| Failure::input(format!("{}: {e}", data.display())))?;
+            relabeled.write(&path, meta.chunk_metadata(shard, plan.number)).map_err(internal)?;
+            report.tally.add(&t);
+        }
+    }
+    meta.relabeled.push(Relabeling {
+        model: model.display().to_string(),
+        rule: RULE.into(),
+        tried: report.tally.tried,
+        improved: report.tally.improved,
+        code_version: format!("toast-predictor {}", env!("CARGO_PKG_VERSION")),
+        // A pass over some shards of a dataset (a shard's own directory) says which.
+        shards: if meta.shards.len() as u64 == meta.shard_count { Vec::new() } else { meta.shards.clone() },
+    });
+    toast_planner::dataset::copy_instance_list(data, out).map_err(internal)?;
+    meta.write(out).map_err(internal)?;
+    let _ = std::fs::remove_file(out.join(PROGRESS_FILE));
+    Ok(report)
+}
+
 struct Run<'a> {
     args: &'a Args,
     dataset: Dataset,
@@ -153,60 +246,14 @@ impl ProblemTask for Run<'_> {
 
     fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
-        let dataset = self.dataset;
-        let solver: SolverOptions = serde_json::from_value(dataset.meta.settings.solver.clone())
-            .map_err(|e| Failure::input(format!("{}: IPOPT options: {e}", a.data.display())))?;
-        let (mut meta, records) =
-            plan_output(&dataset, a.shard).map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
-        let mut relabeler = Relabeler::new(problem, &a.model, &dataset.meta, solver)
-            .map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
-        open_out(&a.out, &progress_marker(a, &dataset.meta)?)?;
-
-        let solved = SolveStatus::SolveSucceeded.code();
         let bar = progress_bar("relabel");
-        bar.set_length(records.status.iter().filter(|&&s| s == solved).count() as u64);
-        let (mut tally, mut kept) = (Tally::default(), 0usize);
-        let internal = |e: DatasetError| Failure::internal(e);
-        for shard in meta.shard_list() {
-            for plan in plan_chunks(shard, meta.settings.samples, meta.settings.chunk_size) {
-                let mut source = Records::new(records.n_theta, records.n_w, records.n_g);
-                for index in &plan.indices {
-                    let k = records.index.binary_search(index).map_err(|_| {
-                        Failure::input(format!(
-                            "{}: sample {index} is planned but not among its records",
-                            a.data.display()
-                        ))
-                    })?;
-                    source.push_from(&records, k);
-                }
-                let path = a.out.join(chunk_file_name(shard, plan.number));
-                if let Some(chunk) = kept_chunk(&path, &source) {
-                    let t = Tally::of_relabeled(&source, &chunk);
-                    bar.inc(t.tried);
-                    tally.add(&t);
-                    kept += 1;
-                    continue;
-                }
-                let (relabeled, t) = relabeler
-                    .relabel(&source, || bar.inc(1))
-                    .map_err(|e| Failure::input(format!("{}: {e}", a.data.display())))?;
-                relabeled.write(&path, meta.chunk_metadata(shard, plan.number)).map_err(internal)?;
-                tally.add(&t);
-            }
-        }
+        let overrides = Conditioning::default();
+        let PassReport { tally, kept } =
+            pass(problem, &a.model, &a.data, &self.dataset, &a.out, a.shard, overrides, |done, total| {
+                bar.set_length(total);
+                bar.set_position(done);
+            })?;
         bar.finish_and_clear();
-        meta.relabeled.push(Relabeling {
-            model: a.model.display().to_string(),
-            rule: RULE.into(),
-            tried: tally.tried,
-            improved: tally.improved,
-            code_version: format!("toast-predictor {}", env!("CARGO_PKG_VERSION")),
-            // A pass over some shards of a dataset (a shard's own directory) says which.
-            shards: if meta.shards.len() as u64 == meta.shard_count { Vec::new() } else { meta.shards.clone() },
-        });
-        toast_planner::dataset::copy_instance_list(&a.data, &a.out).map_err(internal)?;
-        meta.write(&a.out).map_err(internal)?;
-        let _ = std::fs::remove_file(a.out.join(PROGRESS_FILE));
         let (before, after) = tally.mean_cost();
         let kept_note = if kept > 0 {
             format!(", {kept} chunks kept from the earlier run; the failures count this run's solves only")
