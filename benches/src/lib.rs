@@ -109,6 +109,7 @@ pub fn untrained_model<P: Ocp + Clone>(
             threads: 1,
         },
         code_version: "bench".into(),
+        recipe: None,
     };
     let (json, weights) = model_paths(stem);
     candle_core::safetensors::save(&params.snapshot().expect("weights"), &weights).expect("weights written");

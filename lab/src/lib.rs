@@ -11,6 +11,8 @@
 //! * [`check`]: the checklist of a new problem (sizes, cold and warm convergence, MUMPS,
 //!   derivatives).
 //! * [`relabel`]: better dataset labels from a model's warm starts.
+//! * [`recipe`]: a problem's training settings found by measured IPOPT time, its model
+//!   trained and reported on fresh seeds, in one resumable run.
 //! * [`figures`]: the paper's figures as PNG.
 //! * [`cli`]: the `toast-lab` command line for any registry of problems.
 #![forbid(unsafe_code)]
@@ -21,4 +23,5 @@ pub mod cli;
 pub mod eval;
 pub mod figures;
 pub mod heldout;
+pub mod recipe;
 pub mod relabel;

@@ -41,3 +41,8 @@ pub mod outputs;
 pub mod serving;
 #[cfg(feature = "train")]
 pub mod train;
+
+/// Candle on one thread per caller, as `toast-predictor train` runs it: for a process
+/// that trains in-process (`toast-lab recipe`), called while it has one thread.
+#[cfg(feature = "train")]
+pub use candle_threads::single_threaded_candle;

@@ -166,6 +166,11 @@ pub struct ModelFile {
     pub training: TrainingRecord,
     /// Version of the training code.
     pub code_version: String,
+    /// How `toast-lab recipe` chose this model's settings, where it made the model: the
+    /// data, every trial with its validation scores, the choice and why (absent in
+    /// models trained by `toast-predictor train`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub recipe: Option<serde_json::Value>,
 }
 
 /// A model file that cannot be used.

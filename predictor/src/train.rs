@@ -663,6 +663,7 @@ pub fn train<P: Ocp + Clone>(
             threads,
         },
         code_version: format!("toast-predictor {}", env!("CARGO_PKG_VERSION")),
+        recipe: None,
     };
     Ok(Trained { model, weights })
 }

@@ -7,6 +7,7 @@ pub mod check;
 pub mod compare;
 pub mod eval;
 pub mod heldout;
+pub mod recipe;
 pub mod relabel;
 pub mod sensitivity;
 
@@ -34,6 +35,10 @@ enum Command {
     Compare(compare::Args),
     Sensitivity(sensitivity::Args),
     Check(check::Args),
+    Recipe(recipe::Args),
+    /// The dataset worker process the recipe's dataset starts (as toast-solver's).
+    #[command(hide = true)]
+    DatasetWorker(toast_solver::cli::dataset::WorkerArgs),
 }
 
 /// `toast-lab` for the problems of registry `R`: parses the command line, runs the
@@ -43,7 +48,13 @@ pub fn main<R: Registry>() -> ExitCode {
     if let Err(e) = R::check() {
         return toast_shared::exit::finish("toast-lab", Err(Failure::internal(format!("the problem registry: {e}"))));
     }
-    let result = match toast_shared::cli::parse_or_exit::<Cli>("toast-lab").command {
+    let command = toast_shared::cli::parse_or_exit::<Cli>("toast-lab").command;
+    if matches!(command, Command::Recipe(_)) {
+        // Before anything starts a thread, as `toast-predictor train` does: the
+        // recipe trains in this process.
+        toast_predictor::single_threaded_candle();
+    }
+    let result = match command {
         Command::Eval(args) => eval::run::<R>(args),
         Command::Heldout(args) => heldout::run::<R>(args),
         Command::Candidates(args) => candidates::run::<R>(args),
@@ -51,6 +62,8 @@ pub fn main<R: Registry>() -> ExitCode {
         Command::Compare(args) => compare::run::<R>(args),
         Command::Sensitivity(args) => sensitivity::run(args),
         Command::Check(args) => check::run::<R>(args),
+        Command::Recipe(args) => recipe::run::<R>(args),
+        Command::DatasetWorker(args) => toast_solver::cli::dataset::run_worker_command::<R>(args),
     };
     toast_shared::exit::finish("toast-lab", result)
 }
