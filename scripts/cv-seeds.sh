@@ -68,7 +68,7 @@ for seed in "${SEED_LIST[@]}"; do
     stem=$OUT/rover-lstm-$loss-s$seed
     echo "cv-seeds: training $loss, seed $seed ($EPOCHS epochs)" >&2
     # shellcheck disable=SC2046 # the flags are words
-    "$PREDICTOR" train --data "$DATA" --arch lstm --loss "$loss" --epochs "$EPOCHS" --lr-final 1e-4 --floor-duals \
+    "$PREDICTOR" train --data "$DATA" --arch lstm --loss "$loss" --epochs "$EPOCHS" --lr-final 1e-4 --floor-duals --repair 0 \
       --seed "$seed" "${TRAIN_FLAGS[@]}" $(loss_flags rover "$loss" "$EPOCHS") --out "$stem"
     "$LAB" eval --model "$stem" --data "$DATA" --out "$stem.eval" >/dev/null
     if [[ $loss == "${LOSSES[0]}" ]]; then REPORTS_A+=("$stem.eval"); else REPORTS_B+=("$stem.eval"); fi

@@ -119,7 +119,7 @@ for pass in $(seq 1 "$RELABEL"); do
     if [ ! -f "$stem.json" ]; then
       # shellcheck disable=SC2046
       $PREDICTOR train --data "$ROVER_DATA" --arch ff --loss lagrangian-mse --epochs "$FF_EPOCHS" --lr-final 1e-4 \
-        --floor-duals $(loss_flags rover lagrangian-mse "$FF_EPOCHS") --out "$stem"
+        --floor-duals --repair 0 $(loss_flags rover lagrangian-mse "$FF_EPOCHS") --out "$stem"
     fi
     $LAB relabel --model "$stem" --data "$ROVER_DATA" --out "$next"
   fi
@@ -127,12 +127,12 @@ for pass in $(seq 1 "$RELABEL"); do
 done
 for loss in primal-mse lagrangian-mse; do
   # shellcheck disable=SC2046
-  train "rover-ff-$loss" "$ROVER_DATA" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 --floor-duals \
+  train "rover-ff-$loss" "$ROVER_DATA" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 --floor-duals --repair 0 \
     $(loss_flags rover "$loss" "$FF_EPOCHS")
 done
 for loss in lagrangian-mse mse primal-mse lagrangian lagrangian-grad; do
   # shellcheck disable=SC2046
-  train "rover-lstm-$loss" "$ROVER_DATA" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 --floor-duals "${lstm_cap[@]}" \
+  train "rover-lstm-$loss" "$ROVER_DATA" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 --floor-duals --repair 0 "${lstm_cap[@]}" \
     $(loss_flags rover "$loss" "$LSTM_EPOCHS")
 done
 

@@ -74,7 +74,7 @@ pub struct Args {
     #[arg(long, default_value = "ff", value_parser = |s: &str| s.parse::<Arch>())]
     arch: Arch,
     /// Epochs of the trials (the epochs stage tries three times as many; 1 to 100000).
-    #[arg(long, default_value_t = 150, value_parser = clap::value_parser!(u64).range(1..=100_000))]
+    #[arg(long, default_value_t = toast_predictor::cli::train::DEFAULT_EPOCHS as u64, value_parser = clap::value_parser!(u64).range(1..=100_000))]
     epochs: u64,
     /// Most relabel passes tried (0: none).
     #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u64).range(0..=10))]

@@ -27,8 +27,8 @@ use toast_solver::dataset::{DatasetRequest, generate, prepare};
 pub mod fixed {
     /// Adam's learning rate of the first epoch.
     pub const LR: f64 = 1e-3;
-    /// The learning rate of the last epoch (cosine decay).
-    pub const LR_FINAL: f64 = 1e-4;
+    /// The learning rate of the last epoch (cosine decay): a tenth of [`LR`].
+    pub const LR_FINAL: f64 = LR / 10.0;
     /// Batch size.
     pub const BATCH: usize = 64;
     /// Attention heads (transformer).

@@ -86,10 +86,10 @@ impl Budget {
     }
 }
 
-/// The Lagrangian weight of the default settings, in spread units (docs/results.md:
-/// the term helps only as a small regularizer, 1e-7 to 1e-6 on the rover, up to 1e-4
-/// on PDG, and hurts from 1e-5 and 1e-3).
-pub const DEFAULT_BETA_L: f64 = 1e-6;
+/// The Lagrangian weight of `toast-predictor train`'s defaults, in spread units
+/// (docs/results.md: the term helps only as a small regularizer, 1e-7 to 1e-6 on the
+/// rover, up to 1e-4 on PDG, and hurts from 1e-5 and 1e-3).
+pub use toast_predictor::cli::train::DEFAULT_BETA_L;
 
 /// The network sizes the size stage tries (hidden x layers), beside the default 128 x 3.
 pub const SIZES: [(usize, usize); 2] = [(256, 3), (256, 4)];

@@ -20,7 +20,11 @@ use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 /// training split is held out for validation and the epoch with the lowest validation
 /// loss is kept. Seeded and reproducible. Writes OUT.safetensors (weights) and OUT.json
 /// (problem, architecture, loss, hyper-parameters, normalization, dataset fingerprint,
-/// losses per epoch), the JSON last: its presence means the training is done. With
+/// losses per epoch), the JSON last: its presence means the training is done. The
+/// defaults (lagrangian-mse's Lagrangian term at 1e-6 in spread units and ramped in over
+/// half the epochs, a cosine decay to a tenth of --lr, one repair step) gave warm starts
+/// faster than the cold start on every problem measured (docs/results.md, "Defaults");
+/// `toast-lab recipe` searches the settings that matter by measured IPOPT time. With
 /// --resume, a checkpoint after every epoch in OUT.ckpt/ lets a killed or preempted run
 /// continue where it stopped.
 #[derive(Debug, clap::Args)]
@@ -39,8 +43,9 @@ pub struct Args {
     /// Loss: mse, primal-mse, lagrangian, lagrangian-grad or lagrangian-mse.
     #[arg(long, value_parser = |s: &str| s.parse::<LossKind>())]
     loss: LossKind,
-    /// Epochs (1 to 1,000,000).
-    #[arg(long, default_value_t = 50, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_EPOCHS))]
+    /// Epochs (1 to 1,000,000; the default 150, measured against 50 on validation
+    /// seeds of the car, the rover and the rendezvous, docs/results.md "Defaults").
+    #[arg(long, default_value_t = DEFAULT_EPOCHS, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_EPOCHS))]
     epochs: usize,
     /// Batch size (1 to 10,000,000, a dataset's most samples).
     #[arg(long, default_value_t = 64, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_SAMPLES))]
@@ -63,16 +68,20 @@ pub struct Args {
     /// widen the output normalization for every record.
     #[arg(long, value_name = "M")]
     max_dual: Option<f64>,
-    /// Weight of (L* - L_hat)^2 in lagrangian-grad and lagrangian-mse.
-    #[arg(long, default_value = "0.1")]
-    beta_l: f64,
-    /// The unit of L* - L_hat in the Lagrangian term: `raw` (the paper's; then --beta-l
-    /// depends on the problem's cost scale: the shipped models use 1e-4 on the rover and
-    /// 1e-11 on PDG) or `spread`, the standard deviation of L* over the training split
-    /// (scale-free: --beta-l carries no cost unit; docs/results.md has its sweep).
-    /// Recorded in the model.
-    #[arg(long, default_value = "raw", value_parser = ["raw", "spread"])]
-    lagrangian_unit: String,
+    /// Weight of (L* - L_hat)^2 in lagrangian-grad and lagrangian-mse (default: 1e-6 for
+    /// lagrangian-mse, in spread units, where the term helps as a small regularizer on
+    /// every problem measured and hurts from 1e-5 on the rover, docs/results.md; the
+    /// SPEC's 0.1 for lagrangian-grad).
+    #[arg(long)]
+    beta_l: Option<f64>,
+    /// The unit of L* - L_hat in the Lagrangian term: `spread`, the standard deviation of
+    /// L* over the training split (scale-free: --beta-l carries no cost unit; the default
+    /// of lagrangian-mse), or `raw`, the paper's (the default of lagrangian and
+    /// lagrangian-grad; --beta-l then depends on the problem's cost scale: the shipped
+    /// lagrangian-mse models use 1e-4 on the rover and 1e-11 on PDG). Recorded in the
+    /// model.
+    #[arg(long, value_parser = ["raw", "spread"])]
+    lagrangian_unit: Option<String>,
     /// Weight of |grad_w L_hat|^2 in lagrangian-grad.
     #[arg(long, default_value = "0.01")]
     beta_grad: f64,
@@ -100,14 +109,17 @@ pub struct Args {
     /// exact symmetry of the problem and makes learning easier.
     #[arg(long)]
     world_frame: bool,
-    /// Learning rate of the last epoch: a cosine schedule from --lr (constant if absent).
+    /// Learning rate of the last epoch, reached by a cosine schedule from --lr (default: a
+    /// tenth of --lr, the schedule of every shipped model; --lr-final equal to --lr keeps
+    /// the rate constant).
     #[arg(long)]
     lr_final: Option<f64>,
     /// Ramp --beta-l and --beta-grad up linearly over this many epochs, from zero in the
     /// first (which then trains on the MSE part alone). The Lagrangian of a random
-    /// network is huge; without a ramp its gradient swamps the MSE of lagrangian-mse.
-    #[arg(long, default_value_t = 0)]
-    beta_warmup: usize,
+    /// network is huge; without a ramp its gradient swamps the MSE of lagrangian-mse
+    /// (default: half of --epochs for lagrangian-mse, 0 for the other losses).
+    #[arg(long)]
+    beta_warmup: Option<usize>,
     /// Let the multipliers of one-sided constraints take either sign, as the paper does,
     /// instead of projecting them onto their dual-feasible sign (a ReLU: exact zeros for
     /// inactive constraints, and no wrong-signed way to meet the Lagrangian term).
@@ -115,8 +127,10 @@ pub struct Args {
     free_duals: bool,
     /// Gauss-Newton repair steps of the rollout that the model's users (predict, serve,
     /// eval) take by default, recorded in its JSON; training itself sees the plain
-    /// rollout. Measured on PDG (3 steps, 100 test instances): warm iterations 19.0 -> 15.7.
-    #[arg(long, default_value_t = 0, value_parser = clap::value_parser!(u16).range(0..=toast_planner::MAX_REPAIR_STEPS as i64))]
+    /// rollout (0: the paper's plain rollout). Measured on PDG (3 steps, 100 test
+    /// instances): warm iterations 19.0 -> 15.7; one step is the default, which the
+    /// problems with terminal conditions gain from (docs/results.md, "Defaults").
+    #[arg(long, default_value_t = DEFAULT_REPAIR, value_parser = clap::value_parser!(u16).range(0..=toast_planner::MAX_REPAIR_STEPS as i64))]
     repair: u16,
     /// Record the dual floor (see `eval --floor-duals`) as the model's default.
     /// Measured on the rover feedforward network (300 test instances): warm iterations
@@ -144,6 +158,25 @@ pub struct Args {
     resume: bool,
 }
 
+/// `--beta-l` of lagrangian-mse unless given, in spread units.
+pub const DEFAULT_BETA_L: f64 = 1e-6;
+
+/// `--epochs` unless given.
+pub const DEFAULT_EPOCHS: usize = 150;
+
+/// `--repair` unless given.
+pub const DEFAULT_REPAIR: u16 = 1;
+
+/// The loss settings the flags give, with each loss's defaults where they are absent:
+/// `(settings, spread unit, warm-up epochs)`.
+fn loss_settings(a: &Args) -> (LossSettings, bool, usize) {
+    let mse = a.loss == LossKind::LagrangianMse;
+    let beta_l = a.beta_l.unwrap_or(if mse { DEFAULT_BETA_L } else { 0.1 });
+    let spread = a.lagrangian_unit.as_deref().map_or(mse, |u| u == "spread");
+    let warmup = a.beta_warmup.unwrap_or(if mse { a.epochs / 2 } else { 0 });
+    (LossSettings { kind: a.loss, beta_l, beta_grad: a.beta_grad, l_unit: 1.0 }, spread, warmup)
+}
+
 /// The most epochs a run takes: the epoch numbers enter the progress count (epochs x
 /// batches) and a stopped run's `epochs + 1`.
 const MAX_EPOCHS: u64 = 1_000_000;
@@ -160,9 +193,10 @@ impl ProblemTask for Run<'_> {
     fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let a = self.args;
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let (loss, lagrangian_spread, beta_warmup) = loss_settings(a);
         let options = TrainOptions {
             arch: a.arch,
-            loss: LossSettings { kind: a.loss, beta_l: a.beta_l, beta_grad: a.beta_grad, l_unit: 1.0 },
+            loss,
             epochs: a.epochs,
             batch: a.batch,
             lr: a.lr,
@@ -176,9 +210,9 @@ impl ProblemTask for Run<'_> {
             val_fraction: 0.1,
             threads: a.threads.unwrap_or(cores),
             frame: !a.world_frame,
-            lr_final: a.lr_final,
-            beta_warmup: a.beta_warmup,
-            lagrangian_spread: a.lagrangian_unit == "spread",
+            lr_final: Some(a.lr_final.unwrap_or(a.lr / 10.0)),
+            beta_warmup,
+            lagrangian_spread,
             dual_feasible: !a.free_duals,
             repair: usize::from(a.repair),
             floor_duals: a.floor_duals,
@@ -272,6 +306,11 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     if !lr_ok || args.patience == Some(0) {
         return Err(Failure::input("--lr, --lr-final and --patience must be positive"));
     }
+    if args.beta_l.is_some_and(|b| !(b.is_finite() && b >= 0.0))
+        || !(args.beta_grad.is_finite() && args.beta_grad >= 0.0)
+    {
+        return Err(Failure::input("--beta-l and --beta-grad must be finite and not negative"));
+    }
     if args.clip_grad.is_some_and(|f| !(f.is_finite() && f >= 1.0)) {
         return Err(Failure::input("--clip-grad must be a finite factor of at least 1"));
     }
@@ -295,4 +334,44 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     let (problem, settings) = (dataset.meta.settings.problem.clone(), dataset.meta.settings.problem_settings.clone());
     R::run(&problem, &settings, Run { args: &args, dataset, extra })
         .map_err(|e| Failure::input(format!("{}: {e}", args.data.display())))?
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        args: Args,
+    }
+
+    fn parse(extra: &[&str]) -> Args {
+        let base = ["train", "--data", "d", "--out", "m", "--arch", "ff"];
+        Cli::try_parse_from(base.iter().chain(extra)).unwrap().args
+    }
+
+    #[test]
+    fn each_loss_gets_its_measured_defaults_and_a_flag_overrides_them() {
+        // lagrangian-mse: the term in spread units at 1e-6, ramped in over half the epochs.
+        let (l, spread, warmup) = loss_settings(&parse(&["--loss", "lagrangian-mse", "--epochs", "40"]));
+        assert_eq!((l.beta_l, spread, warmup), (DEFAULT_BETA_L, true, 20));
+        // The paper's losses keep the SPEC's raw weight and no ramp; mse has no term.
+        for loss in ["lagrangian-grad", "lagrangian", "mse", "primal-mse"] {
+            let (l, spread, warmup) = loss_settings(&parse(&["--loss", loss]));
+            assert_eq!((l.beta_l, spread, warmup), (0.1, false, 0), "{loss}");
+        }
+        // Given flags win, each on its own.
+        let a =
+            parse(&["--loss", "lagrangian-mse", "--beta-l", "1e-4", "--lagrangian-unit", "raw", "--beta-warmup", "0"]);
+        let (l, spread, warmup) = loss_settings(&a);
+        assert_eq!((l.beta_l, spread, warmup), (1e-4, false, 0));
+        let (l, spread, _) = loss_settings(&parse(&["--loss", "lagrangian-grad", "--lagrangian-unit", "spread"]));
+        assert_eq!((l.beta_l, spread), (0.1, true));
+        // One repair step and 150 epochs unless told otherwise.
+        assert_eq!(parse(&["--loss", "mse"]).repair, DEFAULT_REPAIR);
+        assert_eq!(parse(&["--loss", "mse"]).epochs, 150);
+        assert_eq!(parse(&["--loss", "mse", "--repair", "0"]).repair, 0);
+    }
 }
