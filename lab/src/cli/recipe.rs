@@ -23,9 +23,10 @@ use toast_solver::SolverOptions;
 /// 2. Trials, in stages, each from the best-scored trial before it: the defaults of
 ///    `toast-predictor train` (lagrangian-mse, the Lagrangian term in spread units at
 ///    1e-6, 128x3, --epochs epochs); the losses mse, lagrangian-mse at 1e-4 and
-///    primal-mse; networks of 256x3 and 256x4; up to --relabel relabel passes of the
-///    labels from the best model's warm starts (as `toast-lab relabel`), while each
-///    helps; three times the epochs. Each trained model is scored under six warm-start
+///    primal-mse; networks of 256x3 and 256x4; up to --relabel relabel passes, each of
+///    the last labels from the warm starts of the best model trained on them (as
+///    `toast-lab relabel`), each trained on, until a pass replaces fewer than 1% of the
+///    labels; three times the epochs. Each trained model is scored under six warm-start
 ///    conditionings (0, 1 or 3 repair steps, with and without the dual floor) by the %
 ///    less mean IPOPT time than the cold start on samples 0..--val-count of seed
 ///    --val-seed, solved cold and warm in this process (as `toast-lab heldout`). A

@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use toast_planner::dataset::{Dataset, Shard};
 use toast_planner::{Problem, ProblemSettings, Registry, SolveStatus};
-use toast_predictor::checkpoint::checkpoint_dir;
+use toast_predictor::checkpoint::{CheckpointError, checkpoint_dir};
 use toast_predictor::losses::LossSettings;
 use toast_predictor::model_file::{ModelFile, model_paths};
 use toast_predictor::train::{TrainError, TrainOptions, train};
@@ -191,7 +191,7 @@ impl<R: Registry, P: Problem> Runner for LabRunner<R, P> {
             };
             let checkpoint = checkpoint_dir(stem);
             let epochs = spec.epochs;
-            let trained =
+            let run = || {
                 train(self.problem.clone(), &dataset, data, &[], &name, &options, Some(&checkpoint), |record, _| {
                     if record.val_loss.is_finite() {
                         self.detail(&format!(
@@ -200,10 +200,29 @@ impl<R: Registry, P: Problem> Runner for LabRunner<R, P> {
                         ));
                     }
                 })
-                .map_err(|e| match e {
-                    TrainError::Data(m) => Failure::input(format!("{}: {m}", data.display())),
-                    other => Failure::internal(format!("{}: {other}", stem.display())),
-                })?;
+            };
+            let trained = match run() {
+                // A checkpoint this trial cannot continue (of a trial of the same number
+                // that an earlier run planned and dropped, or damaged): start afresh.
+                Err(TrainError::Checkpoint(
+                    e @ (CheckpointError::Settings { .. } | CheckpointError::Damaged { .. }),
+                )) => {
+                    let line = format!("recipe: {e}; training {} afresh", stem.display());
+                    if self.tty {
+                        self.bar.println(&line);
+                    } else {
+                        eprintln!("{line}");
+                    }
+                    std::fs::remove_dir_all(&checkpoint)
+                        .map_err(|e| Failure::internal(format!("{}: {e}", checkpoint.display())))?;
+                    run()
+                }
+                other => other,
+            }
+            .map_err(|e| match e {
+                TrainError::Data(m) => Failure::input(format!("{}: {m}", data.display())),
+                other => Failure::internal(format!("{}: {other}", stem.display())),
+            })?;
             trained.save(&json, &weights).map_err(Failure::internal)?;
             let _ = std::fs::remove_dir_all(&checkpoint);
         }

@@ -94,6 +94,10 @@ pub use toast_predictor::cli::train::DEFAULT_BETA_L;
 /// The network sizes the size stage tries (hidden x layers), beside the default 128 x 3.
 pub const SIZES: [(usize, usize); 2] = [(256, 3), (256, 4)];
 
+/// The share of labels under which a relabel pass counts as settled: no further pass
+/// follows it.
+pub const SETTLED: f64 = 0.01;
+
 /// How many times the default epochs the epochs stage tries.
 pub const EPOCHS_FACTOR: usize = 3;
 
@@ -109,6 +113,9 @@ pub fn base_spec(epochs: usize) -> TrainSpec {
         labels: 0,
     }
 }
+
+/// A best trial: its settings, conditioning, model stem and id.
+type Best = (TrainSpec, Conditioning, String, usize);
 
 struct Search<'a, R: Runner> {
     dir: &'a Path,
@@ -271,9 +278,18 @@ impl<R: Runner> Search<'_, R> {
 
     /// The best-scored of the trials this run has reached: its settings, conditioning,
     /// model and id.
-    fn best_spec(&self) -> Result<(TrainSpec, Conditioning, String, usize), Failure> {
+    fn best_spec(&self) -> Result<Best, Failure> {
+        self.best_where(|_| true).ok_or_else(|| Failure::internal("no trial was scored"))
+    }
+
+    /// The same among the trials on the labels of relabel pass `pass`.
+    fn best_on_labels(&self, pass: usize) -> Option<Best> {
+        self.best_where(|t| t.spec.labels == pass)
+    }
+
+    fn best_where(&self, keep: impl Fn(&Trial) -> bool) -> Option<Best> {
         let mut best: Option<(&Trial, &Score)> = None;
-        for t in self.state.trials.iter().filter(|t| self.reached.contains(&t.id)) {
+        for t in self.state.trials.iter().filter(|t| self.reached.contains(&t.id) && keep(t)) {
             if let Some(s) = t.best()
                 && best.is_none_or(|(_, b)| key(s.time_reduction_percent) > key(b.time_reduction_percent))
             {
@@ -281,7 +297,6 @@ impl<R: Runner> Search<'_, R> {
             }
         }
         best.map(|(t, s)| (t.spec.clone(), s.conditioning, t.model.clone(), t.id))
-            .ok_or_else(|| Failure::internal("no trial was scored"))
     }
 
     fn stages(&mut self) -> Result<(), Failure> {
@@ -321,11 +336,23 @@ impl<R: Runner> Search<'_, R> {
             }
         }
 
-        // Labels: relabel from the best model while that helps.
+        // Labels: each pass relabels the last pass's labels from the best model trained
+        // on them, and trains the best settings on the new labels; passes go on until
+        // a pass replaces fewer than SETTLED of the labels (a pass's score alone is too
+        // noisy a reason to stop: on the rover pass 2 scored below pass 1 and pass 3,
+        // the shipped models' labels, was not tried).
         for pass in 1..=r.relabel {
-            let (from, conditioning, model, trial) = self.best_spec()?;
-            if from.labels != pass - 1 {
-                break; // the best trial is not on the newest labels: the last pass did not help
+            let Some((from, conditioning, model, trial)) = self.best_on_labels(pass - 1) else {
+                break;
+            };
+            let settled = self
+                .state
+                .labels
+                .iter()
+                .find(|l| l.pass == pass - 1)
+                .is_some_and(|l| l.pass > 0 && (l.improved as f64) < SETTLED * l.solved as f64);
+            if settled {
+                break;
             }
             if !self.state.labels.iter().any(|l| l.pass == pass) {
                 let prev = self.state.labels.iter().find(|l| l.pass == pass - 1).map(|l| l.dir.clone());
@@ -356,10 +383,7 @@ impl<R: Runner> Search<'_, R> {
                 self.save()?;
             }
             let spec = TrainSpec { labels: pass, ..from.clone() };
-            if !self.trial("relabel", &format!("the labels of relabel pass {pass}"), spec.clone())? {
-                break;
-            }
-            if self.best_spec()?.0 != spec {
+            if !self.trial("relabel", &format!("the labels of relabel pass {pass}"), spec)? {
                 break;
             }
         }
@@ -479,6 +503,8 @@ mod tests {
         models: std::collections::HashMap<PathBuf, TrainSpec>,
         scorings: usize,
         relabels: usize,
+        /// Labels each relabel pass replaces (of 100), by pass.
+        improved: Vec<u64>,
         fail_at: Option<usize>,
         train_seconds: f64,
         finished: Option<State>,
@@ -491,6 +517,7 @@ mod tests {
                 models: Default::default(),
                 scorings: 0,
                 relabels: 0,
+                improved: vec![50; 10],
                 fail_at: None,
                 train_seconds: 1.0,
                 finished: None,
@@ -528,16 +555,9 @@ mod tests {
             })
         }
         fn relabel(&mut self, _: &Path, _: &Path, _: &Path, _: Conditioning) -> Result<Labels, Failure> {
+            let improved = self.improved[self.relabels];
             self.relabels += 1;
-            Ok(Labels {
-                pass: 9,
-                dir: String::new(),
-                from: None,
-                solved: 100,
-                improved: 50,
-                mean_cost: 0.5,
-                seconds: 1.0,
-            })
+            Ok(Labels { pass: 9, dir: String::new(), from: None, solved: 100, improved, mean_cost: 0.5, seconds: 1.0 })
         }
         fn train(&mut self, spec: &TrainSpec, _: &Path, stem: &Path) -> Result<Training, Failure> {
             if self.fail_at == Some(self.trainings.len() + 1) {
@@ -627,11 +647,29 @@ mod tests {
         let choice = state.choice.as_ref().unwrap();
         assert_eq!((choice.trial, choice.conditioning), at);
         assert_eq!(choice.conditioning, Conditioning { repair: 1, floor_duals: true });
-        // The search followed the scores: mse beat the default loss, 256x4 the sizes,
-        // relabel pass 1 helped and pass 2 did not (so no third), then the epochs.
+        // The search followed the scores: mse beat the default loss, 256x3 the sizes (the
+        // first of equals), then three relabel passes (pass 2 scored no better than pass
+        // 1, pass 3 better), then the epochs (no better).
         assert_eq!(choice.spec.loss, LossKind::Mse);
-        assert_eq!((choice.spec.hidden, choice.spec.labels), (256, 1));
-        assert_eq!(fake.relabels, 2);
+        assert_eq!((choice.spec.hidden, choice.spec.layers, choice.spec.labels), (256, 3, 3));
+        assert_eq!(fake.relabels, 3);
+        let relabeled: Vec<usize> =
+            state.trials.iter().filter(|t| t.stage == "relabel").map(|t| t.spec.labels).collect();
+        assert_eq!(relabeled, vec![1, 2, 3]);
+        // Each pass relabeled from the best model on the labels before it (the first
+        // planned of equals).
+        let on = |labels: usize| {
+            let mut best: Option<&Trial> = None;
+            for t in state.trials.iter().filter(|t| t.spec.labels == labels) {
+                let v = t.best().unwrap().time_reduction_percent;
+                if best.is_none_or(|b| v > b.best().unwrap().time_reduction_percent) {
+                    best = Some(t);
+                }
+            }
+            best.unwrap().id
+        };
+        let from: Vec<usize> = state.labels.iter().filter_map(|l| l.from.map(|f| f.0)).collect();
+        assert_eq!(from, vec![on(0), on(1), on(2)]);
         assert_eq!(state.trials.last().unwrap().stage, "epochs");
         assert_eq!(state.trials.last().unwrap().spec.epochs, 30);
         assert_eq!(state.report_seeds, vec![1000, 1001, 1002]);
@@ -698,6 +736,20 @@ mod tests {
         let mut idle = Fake::new();
         search(d2.path(), &mut whole, &mut idle, Budget { seconds: 1e6 }).unwrap();
         assert_eq!((idle.trainings.len(), idle.scorings, idle.relabels), (0, 0, 0));
+    }
+
+    #[test]
+    fn relabel_passes_stop_once_a_pass_replaces_almost_no_label() {
+        let d = dir();
+        let mut state = State::new(request());
+        let mut fake = Fake::new();
+        fake.improved = vec![50, 0, 50];
+        search(d.path(), &mut state, &mut fake, Budget { seconds: 1e6 }).unwrap();
+        // Pass 2 replaced none: its labels are trained on, and no third pass follows.
+        assert_eq!(fake.relabels, 2);
+        assert_eq!(state.labels.iter().map(|l| l.pass).collect::<Vec<_>>(), vec![0, 1, 2]);
+        assert!(state.trials.iter().any(|t| t.spec.labels == 2));
+        assert!(state.trials.iter().all(|t| t.spec.labels <= 2));
     }
 
     #[test]
