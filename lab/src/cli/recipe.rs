@@ -20,6 +20,7 @@ use toast_solver::SolverOptions;
 ///
 /// 1. A dataset of --samples instances of seed --seed, solved cold (as `toast-solver
 ///    dataset`), into OUT/data.
+///
 /// 2. Trials, in stages, each from the best-scored trial before it: the defaults of
 ///    `toast-predictor train` (lagrangian-mse, the Lagrangian term in spread units at
 ///    1e-6, 128x3, --epochs epochs); the losses mse, lagrangian-mse at 1e-4 and
@@ -32,9 +33,11 @@ use toast_solver::SolverOptions;
 ///    --val-seed, solved cold and warm in this process (as `toast-lab heldout`). A
 ///    trial that would not fit the --budget (estimated from the trials before it,
 ///    keeping the report's time) is skipped and says so.
+///
 /// 3. The best score's trial and conditioning become OUT/model.json and
 ///    OUT/model.safetensors; the JSON's `recipe` records every trial with its scores,
 ///    the choice and why.
+///
 /// 4. The report: --report-seeds fresh seeds drawn at random after the choice (no
 ///    decision saw them), --report-count instances each, as `toast-lab heldout` (its
 ///    files in OUT/model.heldout/; the seeds recorded).
