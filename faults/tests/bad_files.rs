@@ -10,23 +10,13 @@
 //! this test, a shipped model and evaluation, a latency summary, a record line.
 
 mod common;
+mod workspace;
 
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 use toast_faults::mutate::{self, Rng};
-
-/// A binary of another crate of the workspace, built beside this test.
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable");
-    let path = exe.parent().and_then(Path::parent).expect("target/<profile>").join(name);
-    assert!(path.exists(), "{} is not built: run `cargo test --workspace`", path.display());
-    path
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use workspace::{bin, root};
 
 /// The good files, made once for every property.
 struct Good {

@@ -6,20 +6,11 @@
 //! the commands write a `.tmp` beside their output and rename it, which in `/dev`, as
 //! root, would replace the device.)
 
-use std::path::{Path, PathBuf};
+mod workspace;
+
+use std::path::Path;
 use std::process::{Command, Stdio};
-
-/// A binary of another crate of the workspace, built beside this test.
-fn bin(name: &str) -> PathBuf {
-    let exe = std::env::current_exe().expect("test executable");
-    let path = exe.parent().and_then(Path::parent).expect("target/<profile>").join(name);
-    assert!(path.exists(), "{} is not built: run `cargo test --workspace`", path.display());
-    path
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use workspace::{bin, root};
 
 fn s(p: &Path) -> String {
     p.display().to_string()

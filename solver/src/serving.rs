@@ -218,6 +218,27 @@ struct Shared {
     spare: Mutex<Spare>,
 }
 
+/// What a lane's solve started from, as its answer reports it.
+#[derive(Clone, Copy)]
+struct Start<'a> {
+    used: WarmUsed,
+    source: WarmSource,
+    /// The warm start's header, for the predictor's lane.
+    warm: Option<&'a WarmStartHeader>,
+    /// Clock reading when the warm start was taken, 0 for the own lane.
+    warm_received_ns: u64,
+}
+
+impl<'a> Start<'a> {
+    fn own(used: WarmUsed, source: WarmSource) -> Self {
+        Start { used, source, warm: None, warm_received_ns: 0 }
+    }
+
+    fn predictor(source: WarmSource, warm: &'a WarmStartHeader, warm_received_ns: u64) -> Self {
+        Start { used: WarmUsed::Predictor, source, warm: Some(warm), warm_received_ns }
+    }
+}
+
 /// A feasible iterate of the predictor's lane kept for the own lane's choice, its buffers
 /// allocated once.
 struct Spare {
@@ -258,20 +279,16 @@ impl Shared {
     /// had started cold), keeping a feasible iterate aside ([`Shared::spare`]) for the own
     /// lane's choice (`SolveServer::serve`: converged, else the feasible iterate of lower
     /// objective, else the own lane's end).
-    #[allow(clippy::too_many_arguments)]
     fn finish(
         &self,
         job: u64,
         lane: usize,
         s: &Solution,
-        used: WarmUsed,
-        source: WarmSource,
-        warm: Option<&WarmStartHeader>,
-        warm_received_ns: u64,
+        start: Start<'_>,
         may_answer_failure: bool,
     ) -> Result<bool, String> {
         let converged = s.status.is_success();
-        self.report(job, lane, lane_report(source, lane_state(s), s));
+        self.report(job, lane, lane_report(start.source, lane_state(s), s));
         let own_lane_solves = lane != OWN_LANE && self.lanes.lock()[OWN_LANE].state != LaneState::Idle as u32;
         if !converged && (!may_answer_failure || own_lane_solves) {
             if lane == PREDICTOR_LANE && s.feasible_iterate.is_some() {
@@ -279,30 +296,20 @@ impl Shared {
                 if current && self.answered.load(Ordering::Acquire) < job {
                     let mut spare = self.spare.lock();
                     spare.solution.copy_from(s);
-                    (spare.job, spare.source, spare.warm_received_ns) = (job, source, warm_received_ns);
-                    if let Some(w) = warm {
+                    (spare.job, spare.source, spare.warm_received_ns) = (job, start.source, start.warm_received_ns);
+                    if let Some(w) = start.warm {
                         spare.warm = *w;
                     }
                 }
             }
             return Ok(false);
         }
-        self.answer(job, lane, s, used, source, warm, warm_received_ns)
+        self.answer(job, lane, s, start)
     }
 
     /// Answers `job` with lane `lane`'s `s` if no lane has answered it yet; keeps a
     /// converged point as the plan to shift.
-    #[allow(clippy::too_many_arguments)]
-    fn answer(
-        &self,
-        job: u64,
-        lane: usize,
-        s: &Solution,
-        used: WarmUsed,
-        source: WarmSource,
-        warm: Option<&WarmStartHeader>,
-        warm_received_ns: u64,
-    ) -> Result<bool, String> {
+    fn answer(&self, job: u64, lane: usize, s: &Solution, start: Start<'_>) -> Result<bool, String> {
         let converged = s.status.is_success();
         if self.answered.fetch_max(job, Ordering::AcqRel) >= job {
             return Ok(false);
@@ -325,10 +332,10 @@ impl Shared {
             solution: Some(s),
             status: s.status,
             lane,
-            used,
-            source: Some(source),
-            warm,
-            warm_received_ns,
+            used: start.used,
+            source: Some(start.source),
+            warm: start.warm,
+            warm_received_ns: start.warm_received_ns,
             budget,
             lanes,
         };
@@ -574,7 +581,7 @@ impl<P: Ocp> SolveServer<P> {
             Ok(s) => (
                 s.status,
                 s.solve_time.as_nanos() as u64,
-                self.shared.finish(job, OWN_LANE, s, own_used, source, None, 0, false).map_err(ServeError::Send)?,
+                self.shared.finish(job, OWN_LANE, s, Start::own(own_used, source), false).map_err(ServeError::Send)?,
             ),
             Err(e) => {
                 eprintln!("toast-solver: problem {}: {e}", h.seq);
@@ -604,10 +611,7 @@ impl<P: Ocp> SolveServer<P> {
                         job,
                         PREDICTOR_LANE,
                         &spare.solution,
-                        WarmUsed::Predictor,
-                        spare.source,
-                        Some(&spare.warm),
-                        spare.warm_received_ns,
+                        Start::predictor(spare.source, &spare.warm, spare.warm_received_ns),
                     )
                     .map_err(ServeError::Send)?;
                 Some(Answered {
@@ -629,7 +633,7 @@ impl<P: Ocp> SolveServer<P> {
             return Ok(theirs);
         }
         let answered =
-            self.shared.finish(job, OWN_LANE, s, own_used, source, None, 0, true).map_err(ServeError::Send)?;
+            self.shared.finish(job, OWN_LANE, s, Start::own(own_used, source), true).map_err(ServeError::Send)?;
         self.close(job);
         Ok(if answered { ours } else { Answered { status: SolveStatus::Outrun, iterate: false, ..ours } })
     }
@@ -924,16 +928,7 @@ fn predictor_lane<P: Ocp>(
         let (status, ipopt_ns, answered, iterate) = match solved {
             Ok(s) => {
                 let answered = shared
-                    .finish(
-                        job,
-                        PREDICTOR_LANE,
-                        s,
-                        WarmUsed::Predictor,
-                        source,
-                        Some(&header),
-                        received_ns,
-                        may_answer_failure,
-                    )
+                    .finish(job, PREDICTOR_LANE, s, Start::predictor(source, &header, received_ns), may_answer_failure)
                     .unwrap_or_else(|e| {
                         eprintln!("toast-solver: sending: {e}");
                         false
