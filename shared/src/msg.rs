@@ -313,8 +313,9 @@ pub struct TrajectoryHeader {
     pub violation: f64,
     /// [`PointKind`] code: what `w` is.
     pub point: u32,
-    /// Zero.
-    pub reserved: u32,
+    /// IPOPT's time before its first iterate (its set-up, the start's evaluations, the
+    /// initial multipliers: `toast_solver::SolveWork::setup`), microseconds, saturating.
+    pub setup_us: u32,
 }
 
 impl Default for TrajectoryHeader {

@@ -256,6 +256,7 @@ impl<P: Ocp> ClosedLoop<P> {
             iterate: false,
             iterations: 0,
             ipopt_us: 0.0,
+            setup_us: 0.0,
             warm: "none".into(),
             warm_source: "none".into(),
             predictor: String::new(),
@@ -285,6 +286,7 @@ impl<P: Ocp> ClosedLoop<P> {
             rec.solved = SolveStatus::code_is_success(t.status);
             rec.iterations = t.iterations;
             rec.ipopt_us = t.ipopt_ns as f64 / 1e3;
+            rec.setup_us = f64::from(t.setup_us);
             rec.warm = WarmUsed::from_code(t.warm).map_or("?", |w| w.name()).into();
             rec.warm_source = WarmSource::from_code(t.warm_source).map_or("none", |w| w.name()).into();
             rec.predictor = read_name(&t.predictor).into();

@@ -31,6 +31,11 @@ pub struct CycleRecord {
     pub iterations: u32,
     /// IPOPT wall time, microseconds.
     pub ipopt_us: f64,
+    /// Of it, the time before IPOPT's first iterate: its set-up, the start's evaluations
+    /// and initial multipliers (`toast_solver::SolveWork::setup`), microseconds (absent
+    /// in older records).
+    #[serde(default)]
+    pub setup_us: f64,
     /// What the solver started from: predictor, fallback-late, fallback-invalid, none.
     pub warm: String,
     /// The warm start's source (network, cold, shift) or `"none"`.
@@ -204,6 +209,10 @@ pub struct PhaseReport {
     /// Share of the mean cycle that is neither IPOPT nor prediction (transport, waits,
     /// copies), in percent.
     pub overhead_percent: f64,
+    /// Share of the mean cycle that is IPOPT before its first iterate
+    /// ([`CycleRecord::setup_us`]), in percent (absent in older reports).
+    #[serde(default)]
+    pub setup_percent: f64,
     /// The same phase by kind of cycle ([`CycleClass`]).
     #[serde(default)]
     pub classes: Vec<ClassReport>,
@@ -426,6 +435,8 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
             let col = |f: &dyn Fn(&CycleRecord) -> f64| answered.iter().map(|r| f(r)).collect::<Vec<f64>>();
             let cycle: f64 = answered.iter().map(|r| r.cycle_us).sum();
             let busy: f64 = answered.iter().map(|r| r.ipopt_us + r.predictor_compute_us).sum();
+            let setup: f64 = answered.iter().map(|r| r.setup_us).sum();
+            let share = |part: f64| if cycle > 0.0 { 100.0 * part.max(0.0) / cycle } else { f64::NAN };
             let raced = rs.iter().filter(|r| r.lanes.len() > 1).count();
             let applied = Applied::of(rs.iter().copied());
             PhaseReport {
@@ -443,7 +454,8 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 iterations: Stats::of(col(&|r| r.iterations as f64)),
                 ipopt_ms: Stats::of(col(&|r| r.ipopt_us / 1e3)),
                 cycle_ms: Stats::of(col(&|r| r.cycle_us / 1e3)),
-                overhead_percent: if cycle > 0.0 { 100.0 * (cycle - busy).max(0.0) / cycle } else { f64::NAN },
+                overhead_percent: share(cycle - busy),
+                setup_percent: share(setup),
                 classes: ClassReport::split(&rs, &solvable),
                 raced,
                 own_won: rs.iter().filter(|r| r.warm == "own").count(),
@@ -467,7 +479,7 @@ pub fn paper_claim(problem: &str) -> Option<f64> {
 pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     let cold = PhaseReport::find(reports, "cold");
     let mut out = format!(
-        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7}\n",
+        "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7} {:>6} {:>6} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>8} {:>7} {:>8}\n",
         "phase",
         "predictor",
         "cycles",
@@ -489,14 +501,15 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
         "cyc p99",
         "cyc max",
         "speedup",
-        "ovh %"
+        "ovh %",
+        "set-up %"
     );
     for r in reports {
         let speedup = cold
             .filter(|c| c.phase != r.phase)
             .map_or("-".to_string(), |c| format!("{:.0}%", 100.0 * (1.0 - r.ipopt_ms.mean / c.ipopt_ms.mean)));
         out += &format!(
-            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2}\n",
+            "{:<6} {:<28} {:>6} {:>5} {:>5} {:>5} {:>5} {:>5} {:>5} {:>7.1} {:>6.0} {:>6.0} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8.1} {:>8} {:>7.2} {:>8.1}\n",
             r.phase,
             r.label(),
             r.cycles,
@@ -518,7 +531,8 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             r.cycle_ms.p99,
             r.cycle_ms.max,
             speedup,
-            r.overhead_percent
+            r.overhead_percent,
+            r.setup_percent
         );
     }
     if let Some(claim) = paper_claim(problem) {
@@ -545,7 +559,10 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
     out += "fall: solved from the solver's own cold start; iter: the plant moved on a feasible iterate of a solve \
             stopped at its budget (a new plan); miss: the plant moved without a new plan (the last plan's rest or \
             the safe command); out: the solve ran out of its time budget; late: trajectories dropped after their \
-            deadline; cyc: the cycle, problem sent to trajectory received, ms\n";
+            deadline; cyc: the cycle, problem sent to trajectory received, ms; ovh %: the share of the mean cycle \
+            that is neither IPOPT nor prediction (transport, waits, copies: the hops are in the stage table); \
+            set-up %: the share that is IPOPT before its first iterate (set-up, the start's evaluations and \
+            multipliers)\n";
     out += &format!("percentiles: {}\n", toast_shared::stats::PERCENTILE_METHOD);
     out
 }
@@ -655,6 +672,7 @@ mod tests {
             iterate: false,
             iterations,
             ipopt_us: 1e3 * f64::from(iterations),
+            setup_us: 100.0,
             warm: "predictor".into(),
             warm_source: "shift".into(),
             predictor: predictor.into(),
@@ -721,6 +739,23 @@ mod tests {
         assert_eq!(CycleClass::of(&old), CycleClass::Steady);
         // Every cycle solved somewhere: no solvable class.
         assert!(reports.iter().all(|r| r.classes.iter().all(|c| c.class != SOLVABLE_CLASS)));
+    }
+
+    #[test]
+    fn the_shares_of_the_mean_cycle_are_set_up_and_what_is_neither_ipopt_nor_prediction() {
+        // Cycles of 4 and 8 ms: IPOPT 2 and 4 ms (of them 0.1 ms set-up each), prediction
+        // 1 ms each: 12 ms of cycles, 8 of them busy, 0.2 set-up.
+        let mut rs = vec![record(0, 0, None, 2, "m"), record(0, 1, None, 4, "m")];
+        for (r, cycle) in rs.iter_mut().zip([4e3, 8e3]) {
+            (r.cycle_us, r.predictor_compute_us) = (cycle, 1e3);
+        }
+        let p = &phases(&rs)[0];
+        assert!((p.overhead_percent - 100.0 * 4.0 / 12.0).abs() < 1e-9, "{}", p.overhead_percent);
+        assert!((p.setup_percent - 100.0 * 0.2 / 12.0).abs() < 1e-9, "{}", p.setup_percent);
+        assert!(phase_table(&phases(&rs), "car").contains("set-up %"));
+        // Records without the field read as no set-up.
+        let line = serde_json::to_string(&rs[0]).unwrap().replace(",\"setup_us\":100.0", "");
+        assert_eq!(serde_json::from_str::<CycleRecord>(&line).unwrap().setup_us, 0.0);
     }
 
     #[test]

@@ -155,6 +155,7 @@ mod tests {
             ipopt_ms: stats(ipopt),
             cycle_ms: stats(ipopt + 1.0),
             overhead_percent: 1.0,
+            setup_percent: 0.5,
             classes: vec![],
             raced: 0,
             own_won: 0,

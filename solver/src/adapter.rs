@@ -19,6 +19,10 @@ pub(crate) struct Adapter<P: Ocp> {
     pub ran_out: bool,
     /// Time in the NLP's function and derivative evaluations in the running solve.
     pub evaluation_time: Duration,
+    /// When IPOPT reported the running solve's first iterate ([`SolveWork::setup`]).
+    ///
+    /// [`SolveWork::setup`]: crate::SolveWork::setup
+    pub first_iterate: Option<Instant>,
     /// Another thread's request to stop the running solve ([`Interrupt`]).
     pub interrupt: Option<Interrupt>,
     /// Whether the running solve was stopped by it.
@@ -116,6 +120,7 @@ impl<P: Ocp> Adapter<P> {
             deadline: None,
             ran_out: false,
             evaluation_time: Duration::ZERO,
+            first_iterate: None,
             interrupt: None,
             interrupted: false,
             jacobian: Memo::new(n, nlp_jac_nnz),
@@ -152,6 +157,7 @@ impl<P: Ocp> Adapter<P> {
         self.gradient.valid = false;
         self.rows.valid = false;
         self.best.found = false;
+        self.first_iterate = None;
     }
 
     /// The constraints of `w` into `g`: from the last evaluation where it was at `w`, bit
@@ -314,6 +320,9 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     /// deadline has passed: IPOPT asks once per iteration, so a solve overruns its budget
     /// by at most the iteration it is in.
     fn iteration(&mut self, progress: Progress) -> bool {
+        if self.first_iterate.is_none() {
+            self.first_iterate = Some(Instant::now());
+        }
         self.iterations = progress.iteration;
         self.track(progress);
         self.ran_out = self.deadline.is_some_and(|d| Instant::now() >= d);

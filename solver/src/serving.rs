@@ -86,19 +86,19 @@ impl Answer<'_> {
             }
         }
         h.status = self.status.code();
-        h.reserved = 0;
         match self.solution {
             Some(s) => {
                 (h.cost, h.iterations, h.ipopt_ns) = (s.cost, s.iterations as u32, s.solve_time.as_nanos() as u64);
                 h.violation = if s.violation.is_nan() { f64::INFINITY } else { s.violation };
                 h.point = point_kind(s) as u32;
+                h.setup_us = u32::try_from(s.work.setup.as_micros()).unwrap_or(u32::MAX);
                 t.w.copy_from_slice(&s.w);
                 t.lambda.copy_from_slice(&s.lambda);
                 t.nu.copy_from_slice(&s.nu);
             }
             None => {
                 (h.cost, h.iterations, h.ipopt_ns) = (0.0, 0, 0);
-                (h.violation, h.point) = (f64::INFINITY, PointKind::Final as u32);
+                (h.violation, h.point, h.setup_us) = (f64::INFINITY, PointKind::Final as u32, 0);
             }
         }
     }

@@ -77,6 +77,11 @@ impl Solution {
 pub struct SolveWork {
     /// Function and derivative evaluations.
     pub evaluations: Duration,
+    /// From the call to IPOPT's report of its first iterate (iteration 0): its set-up
+    /// (options, structures, scaling), the starting point's evaluations and, for a cold
+    /// start, the initial multiplier estimate. The whole solve where IPOPT stopped
+    /// before any iterate. Overlaps `evaluations` and `kkt`.
+    pub setup: Duration,
     /// The KKT solver's work during the solve (read while the solve holds the lock that
     /// serializes IPOPT calls, so other threads' solves are not counted).
     pub kkt: toast_kkt::Counters,
@@ -425,7 +430,8 @@ impl<P: Ocp> Solver<P> {
         }
         let s = &mut self.solution;
         s.solve_time = started.elapsed();
-        s.work = SolveWork { evaluations: self.adapter.evaluation_time, kkt: outcome.kkt };
+        let setup = self.adapter.first_iterate.map_or(s.solve_time, |t| t.saturating_duration_since(started));
+        s.work = SolveWork { evaluations: self.adapter.evaluation_time, setup, kkt: outcome.kkt };
         if outcome.panicked {
             self.kept = None;
             return Err(SolveError::CallbackPanicked);

@@ -74,6 +74,8 @@ struct StartReport {
 #[derive(Debug, Serialize)]
 struct Breakdown {
     total_ms: f64,
+    /// Before IPOPT's first iterate (overlaps the others).
+    setup_ms: f64,
     evaluations_ms: f64,
     analyses: f64,
     analysis_ms: f64,
@@ -103,6 +105,7 @@ impl Breakdown {
         let solve_ms = mean(&|s| ms(s.1.kkt.solve_ns));
         Some(Self {
             total_ms,
+            setup_ms: mean(&|s| s.1.setup.as_secs_f64() * 1e3),
             evaluations_ms,
             analyses: mean(&|s| s.1.kkt.analyses as f64),
             analysis_ms,
@@ -280,9 +283,10 @@ fn breakdown(r: &Report) -> String {
     say!(out, "\nwhere a mean solve's time went, ms; n: count per solve");
     say!(
         out,
-        "{:<18} {:>7} {:>6} | {:>4} {:>6} | {:>5} {:>7} | {:>5} {:>6} {:>7} | {:>7}",
+        "{:<18} {:>7} {:>7} {:>6} | {:>4} {:>6} | {:>5} {:>7} | {:>5} {:>6} {:>7} | {:>7}",
         "start",
         "total",
+        "set-up",
         "evals",
         "n",
         "anal.",
@@ -297,9 +301,10 @@ fn breakdown(r: &Report) -> String {
         if let Some(b) = b {
             say!(
                 out,
-                "{:<18} {:>7.3} {:>6.3} | {:>4.2} {:>6.3} | {:>5.1} {:>7.3} | {:>5.1} {:>6.1} {:>7.3} | {:>7.3}",
+                "{:<18} {:>7.3} {:>7.3} {:>6.3} | {:>4.2} {:>6.3} | {:>5.1} {:>7.3} | {:>5.1} {:>6.1} {:>7.3} | {:>7.3}",
                 name,
                 b.total_ms,
+                b.setup_ms,
                 b.evaluations_ms,
                 b.analyses,
                 b.analysis_ms,
@@ -316,6 +321,7 @@ fn breakdown(r: &Report) -> String {
     if let Some(w) = &r.warm_from_optimum {
         row(&mut out, "warm from optimum", &w.breakdown);
     }
+    say!(out, "(set-up: from the call to IPOPT's first iterate, its starting evaluations and KKT work included)");
     if r.options.linear_solver != "faer" {
         say!(out, "(the KKT columns count the faer solver only: MUMPS's work is in `rest`)");
     }

@@ -86,12 +86,14 @@ pub struct Args {
     ipopt: IpoptArgs,
 }
 
-const STAGES: [&str; 5] = [
+const STAGES: [&str; 6] = [
     "simulator->solver transport",
     "predictor->solver transport",
     "wait for warm start",
     "ipopt solve",
     "solver overhead",
+    // Of "ipopt solve", the answer's: IPOPT before its first iterate (`SolveWork::setup`).
+    "ipopt set-up",
 ];
 
 /// Runs the command.
@@ -155,8 +157,14 @@ struct TrajectoryOutbox {
 impl Outbox for TrajectoryOutbox {
     fn send(&self, a: &Answer<'_>) -> Result<(), String> {
         let received = self.received_ns.load(Ordering::Acquire);
-        if let Some(w) = a.warm {
-            self.stages.lock().record(STAGES[1], since(w.sent_ns, a.warm_received_ns));
+        {
+            let mut stages = self.stages.lock();
+            if let Some(w) = a.warm {
+                stages.record(STAGES[1], since(w.sent_ns, a.warm_received_ns));
+            }
+            if let Some(s) = a.solution {
+                stages.record(STAGES[5], s.work.setup.as_nanos() as u64);
+            }
         }
         self.sender
             .send(|h, numbers| {
