@@ -49,7 +49,7 @@ done
 mkdir -p "$DEST/.cargo"
 cp -- "$CONFIG" "$DEST/.cargo/config.toml"
 cat >&2 <<EOF
-new-problem.sh: the template is in $DEST (the toast-rt crates of $ROOT by path; IPOPT of $DEPS/ipopt by .cargo/config.toml)
+new-problem.sh: the template is in $DEST (the toast-rt crates of $ROOT by path; IPOPT of $(cd "$DEPS" && pwd -P)/ipopt by .cargo/config.toml)
   cd $DEST && cargo build --release && target/release/toast-solver problems
   then rename the problem in src/lib.rs and take it through docs/your-problem.md (toast-lab check --problem NAME)
 EOF

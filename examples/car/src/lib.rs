@@ -1,7 +1,9 @@
 //! A car that drives to the origin around one obstacle: the problem of the template,
 //! defined outside toast-rt and served by its commands (docs/your-problem.md).
 
-use toast_planner::{BlockSpec, Layout, Mission, Ocp, Problem, ProblemSettings, Sampler, Scalar, SettingSpec, Stage};
+use toast_planner::{
+    BlockSpec, Layout, Mission, Ocp, PlanView, Problem, ProblemSettings, Region, Sampler, Scalar, SettingSpec, Stage,
+};
 
 /// The problems this crate's binaries serve.
 pub type Problems = toast_planner::problems![Car];
@@ -90,6 +92,15 @@ impl Ocp for Car {
             let speed = theta[0].hypot(theta[1]) / HORIZON;
             w[l.states(t)].copy_from_slice(&[s * theta[0], s * theta[1], theta[2], speed]);
         }
+    }
+    fn plan_view(&self, theta: &[f64]) -> Option<PlanView> {
+        Some(PlanView {
+            x_label: "x (m)",
+            y_label: "y (m)",
+            equal_axes: true,
+            point: |z| [z[0], z[1]],
+            regions: vec![Region { center: [theta[4], theta[5]], semi_axes: [self.radius, self.radius] }],
+        })
     }
     fn mission(&self) -> Option<&dyn Mission> {
         Some(self)

@@ -2,7 +2,7 @@
 
 use super::{Failure, Outcome};
 use crate::recipe::runner::{LabRunner, Setup};
-use crate::recipe::state::{STATE_FILE, State};
+use crate::recipe::state::{CONDITIONINGS, STATE_FILE, State};
 use crate::recipe::{Budget, Request, search};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
@@ -186,9 +186,15 @@ pub fn markdown(s: &State) -> String {
         "# Recipe for {} ({}, settings {}; {} samples of seed {}, validation: {} instances of seed {})\n",
         r.problem, r.arch, r.settings, r.samples, r.seed, r.val_count, r.val_seed
     );
+    // The scores' column names their conditionings, in the order they are measured.
+    let order = CONDITIONINGS
+        .iter()
+        .map(|c| format!("{}{}", c.repair, if c.floor_duals { "F" } else { "" }))
+        .collect::<Vec<_>>()
+        .join(" / ");
     let _ = writeln!(
         m,
-        "| trial | stage | settings | trained s | best: repair, floor | less time (%) | fewer iterations (%) | all six (% less time) |"
+        "| trial | stage | settings | trained s | best: repair, floor | less time (%) | fewer iterations (%) | % less time at repair steps (F: with the dual floor) {order} |"
     );
     let _ = writeln!(m, "|---|---|---|---|---|---|---|---|");
     for t in &s.trials {
