@@ -3,7 +3,7 @@
 # process while the simulator and the solver keep running.
 #
 #   scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S]
-#                 [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE]
+#                 [--out DIR] [--cores 0,1] [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE]
 #                 [--events goal=10,obstacle=0,...] [--rate HZ] [--interleave] A B [C ...]
 #
 # Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse),
@@ -27,7 +27,7 @@
 # goes, a 5 s budget; scripts/rate-sweep.sh sweeps the rate). LINEAR_SOLVER=mumps in the environment runs the solver
 # with IPOPT's MUMPS instead of the default faer.
 set -euo pipefail
-USAGE="scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [--rate HZ] [--interleave] A B [C ...]"
+USAGE="scripts/ab.sh [--problem NAME] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [--rate HZ] [--interleave] A B [C ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTORS=()

@@ -99,6 +99,7 @@ common_option() {
     --warm-deadline-ms) need "$@"; DEADLINE=$2 ;;
     --events) need "$@"; EVENTS=$2 ;;
     --spin) SPIN=--spin; TAKEN=1 ;;
+    --spin-us) need "$@"; [[ $2 =~ ^[0-9]+$ ]] || usage_error "--spin-us takes whole microseconds, not $2"; SPIN="--spin-us $2" ;;
     *) TAKEN=0 ;;
   esac
 }

@@ -7,7 +7,7 @@
 #
 #   scripts/rate-sweep.sh [--rates 20,28,40,...] [--max-miss 0.1] [--min-cycles 1000]
 #                         [--problem rover] [--scenarios N] [--cycles 40] [--events goal=10]
-#                         [--seed S] [--out DIR] [--cores 0,1] [--spin] [A B ...]
+#                         [--seed S] [--out DIR] [--cores 0,1] [--spin | --spin-us US] [A B ...]
 #
 # Phases: A B ... as in ab.sh (default the main job's: shift, the shipped model, select
 # and race over it; a cold phase is always run). --scenarios defaults to enough for
@@ -19,7 +19,7 @@
 # the shift's and the cold start's), sweep.txt (commit, load, arguments, times). One run
 # of the default grid on the rover takes about 20 minutes; run it on a quiet machine.
 set -euo pipefail
-USAGE="scripts/rate-sweep.sh [--rates LIST] [--max-miss PERCENT] [--min-cycles N] [--problem NAME] [--scenarios N] [--cycles N] [--events LIST] [--seed S] [--out DIR] [--cores 0,1] [--spin] [A B ...]"
+USAGE="scripts/rate-sweep.sh [--rates LIST] [--max-miss PERCENT] [--min-cycles N] [--problem NAME] [--scenarios N] [--cycles N] [--events LIST] [--seed S] [--out DIR] [--cores 0,1] [--spin | --spin-us US] [A B ...]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 RATES=20,28,40,56,80,113,160,226,320
 MAX_MISS=0.1 MIN_CYCLES=1000 PHASES=() CYCLES=40 EVENTS=goal=10 SCENARIOS=""

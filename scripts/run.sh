@@ -4,15 +4,17 @@
 #
 #   scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM]
 #                  [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1]
-#                  [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events goal=10,...]
+#                  [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events goal=10,...]
 #                  [-- more toast-simulator run flags]
 #
 # --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg 20).
+# --spin: every process polls for its messages (lowest latency, a core each); --spin-us US:
+# each polls at most US microseconds before it blocks (default: block at once).
 # Outputs in DIR (default out/run-<problem>-<predictor>): records.jsonl (one line per
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
 set -euo pipefail
-USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
+USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTOR=shift
@@ -23,7 +25,7 @@ while (($#)); do
   case "$1" in
     --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
     --) shift; EXTRA=("$@"); break ;;
-    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done

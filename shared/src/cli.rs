@@ -11,6 +11,38 @@ pub struct SetArgs {
     pub set: Vec<String>,
 }
 
+/// How a pipeline process waits for its messages (`crate::ipc::Wait`).
+#[derive(Debug, Clone, Copy, Default, clap::Args)]
+pub struct WaitArgs {
+    /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
+    #[arg(long, conflicts_with = "spin_us")]
+    pub spin: bool,
+    /// Poll shared memory for at most US microseconds before blocking on the event: a
+    /// message within that time is taken without a wake-up, and no wait burns a core
+    /// for longer (0: block at once, the default).
+    #[arg(long, value_name = "US", value_parser = parse_spin_us)]
+    pub spin_us: Option<f64>,
+}
+
+impl WaitArgs {
+    /// The waiting these flags ask for.
+    pub fn wait(&self) -> crate::ipc::Wait {
+        use crate::ipc::Wait;
+        match (self.spin, self.spin_us) {
+            (true, _) => Wait::Spin,
+            (false, Some(us)) if us > 0.0 => Wait::SpinThenBlock(std::time::Duration::from_secs_f64(us * 1e-6)),
+            _ => Wait::Block,
+        }
+    }
+}
+
+/// Parses `--spin-us`: finite, in `[0, 1e6]` (a second of polling is a busy loop, not a
+/// wait).
+fn parse_spin_us(s: &str) -> Result<f64, String> {
+    let v: f64 = s.parse().map_err(|_| format!("{s} is not a number of microseconds"))?;
+    if v.is_finite() && (0.0..=1e6).contains(&v) { Ok(v) } else { Err(format!("{s} is not in [0, 1000000]")) }
+}
+
 /// The longest duration a flag takes, ms: a day. Longer ones are refused at the command
 /// line (a longer deadline is no deadline; `Duration` would overflow at 1e300).
 pub const MAX_MS: f64 = 86_400_000.0;
@@ -95,6 +127,28 @@ fn one_line(rendered: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn wait_flags_choose_blocking_a_bounded_spin_or_polling() {
+        use crate::ipc::Wait;
+        use clap::Parser;
+        #[derive(clap::Parser, Debug)]
+        struct T {
+            #[command(flatten)]
+            wait: WaitArgs,
+        }
+        let wait =
+            |args: &[&str]| T::try_parse_from(std::iter::once("t").chain(args.iter().copied())).map(|t| t.wait.wait());
+        assert_eq!(wait(&[]).unwrap(), Wait::Block);
+        assert_eq!(wait(&["--spin-us", "0"]).unwrap(), Wait::Block);
+        assert_eq!(wait(&["--spin-us", "50"]).unwrap(), Wait::SpinThenBlock(std::time::Duration::from_micros(50)));
+        assert_eq!(wait(&["--spin"]).unwrap(), Wait::Spin);
+        for bad in
+            [&["--spin", "--spin-us", "5"][..], &["--spin-us", "-1"], &["--spin-us", "nan"], &["--spin-us", "2e6"]]
+        {
+            assert!(wait(bad).is_err(), "{bad:?}");
+        }
+    }
 
     #[test]
     fn clap_errors_become_one_line() {

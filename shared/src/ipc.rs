@@ -2,9 +2,9 @@
 //! and a [`Receiver`] (subscriber + listener), plus start-up cleanup of dead peers.
 //!
 //! Each hop is a publish-subscribe service of `f64` slices with a fixed user header
-//! ([`crate::msg`]) and an event service of the same name: a reader blocks on the event
-//! (no core burnt) or, in spin mode, polls the subscriber (lowest latency, one core
-//! busy). A sender's slices are as long as its problem needs, fixed when it opens the
+//! ([`crate::msg`]) and an event service of the same name: a reader waits as its
+//! [`Wait`] says (blocks on the event, polls the subscriber, or polls for a bounded time
+//! and then blocks). A sender's slices are as long as its problem needs, fixed when it opens the
 //! service; the samples are written in place in shared memory and read in place. All
 //! processes open services with the same settings, so any of them may be the first to
 //! start.
@@ -188,19 +188,34 @@ impl Waker {
     }
 }
 
+/// How a reader waits for its next message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Wait {
+    /// Block on the hop's event: no core burnt; a message costs the wake-up (the
+    /// scheduler's latency, long where every core is busy).
+    #[default]
+    Block,
+    /// Poll the subscriber for at most this long, then block: a message that comes
+    /// within it is taken without a wake-up, and a wait burns a core for at most that
+    /// long.
+    SpinThenBlock(Duration),
+    /// Poll until the message or the deadline: the lowest latency, one core busy.
+    Spin,
+}
+
 /// The reading end of a hop.
 pub struct Receiver<H: Header> {
     subscriber: Subscriber<Ipc, [f64], H>,
     listener: Listener<Ipc>,
-    spin: bool,
+    wait: Wait,
 }
 
 impl<H: Header> Receiver<H> {
-    /// Opens (or creates) service `name` for reading; `spin` polls instead of blocking.
-    pub fn open(node: &Node<Ipc>, name: &str, spin: bool) -> Result<Self, IpcError> {
+    /// Opens (or creates) service `name` for reading, waiting for messages as `wait` says.
+    pub fn open(node: &Node<Ipc>, name: &str, wait: Wait) -> Result<Self, IpcError> {
         let subscriber = pubsub::<H>(node, name)?.subscriber_builder().create().map_err(err("creating subscriber"))?;
         let listener = event(node, name)?.listener_builder().create().map_err(err("creating listener"))?;
-        Ok(Self { subscriber, listener, spin })
+        Ok(Self { subscriber, listener, wait })
     }
 
     /// The next message if one is there, without waiting.
@@ -208,19 +223,26 @@ impl<H: Header> Receiver<H> {
         self.subscriber.receive().map_err(err("receiving"))
     }
 
-    /// The next message, waiting at most `timeout` (blocking on the event, or spinning).
+    /// The next message, waiting at most `timeout` (as the receiver's [`Wait`] says).
     /// `None` when the time is up.
     pub fn receive_within(&self, timeout: Duration) -> Result<Option<Received<H>>, IpcError> {
-        let deadline = Instant::now() + timeout;
+        let now = Instant::now();
+        let deadline = now + timeout;
+        let spin_until = match self.wait {
+            Wait::Block => now,
+            Wait::SpinThenBlock(d) => now + d.min(timeout),
+            Wait::Spin => deadline,
+        };
         loop {
             if let Some(sample) = self.try_receive()? {
                 return Ok(Some(sample));
             }
-            let left = deadline.saturating_duration_since(Instant::now());
+            let now = Instant::now();
+            let left = deadline.saturating_duration_since(now);
             if left.is_zero() {
                 return Ok(None);
             }
-            if self.spin {
+            if now < spin_until {
                 std::hint::spin_loop();
             } else {
                 // Wakes on a notification, at the deadline, or on a signal.

@@ -1,7 +1,7 @@
 //! Checks of received messages, names, and an in-process round trip over iceoryx2.
 
 use std::time::Duration;
-use toast_shared::ipc::{Receiver, Sender, node};
+use toast_shared::ipc::{Receiver, Sender, Wait, node};
 use toast_shared::msg::{Malformed, Owned, ProblemRef, TrajectoryRef};
 use toast_shared::*;
 
@@ -111,7 +111,7 @@ fn a_message_written_in_place_arrives_whole_at_the_problem_s_size() {
     let node = node("shared-test").unwrap();
     // Sizes no fixed maximum would hold: a 1000-node problem.
     let d = Dims::new("big", [], 8, 9_000, 7_000);
-    let rx = Receiver::<WarmStartHeader>::open(&node, &services.warm_start, false).unwrap();
+    let rx = Receiver::<WarmStartHeader>::open(&node, &services.warm_start, Wait::Block).unwrap();
     let tx = Sender::<WarmStartHeader>::open(&node, &services.warm_start, d.warm_len()).unwrap();
     assert!(rx.receive_within(Duration::from_millis(20)).unwrap().is_none(), "nothing sent yet");
     tx.send(|h, numbers| {
@@ -135,4 +135,34 @@ fn a_message_written_in_place_arrives_whole_at_the_problem_s_size() {
     let n = got.payload();
     assert_eq!((got.user_header().seq, n[8 + 8_999], n[d.warm_len() - 1]), (6, 0.0, 0.0));
     assert_eq!(read_name(&got.user_header().predictor), "");
+}
+
+/// Every way of waiting takes a message sent before the wait, during it (from another
+/// thread) and, for the bounded spin, after its spin, when it has blocked; and gives
+/// `None` at the timeout.
+#[test]
+fn every_wait_takes_messages_sent_before_during_and_after_its_spin() {
+    let prefix = format!("toast-test-wait-{}", std::process::id());
+    let services = Services::new(&prefix).unwrap();
+    let node = node("shared-test-wait").unwrap();
+    let d = dims();
+    let tx = Sender::<WarmStartHeader>::open(&node, &services.warm_start, d.warm_len()).unwrap();
+    let send = |seq: u64| tx.send(|h, _| h.seq = seq).unwrap();
+    for wait in [Wait::Block, Wait::Spin, Wait::SpinThenBlock(Duration::from_micros(200))] {
+        let rx = Receiver::<WarmStartHeader>::open(&node, &services.warm_start, wait).unwrap();
+        assert!(rx.receive_within(Duration::from_millis(5)).unwrap().is_none(), "{wait:?}: nothing sent yet");
+        send(1);
+        assert_eq!(rx.receive_within(Duration::from_secs(5)).unwrap().expect("sent").user_header().seq, 1);
+        // Sent during the wait: at once (within a spin), then 20 ms later (after it).
+        for (seq, after) in [(2, Duration::ZERO), (3, Duration::from_millis(20))] {
+            std::thread::scope(|s| {
+                s.spawn(|| {
+                    std::thread::sleep(after);
+                    send(seq);
+                });
+                let got = rx.receive_within(Duration::from_secs(5)).unwrap().expect("sent during the wait");
+                assert_eq!(got.user_header().seq, seq, "{wait:?}");
+            });
+        }
+    }
 }

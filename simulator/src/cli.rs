@@ -96,9 +96,8 @@ struct RunArgs {
     /// gives 5000).
     #[arg(long, value_parser = toast_shared::cli::parse_positive_ms)]
     start_deadline_ms: Option<f64>,
-    /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
-    #[arg(long)]
-    spin: bool,
+    #[command(flatten)]
+    wait: toast_shared::cli::WaitArgs,
     /// Stop (as on SIGTERM: the run is then incomplete) when the process that started
     /// this one exits: what the launch scripts pass.
     #[arg(long)]
@@ -193,7 +192,7 @@ impl ProblemTask for Task<'_> {
             rate: a.rate,
             solver_deadline: Duration::from_secs_f64(solver_deadline_ms(a) / 1e3),
             start_deadline: a.start_deadline_ms.map(|ms| Duration::from_secs_f64(ms / 1e3)),
-            spin: a.spin,
+            wait: a.wait.wait(),
             out: a.out.clone(),
             phases: a.phases.max(1),
             interleave: a.interleave,

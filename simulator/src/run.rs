@@ -39,8 +39,8 @@ pub struct Config {
     /// How long to wait for the trajectory of a scenario's first cycle, if not as long
     /// as for the others: a controller computes its first plan before it engages.
     pub start_deadline: Option<Duration>,
-    /// Poll instead of blocking.
-    pub spin: bool,
+    /// How it waits for trajectories.
+    pub wait: toast_shared::ipc::Wait,
     /// Where records, histograms and phase markers go.
     pub out: PathBuf,
     /// Phases (A/B runs): the scenario set is run this many times; between phases the
@@ -155,7 +155,7 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> 
     let problem_name = lp.problem_name();
     let node = ipc::node("toast-simulator")?;
     let problems = Sender::<ProblemHeader>::open(&node, &services.problem, dims.problem_len())?;
-    let trajectories = Receiver::<TrajectoryHeader>::open(&node, &services.trajectory, cfg.spin)?;
+    let trajectories = Receiver::<TrajectoryHeader>::open(&node, &services.trajectory, cfg.wait)?;
     let mut stages = Stages::new("simulator", &STAGES);
     stages.note("solver deadline (ms)", format!("{}", cfg.solver_deadline.as_secs_f64() * 1e3));
     stages.note("rate (Hz)", cfg.rate.map_or("as fast as it goes".into(), |r| r.to_string()));

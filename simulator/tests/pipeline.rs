@@ -238,7 +238,8 @@ fn garbage_warm_starts_are_refused_and_the_loop_goes_on() {
         let stop = stop.clone();
         std::thread::spawn(move || {
             let node = node("rogue-predictor").unwrap();
-            let problems = Receiver::<ProblemHeader>::open(&node, &services.problem, false).unwrap();
+            let problems =
+                Receiver::<ProblemHeader>::open(&node, &services.problem, toast_shared::ipc::Wait::Block).unwrap();
             // The rover's warm start: theta, w, lambda, nu.
             let (n_theta, n_w, n_g) = (19, 486, 669);
             let out = Sender::<WarmStartHeader>::open(&node, &services.warm_start, n_theta + 2 * n_w + n_g).unwrap();

@@ -8,8 +8,9 @@
 //! of the problem's sizes), the pipeline's own hop (`toast_shared::ipc`: a loan zeroed
 //! and filled in place, event wake-up) against a bare iceoryx2 ping-pong of the same
 //! slice (`write_from_slice` of a prepared vector: the floor), each blocking on events
-//! and spinning. `--load` keeps one core busy with a spinning process, as the solver's
-//! IPOPT does.
+//! and spinning; with `--spin-us N` the pipeline's hop also polls for N us before it
+//! blocks (the processes' `--spin-us`). `--load` keeps one core busy with a spinning
+//! process, as the solver's IPOPT does.
 #![forbid(unsafe_code)]
 
 use clap::{Parser, Subcommand};
@@ -19,7 +20,7 @@ use std::process::{Child, Command};
 use std::time::{Duration, Instant};
 use toast_planner::{Builtin, Nlp, Problem, ProblemSettings, ProblemTask, Registry};
 use toast_shared::Dims;
-use toast_shared::ipc::{Header, Receiver, Sender};
+use toast_shared::ipc::{Header, Receiver, Sender, Wait};
 use toast_shared::{ProblemHeader, TrajectoryHeader, WarmStartHeader};
 
 /// Per-hop latency of toast-rt's iceoryx2 messages against bare iceoryx2, blocking and
@@ -34,6 +35,10 @@ struct Cli {
     /// Keep one core busy with a spinning process, as the solver's IPOPT does.
     #[arg(long)]
     load: bool,
+    /// Also measure the pipeline's hop polling for this many microseconds before it
+    /// blocks (the processes' --spin-us).
+    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    spin_us: Option<u64>,
     /// The problem whose message sizes are sent (`toast-solver problems` lists them).
     #[arg(long, default_value = "rover")]
     problem: String,
@@ -48,10 +53,19 @@ struct Cli {
 enum Role {
     /// Answers pings.
     #[command(hide = true)]
-    Pong { kind: usize, len: usize, bare: bool, spin: bool, prefix: String, ready: String },
+    Pong { kind: usize, len: usize, bare: bool, mode: Mode, prefix: String, ready: String },
     /// Spins on a core.
     #[command(hide = true)]
     Burn,
+}
+
+/// How an end waits: block on events, poll, or poll for some microseconds then block
+/// (`toast_shared::ipc::Wait`; the bare transport only blocks or polls).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Mode {
+    Block,
+    Spin,
+    Bounded,
 }
 
 /// One end of a ping-pong: send with sequence `s`, wait for the message with `s`.
@@ -141,8 +155,17 @@ impl End for Bare {
     }
 }
 
-fn hop<H: Seq>(node: &Node<toast_shared::ipc::Ipc>, tx: &str, rx: &str, len: usize, spin: bool) -> Box<dyn End> {
-    Box::new(Hop::<H> { tx: Sender::open(node, tx, len).expect("tx"), rx: Receiver::open(node, rx, spin).expect("rx") })
+fn hop<H: Seq>(node: &Node<toast_shared::ipc::Ipc>, tx: &str, rx: &str, len: usize, wait: Wait) -> Box<dyn End> {
+    Box::new(Hop::<H> { tx: Sender::open(node, tx, len).expect("tx"), rx: Receiver::open(node, rx, wait).expect("rx") })
+}
+
+/// The wait of `mode`, with `spin_us` for the bounded one.
+fn wait_of(mode: Mode, spin_us: u64) -> Wait {
+    match mode {
+        Mode::Block => Wait::Block,
+        Mode::Spin => Wait::Spin,
+        Mode::Bounded => Wait::SpinThenBlock(Duration::from_micros(spin_us)),
+    }
 }
 
 fn open(
@@ -152,13 +175,13 @@ fn open(
     bare: bool,
     tx: &str,
     rx: &str,
-    spin: bool,
+    wait: Wait,
 ) -> Box<dyn End> {
     if !bare {
         return match kind {
-            0 => hop::<ProblemHeader>(node, tx, rx, len, spin),
-            1 => hop::<WarmStartHeader>(node, tx, rx, len, spin),
-            _ => hop::<TrajectoryHeader>(node, tx, rx, len, spin),
+            0 => hop::<ProblemHeader>(node, tx, rx, len, wait),
+            1 => hop::<WarmStartHeader>(node, tx, rx, len, wait),
+            _ => hop::<TrajectoryHeader>(node, tx, rx, len, wait),
         };
     }
     let pubsub = |name: &str| {
@@ -176,7 +199,7 @@ fn open(
         notifier: event(tx).notifier_builder().create().expect("notifier"),
         listener: event(rx).listener_builder().create().expect("listener"),
         value: vec![1.0; len],
-        spin,
+        spin: wait == Wait::Spin,
     })
 }
 
@@ -185,10 +208,14 @@ fn names(prefix: &str, bare: bool) -> (String, String) {
     (format!("{prefix}/{k}/ping"), format!("{prefix}/{k}/pong"))
 }
 
-fn pong(kind: usize, len: usize, bare: bool, spin: bool, prefix: &str, ready: &str) {
+/// The answering end: it polls where the pinging end does, else blocks (a bounded
+/// pinger's answerer blocks, as a pipeline's other process does: the round trip is one
+/// wake-up and one bounded wait).
+fn pong(kind: usize, len: usize, bare: bool, mode: Mode, prefix: &str, ready: &str) {
     let node = toast_shared::ipc::node("transport-pong").expect("node");
     let (ping, pong) = names(prefix, bare);
-    let end = open(&node, kind, len, bare, &pong, &ping, spin);
+    let wait = if mode == Mode::Spin { Wait::Spin } else { Wait::Block };
+    let end = open(&node, kind, len, bare, &pong, &ping, wait);
     std::fs::write(ready, "ready").expect("ready file");
     let mut s = 0;
     loop {
@@ -198,17 +225,18 @@ fn pong(kind: usize, len: usize, bare: bool, spin: bool, prefix: &str, ready: &s
     }
 }
 
-fn ping(exe: &str, kind: usize, len: usize, bare: bool, spin: bool, samples: u64) -> Histogram<u64> {
-    let prefix = format!("toast-bench-{}-{kind}-{bare}-{spin}", std::process::id());
+fn ping(exe: &str, kind: usize, len: usize, bare: bool, mode: Mode, spin_us: u64, samples: u64) -> Histogram<u64> {
+    let prefix = format!("toast-bench-{}-{kind}-{bare}-{mode:?}", std::process::id());
     let ready = std::env::temp_dir().join(format!("{prefix}.ready"));
+    let mode_arg = format!("{mode:?}").to_lowercase();
     let mut child = Command::new(exe)
-        .args(["pong", &kind.to_string(), &len.to_string(), &bare.to_string(), &spin.to_string(), &prefix])
+        .args(["pong", &kind.to_string(), &len.to_string(), &bare.to_string(), &mode_arg, &prefix])
         .arg(&ready)
         .spawn()
         .expect("spawn pong");
     let node = toast_shared::ipc::node("transport-ping").expect("node");
     let (ping, pong) = names(&prefix, bare);
-    let end = open(&node, kind, len, bare, &ping, &pong, spin);
+    let end = open(&node, kind, len, bare, &ping, &pong, wait_of(mode, spin_us));
     while !ready.exists() {
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -245,8 +273,8 @@ fn main() -> std::process::ExitCode {
         Some(Role::Burn) => loop {
             std::hint::spin_loop();
         },
-        Some(Role::Pong { kind, len, bare, spin, prefix, ready }) => {
-            pong(kind, len, bare, spin, &prefix, &ready);
+        Some(Role::Pong { kind, len, bare, mode, prefix, ready }) => {
+            pong(kind, len, bare, mode, &prefix, &ready);
             return std::process::ExitCode::SUCCESS;
         }
         None => {}
@@ -282,15 +310,20 @@ fn main() -> std::process::ExitCode {
     ];
     for (kind, (name, len, header)) in messages.into_iter().enumerate() {
         for bare in [true, false] {
-            for spin in [false, true] {
-                let h = ping(&exe, kind, len, bare, spin, cli.samples);
+            let bounded = cli.spin_us.filter(|_| !bare).map(|_| Mode::Bounded);
+            for mode in [Mode::Block, Mode::Spin].into_iter().chain(bounded) {
+                let h = ping(&exe, kind, len, bare, mode, cli.spin_us.unwrap_or(0), cli.samples);
                 let q = |p: f64| h.value_at_quantile(p) as f64 / 1e3;
                 println!(
                     "{:<11} {:<6} {:<10} {:>9} {:>9.1} {:>9.1} {:>9.1} {:>9.1}",
                     name,
                     8 * len + if bare { 0 } else { header },
                     if bare { "bare" } else { "toast hop" },
-                    if spin { "spin" } else { "blocking" },
+                    match mode {
+                        Mode::Block => "blocking".to_string(),
+                        Mode::Spin => "spin".to_string(),
+                        Mode::Bounded => format!("spin {}us", cli.spin_us.unwrap_or(0)),
+                    },
                     q(0.5),
                     q(0.9),
                     q(0.99),

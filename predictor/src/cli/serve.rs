@@ -61,9 +61,8 @@ pub struct Args {
     /// Name sent with each warm start (default: the model's file name or the baseline).
     #[arg(long)]
     name: Option<String>,
-    /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
-    #[arg(long)]
-    spin: bool,
+    #[command(flatten)]
+    wait: toast_shared::cli::WaitArgs,
     /// Stop (as on SIGTERM) when the process that started this one exits, however it
     /// exits: what the launch scripts pass, so that a killed script leaves nothing running.
     #[arg(long)]
@@ -143,9 +142,12 @@ impl ProblemTask for Serve<'_> {
         let dims = *starter.dims();
         let node = ipc::node("toast-predictor").map_err(Failure::internal)?;
         let problems =
-            Receiver::<ProblemHeader>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
+            Receiver::<ProblemHeader>::open(&node, &services.problem, args.wait.wait()).map_err(Failure::internal)?;
         let trajectories = if starter.wants_trajectories() {
-            Some(Receiver::<TrajectoryHeader>::open(&node, &services.trajectory, false).map_err(Failure::internal)?)
+            Some(
+                Receiver::<TrajectoryHeader>::open(&node, &services.trajectory, ipc::Wait::Block)
+                    .map_err(Failure::internal)?,
+            )
         } else {
             None
         };

@@ -57,9 +57,8 @@ pub struct Args {
     /// solve can overrun its budget by up to one iteration.
     #[arg(long, default_value_t = 5.0, value_parser = toast_shared::cli::parse_ms)]
     reply_margin_ms: f64,
-    /// Poll shared memory instead of blocking on events: lowest latency, costs a core.
-    #[arg(long)]
-    spin: bool,
+    #[command(flatten)]
+    wait: toast_shared::cli::WaitArgs,
     /// Stop (as on SIGTERM) when the process that started this one exits, however it
     /// exits: what the launch scripts pass, so that a killed script leaves nothing running.
     #[arg(long)]
@@ -194,9 +193,9 @@ impl ProblemTask for Serve<'_> {
             Dims::new(nlp.problem().name(), settings.iter(), nlp.n_theta(), nlp.n_w(), nlp.n_g())
         };
         let problems =
-            Receiver::<ProblemHeader>::open(&node, &services.problem, args.spin).map_err(Failure::internal)?;
-        let warms =
-            Receiver::<WarmStartHeader>::open(&node, &services.warm_start, args.spin).map_err(Failure::internal)?;
+            Receiver::<ProblemHeader>::open(&node, &services.problem, args.wait.wait()).map_err(Failure::internal)?;
+        let warms = Receiver::<WarmStartHeader>::open(&node, &services.warm_start, args.wait.wait())
+            .map_err(Failure::internal)?;
         let sender = Sender::<TrajectoryHeader>::open(&node, &services.trajectory, dims.trajectory_len())
             .map_err(Failure::internal)?;
         // Wakes the predictor's lane, which waits on the warm-start event.
