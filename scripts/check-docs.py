@@ -6,10 +6,11 @@ Reads README.md and docs/**/*.md (or the PAGEs given) and prints one line per pr
 usage, or a binary the docs name is not built. Each --help is run once.
 
 Checked:
-- Relative links and images outside code, `[text](path)`, `[text](path#anchor)`: the path
-  exists, relative to the page (`/path`: to the root). An anchor into a .md page (`#a`:
-  the page itself) must be the GitHub slug of one of its `#` headings (lowercased,
-  punctuation but - and _ dropped, spaces to -; repeats suffixed -1, -2, ...).
+- Relative links and images outside code, `[text](path)`, `[text](path#anchor)`, and
+  `[ref]: path` definitions: the path exists, relative to the page (`/path`: to the
+  root). An anchor into a .md page (`#a`: the page itself) must be the GitHub slug of
+  one of its `#` headings (lowercased, punctuation but - and _ dropped, spaces to -;
+  repeats suffixed -1, -2, ...). Links with a scheme (https:, mailto:) are not checked.
 - Commands: every line of a fence tagged sh, bash, shell or console (console: its `$ `
   lines), and each inline code span whose first word is a project binary or scripts/...
   Split at && || | ; and line ends (a trailing \\ continues a line); stepped over: `$ `
@@ -161,8 +162,9 @@ class Checker:
                 line = bisect.bisect_right(starts, m.start(2))
                 self.commands(rel, [(line, span.replace("\n", " "))], fenced=False)
         bare = re.sub(r"(`+)(?!`)(.+?)(?<!`)\1(?!`)", lambda m: re.sub(r"[^\n]", " ", m.group(0)), text, flags=re.S)
-        for m in re.finditer(r"!?\[(?:[^\[\]]|\[[^\]]*\])*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)", bare):
-            self.link(rel, bisect.bisect_right(starts, m.start()), m.group(1))
+        inline = r"!?\[(?:[^\[\]]|\[[^\]]*\])*\]\(\s*<?([^)\s>]+)>?(?:\s+\"[^\"]*\")?\s*\)"
+        for m in re.finditer(rf"{inline}|^ {{0,3}}\[[^\]]+\]:\s*<?([^\s>]+)", bare, re.M):
+            self.link(rel, bisect.bisect_right(starts, m.start()), m.group(1) or m.group(2))
 
     def link(self, rel, line, target):
         if re.match(r"[A-Za-z][\w+.-]*:", target) or target.startswith("//"):
