@@ -5,7 +5,7 @@
 #
 # Why not Debian's coinor-libipopt-dev (IPOPT 3.11.9 with MUMPS 5.5.1)? Same iterates,
 # but measured here about 3x slower per iteration: nearly all of it inside MUMPS 5.5's
-# factorization and solve. See README.md, "IPOPT".
+# factorization and solve. See docs/solver.md, "IPOPT".
 #
 # Two small patches of the pinned IPOPT source. scripts/ipopt/fallback-reference-point.patch:
 # when the search direction fails and the line search falls back to the restoration

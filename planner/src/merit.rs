@@ -37,7 +37,7 @@ impl Merit {
     /// that its first step cannot remove; lower is closer to a KKT point. NaN anywhere
     /// makes it infinite, so a broken candidate is never chosen. (With `dual` instead,
     /// the costates an LSTM predicts poorly hid its better primal after a new goal:
-    /// docs/closed-loop.md.)
+    /// docs/history/closed-loop.md.)
     pub fn value(&self) -> f64 {
         let parts = [self.primal, self.dual_corrected, self.complementarity];
         if parts.iter().any(|x| x.is_nan()) { f64::INFINITY } else { parts.into_iter().fold(0.0, f64::max) }

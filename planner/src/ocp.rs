@@ -155,7 +155,7 @@ pub trait Ocp: Send + Sync {
 
     /// Whether the selecting predictor also offers the rest of the last plan re-timed
     /// over the new horizon ([`Nlp::stretch`](crate::Nlp::stretch)). Chosen per problem
-    /// on the merit validation seed (docs/closed-loop.md): it pays where the shift's
+    /// on the merit validation seed (docs/history/closed-loop.md): it pays where the shift's
     /// padded last interval is far from the dynamics (the lander's landing burn), and
     /// it costs where interpolated positions move the rover against its obstacles (its
     /// small primal part would have it chosen in most cycles, 1.12-1.14x the shift's

@@ -4,7 +4,7 @@
 //! through the network, the loss and the backward pass. Candle's parallel element-wise
 //! operations inside those shares run on its barrier pool, which serializes concurrent
 //! callers and spins while it waits, and its parallel GEMMs split the same cores again:
-//! they only contend (measured in docs/results.md).
+//! they only contend (measured in docs/history/training.md).
 //!
 //! Candle reads its thread count from the environment (`CANDLE_NUM_THREADS`, else
 //! `RAYON_NUM_THREADS`) when it first builds its pool, so the process can only choose it

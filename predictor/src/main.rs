@@ -7,7 +7,7 @@
 #![forbid(unsafe_code)]
 
 /// mimalloc for every allocation of the process: training allocates each batch's
-/// tensors afresh (measured in docs/results.md), and a serving predictor keeps the pages
+/// tensors afresh (measured in docs/history/training.md), and a serving predictor keeps the pages
 /// it frees (`toast_shared::allocator`), so that its resident memory stays flat.
 #[global_allocator]
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;

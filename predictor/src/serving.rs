@@ -30,7 +30,7 @@ pub enum Source<P: Ocp> {
 /// The network's prediction is sent over the last plan's candidates only when its merit
 /// is below this share of theirs: on steady cycles the shift is nearly optimal and the
 /// merit's ties are not exact. Chosen on the merit validation seed (`toast-lab
-/// candidates --seed 1`, goal every 10 cycles; docs/closed-loop.md), never the A/B seed.
+/// candidates --seed 1`, goal every 10 cycles; docs/history/closed-loop.md), never the A/B seed.
 pub const NETWORK_MERIT_SHARE: f64 = 0.2;
 
 /// Which of `candidates` the selecting predictor sends: among the last plan's, the one of
@@ -45,7 +45,7 @@ pub const NETWORK_MERIT_SHARE: f64 = 0.2;
 /// with them. On the validation seed the lander's re-timed plan, which the full merit
 /// ranked below the shifted rollout by its complementarity, took 0.69x the shift's
 /// iterations chosen so, against 0.79x; on the rover both rules chose the same plan in
-/// every cycle of its validation records (docs/closed-loop.md).
+/// every cycle of its validation records (docs/history/closed-loop.md).
 pub fn selected(candidates: &[Candidate]) -> usize {
     let value = |k: usize| candidates[k].merit.value();
     // A NaN anywhere makes a candidate's merit infinite: it is then never preferred.

@@ -74,7 +74,7 @@ struct RunArgs {
     /// MPC cycles per scenario at most (a scenario also ends at its goal). Default: one
     /// horizon, N-1 cycles (rover 60, pdg 20), the plant then having flown the OCP's T_f.
     /// Past it a fixed-T_f plan only recedes: the lander hovers toward a landing that stays
-    /// 30 s away until none is feasible (docs/closed-loop.md).
+    /// 30 s away until none is feasible (docs/history/closed-loop.md).
     #[arg(long)]
     cycles: Option<u32>,
     /// Cycles per second (default: as fast as the loop goes).

@@ -87,7 +87,7 @@ impl Budget {
 }
 
 /// The Lagrangian weight of `toast-predictor train`'s defaults, in spread units
-/// (docs/results.md: the term helps only as a small regularizer, 1e-7 to 1e-6 on the
+/// (docs/history/results.md: the term helps only as a small regularizer, 1e-7 to 1e-6 on the
 /// rover, up to 1e-4 on PDG, and hurts from 1e-5 and 1e-3).
 pub use toast_predictor::cli::train::DEFAULT_BETA_L;
 

@@ -23,7 +23,7 @@ use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 /// losses per epoch), the JSON last: its presence means the training is done. The
 /// defaults (lagrangian-mse's Lagrangian term at 1e-6 in spread units and ramped in over
 /// half the epochs, a cosine decay to a tenth of --lr, one repair step) gave warm starts
-/// faster than the cold start on every problem measured (docs/results.md, "Defaults");
+/// faster than the cold start on every problem measured (docs/training.md, "Defaults");
 /// `toast-lab recipe` searches the settings that matter by measured IPOPT time. With
 /// --resume, a checkpoint after every epoch in OUT.ckpt/ lets a killed or preempted run
 /// continue where it stopped.
@@ -44,7 +44,7 @@ pub struct Args {
     #[arg(long, value_parser = |s: &str| s.parse::<LossKind>())]
     loss: LossKind,
     /// Epochs (1 to 1,000,000; the default 150, measured against 50 on validation
-    /// seeds of the car, the rover and the rendezvous, docs/results.md "Defaults").
+    /// seeds of the car, the rover and the rendezvous, docs/training.md "Defaults").
     #[arg(long, default_value_t = DEFAULT_EPOCHS, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_EPOCHS))]
     epochs: usize,
     /// Batch size (1 to 10,000,000, a dataset's most samples).
@@ -70,7 +70,7 @@ pub struct Args {
     max_dual: Option<f64>,
     /// Weight of (L* - L_hat)^2 in lagrangian-grad and lagrangian-mse (default: 1e-6 for
     /// lagrangian-mse, in spread units, where the term helps as a small regularizer on
-    /// every problem measured and hurts from 1e-5 on the rover, docs/results.md; the
+    /// every problem measured and hurts from 1e-5 on the rover, docs/history/results.md; the
     /// SPEC's 0.1 for lagrangian-grad).
     #[arg(long)]
     beta_l: Option<f64>,
@@ -129,7 +129,7 @@ pub struct Args {
     /// eval) take by default, recorded in its JSON; training itself sees the plain
     /// rollout (0: the paper's plain rollout). Measured on PDG (3 steps, 100 test
     /// instances): warm iterations 19.0 -> 15.7; one step is the default, which the
-    /// problems with terminal conditions gain from (docs/results.md, "Defaults").
+    /// problems with terminal conditions gain from (docs/training.md, "Defaults").
     #[arg(long, default_value_t = DEFAULT_REPAIR, value_parser = clap::value_parser!(u16).range(0..=toast_planner::MAX_REPAIR_STEPS as i64))]
     repair: u16,
     /// Record the dual floor (see `eval --floor-duals`) as the model's default.

@@ -1,7 +1,7 @@
 //! Strided f32 matrix products by faer, in safe code: every operand's extent is checked
 //! against its slice here, so faer's own assertions never fire. (Through the `gemm`
 //! crate, candle's own kernel, this took raw pointers; faer's kernels are about as fast
-//! at the fused LSTM's shapes: docs/results.md.)
+//! at the fused LSTM's shapes: docs/history/training.md.)
 //!
 //! The fused LSTM needs what candle's tensor matmul does not offer: products into a
 //! slice of a larger buffer, accumulated onto what is there (`C += A B`), on strided

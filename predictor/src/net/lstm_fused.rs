@@ -38,7 +38,7 @@ struct Cache {
     /// The initial cell state, zeros `[batch, H]`.
     zeros: Vec<f32>,
     /// `W_hh^T` `[H, 4H]`, contiguous, copied once per batch: faer's per-step product
-    /// reads it 1.15x faster than through a transposed view (docs/results.md). The
+    /// reads it 1.15x faster than through a transposed view (docs/history/training.md). The
     /// input projection, one large product, is as fast through the view.
     w_hh_t: Vec<f32>,
     /// The input projection shared by all steps `[batch, 4H]` (input constant in time).
