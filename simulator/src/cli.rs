@@ -19,7 +19,12 @@ use toast_shared::{out, outln};
 /// The plant and receding-horizon loop of toast-rt, talking to `toast-predictor serve`
 /// and `toast-solver serve` over iceoryx2 shared memory (see scripts/run.sh).
 #[derive(Parser)]
-#[command(name = "toast-simulator", version, max_term_width = 100)]
+#[command(
+    name = "toast-simulator",
+    version,
+    max_term_width = 100,
+    after_help = "Example (the simulator, the predictor and the solver on two cores):\n  scripts/run.sh --problem rover --predictor shift"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -23,7 +23,12 @@ use toast_predictor::net::Arch;
 /// rollout), per model, and how many cores the process may use. Pin it (`taskset -c 0`)
 /// for numbers that compare.
 #[derive(Parser)]
-#[command(name = "inference-latency", version, max_term_width = 100)]
+#[command(
+    name = "inference-latency",
+    version,
+    max_term_width = 100,
+    after_help = "Example:\n  taskset -c 0 inference-latency"
+)]
 struct Cli {
     /// Predictions timed per model and case (after 50 not counted).
     #[arg(long, default_value_t = 5000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]

@@ -27,7 +27,12 @@ use toast_shared::{ProblemHeader, TrajectoryHeader, WarmStartHeader};
 /// spinning: prints p50, p90, p99 and max of half the round trip per message, in
 /// microseconds, and how many cores the process may use.
 #[derive(Parser)]
-#[command(name = "transport-latency", version, max_term_width = 100)]
+#[command(
+    name = "transport-latency",
+    version,
+    max_term_width = 100,
+    after_help = "Example:\n  taskset -c 0,1 transport-latency --load"
+)]
 struct Cli {
     /// Round trips measured per case (after 1000 not counted).
     #[arg(long, default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]

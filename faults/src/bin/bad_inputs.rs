@@ -26,7 +26,11 @@ use toast_faults::mutate::{self, Rng};
 
 /// Run bad files and flag values through the toast-rt binaries and count the outcomes.
 #[derive(Parser, Debug)]
-#[command(name = "toast-bad-inputs", max_term_width = 100)]
+#[command(
+    name = "toast-bad-inputs",
+    max_term_width = 100,
+    after_help = "Example (as the fault suite runs it):\n  scripts/faults.sh --only inputs"
+)]
 struct Args {
     /// Folder of the binaries (toast-solver, toast-predictor, toast-simulator, toast-lab).
     #[arg(long, default_value = "target/release")]

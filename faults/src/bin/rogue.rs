@@ -29,7 +29,11 @@ type Ipc = toast_shared::ipc::Ipc;
 
 /// Publish well-formed messages of another run on a pipeline's services.
 #[derive(Parser, Debug)]
-#[command(name = "toast-rogue", max_term_width = 100)]
+#[command(
+    name = "toast-rogue",
+    max_term_width = 100,
+    after_help = "Example (as the fault suite runs it, against a live pipeline):\n  scripts/faults.sh --only rogue"
+)]
 struct Args {
     /// Problem whose messages to forge.
     #[arg(long, default_value = "rover")]

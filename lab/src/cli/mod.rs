@@ -20,7 +20,12 @@ use toast_planner::Registry;
 /// The offline lab of toast-rt: what the learned warm starts of `toast-predictor` models
 /// do for IPOPT on held-out instances, measured and set beside the paper's tables.
 #[derive(Parser)]
-#[command(name = "toast-lab", version, max_term_width = 100)]
+#[command(
+    name = "toast-lab",
+    version,
+    max_term_width = 100,
+    after_help = "Example:\n  toast-lab eval --model models/rover-ff-lagrangian-mse --data data/rover --solve"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

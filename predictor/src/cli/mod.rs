@@ -20,7 +20,12 @@ use toast_shared::cli::SetArgs;
 /// problems (SPEC.md), trained with the constraint-informed losses, and their warm
 /// starts for IPOPT.
 #[derive(Parser)]
-#[command(name = "toast-predictor", version, max_term_width = 100)]
+#[command(
+    name = "toast-predictor",
+    version,
+    max_term_width = 100,
+    after_help = "Example:\n  toast-predictor train --data data/rover --arch ff --loss lagrangian-mse --out models/my-rover-ff\n  toast-predictor predict --model models/rover-ff-lagrangian-mse --instance inst/rover-s1-00000.json"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

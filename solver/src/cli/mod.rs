@@ -25,7 +25,12 @@ pub use toast_shared::exit::{Failure, Outcome};
 /// solution holds status, cost, iterations, solve_time_s, w, lambda and nu. IPOPT runs
 /// on one thread and prints nothing unless --print-level asks.
 #[derive(Parser)]
-#[command(name = "toast-solver", version, max_term_width = 100)]
+#[command(
+    name = "toast-solver",
+    version,
+    max_term_width = 100,
+    after_help = "Example:\n  toast-solver sample --problem rover --seed 1 --count 10 --out inst/\n  toast-solver solve --instance inst/rover-s1-00000.json --out sol.json"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
