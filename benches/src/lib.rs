@@ -71,6 +71,7 @@ pub fn untrained_model<P: Ocp + Clone>(
         problem_settings: Default::default(),
         legacy_r_dist: None,
         net: shape,
+        onnx: None,
         loss: toast_predictor::losses::LossSettings {
             kind: toast_predictor::losses::LossKind::Mse,
             beta_l: 0.1,

@@ -3,7 +3,7 @@
 //! output map, dataset fingerprint, training history).
 
 use crate::losses::LossSettings;
-use crate::net::{MAX_HIDDEN, MAX_LAYERS, NetShape};
+use crate::net::{Arch, MAX_HIDDEN, MAX_LAYERS, NetShape};
 use crate::normalize::Normalization;
 use crate::outputs::OutputMap;
 use serde::{Deserialize, Serialize};
@@ -45,8 +45,9 @@ pub mod number_or_null {
     }
 }
 
-/// How the model was trained.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// How the model was trained (all zero in the JSON of an ONNX network trained elsewhere,
+/// which may leave it out).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct TrainingRecord {
     /// Epochs run.
     pub epochs: usize,
@@ -98,8 +99,9 @@ pub struct TrainingRecord {
     pub threads: usize,
 }
 
-/// A dataset a model was trained on.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// A dataset a model was trained on (empty where a model's JSON leaves it out: an ONNX
+/// network trained elsewhere).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct DatasetRef {
     /// Where it was.
     pub path: PathBuf,
@@ -129,6 +131,11 @@ pub struct ModelFile {
     pub legacy_r_dist: Option<f64>,
     /// Network sizes.
     pub net: NetShape,
+    /// The ONNX file of an [`Arch::Onnx`] network, relative to this JSON's directory
+    /// (docs/onnx.md); absent for the built-in networks, whose weights are
+    /// `NAME.safetensors`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub onnx: Option<PathBuf>,
     /// The training loss.
     pub loss: LossSettings,
     /// Multiplier clipping of the paper's ablation, if used.
@@ -148,6 +155,7 @@ pub struct ModelFile {
     /// The problem's layout.
     pub layout: LayoutInfo,
     /// The training data: the dataset whose test split evaluates the model.
+    #[serde(default)]
     pub dataset: DatasetRef,
     /// Gauss-Newton repair steps the predictor takes after the rollout unless told
     /// otherwise ([`toast_planner::Nlp::repair`]; 0: the paper's plain rollout). A
@@ -163,8 +171,10 @@ pub struct ModelFile {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub extra_datasets: Vec<DatasetRef>,
     /// The training run.
+    #[serde(default)]
     pub training: TrainingRecord,
     /// Version of the training code.
+    #[serde(default)]
     pub code_version: String,
     /// How `toast-lab recipe` chose this model's settings, where it made the model: the
     /// data, every trial with its validation scores, the choice and why (absent in
@@ -200,16 +210,34 @@ pub enum ModelError {
         /// What is wrong.
         message: String,
     },
+    /// An ONNX network that tract cannot read or run, or whose input or output does not
+    /// have the model's sizes.
+    #[error("{}: not a usable ONNX network: {message}", path.display())]
+    Onnx {
+        /// The ONNX file.
+        path: PathBuf,
+        /// What is wrong (one line).
+        message: String,
+    },
 }
 
-/// `models/NAME` to `models/NAME.json` and `models/NAME.safetensors`.
+/// `models/NAME` (or `NAME.json`, `NAME.safetensors`, `NAME.onnx`) to `models/NAME.json`
+/// and `models/NAME.safetensors` (an ONNX network's file is the JSON's `onnx`:
+/// [`ModelFile::onnx_path`]).
 pub fn model_paths(stem: &Path) -> (PathBuf, PathBuf) {
     let s = stem.to_string_lossy();
-    let s = s.strip_suffix(".json").or_else(|| s.strip_suffix(".safetensors")).unwrap_or(&s);
+    let s = [".json", ".safetensors", ".onnx"].iter().find_map(|x| s.strip_suffix(x)).unwrap_or(&s);
     (PathBuf::from(format!("{s}.json")), PathBuf::from(format!("{s}.safetensors")))
 }
 
 impl ModelFile {
+    /// The ONNX file of an [`Arch::Onnx`] model whose JSON is `json`: its `onnx`, relative
+    /// to the JSON's directory unless absolute.
+    pub fn onnx_path(&self, json: &Path) -> Option<PathBuf> {
+        let file = self.onnx.as_ref()?;
+        Some(json.parent().map_or_else(|| file.clone(), |dir| dir.join(file)))
+    }
+
     /// Whether `dataset` holds instances of this model's problem, with its settings, in
     /// its layout.
     pub fn fits(&self, dataset: &DatasetMeta) -> bool {
@@ -281,9 +309,16 @@ impl ModelFile {
             return Err(format!("output_map.slot[{k}] = {} is past the {n_outputs} network outputs", map.slot[k]));
         }
         let n = &self.net;
-        if !(1..=MAX_HIDDEN).contains(&n.hidden)
-            || !(1..=MAX_LAYERS).contains(&n.layers)
-            || (n.arch == crate::net::Arch::Transformer && (n.heads == 0 || n.hidden % n.heads != 0))
+        match (n.arch, &self.onnx) {
+            (Arch::Onnx, None) => return Err("net.arch is onnx but the model names no `onnx` file".into()),
+            (Arch::Onnx, Some(_)) => {}
+            (arch, Some(_)) => return Err(format!("an `onnx` file is given but net.arch is {arch}, not onnx")),
+            (_, None) => {}
+        }
+        if n.arch != Arch::Onnx
+            && (!(1..=MAX_HIDDEN).contains(&n.hidden)
+                || !(1..=MAX_LAYERS).contains(&n.layers)
+                || (n.arch == Arch::Transformer && (n.heads == 0 || n.hidden % n.heads != 0)))
         {
             return Err(format!(
                 "net: hidden {}, layers {}, heads {} is not a network (hidden 1..={MAX_HIDDEN}, layers 1..={MAX_LAYERS})",

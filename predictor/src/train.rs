@@ -630,6 +630,7 @@ pub fn train<P: Ocp + Clone>(
         problem_settings: meta.settings.problem_settings.clone(),
         legacy_r_dist: None,
         net: shape,
+        onnx: None,
         loss: settings,
         dual_clip: o.dual_clip,
         frame: o.frame,

@@ -13,7 +13,8 @@ use toast_planner::{Nlp, Problem, ProblemSettings, ProblemTask, Registry};
 /// time. Usable as `toast-solver solve --warm`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Model stem: reads MODEL.json and MODEL.safetensors.
+    /// Model stem: reads MODEL.json and MODEL.safetensors (an ONNX model: MODEL.json and
+    /// the .onnx file it names; docs/onnx.md).
     #[arg(long)]
     model: PathBuf,
     /// Instance file.

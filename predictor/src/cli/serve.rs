@@ -35,7 +35,8 @@ use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader};
 /// Stops on SIGINT/SIGTERM, then prints its latency table and writes the histograms.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Model stem (MODEL.json + MODEL.safetensors).
+    /// Model stem (MODEL.json + MODEL.safetensors, or an ONNX model's MODEL.json + the
+    /// .onnx file it names; docs/onnx.md).
     #[arg(long, conflicts_with = "baseline", required_unless_present = "baseline")]
     model: Option<PathBuf>,
     /// A baseline instead of a model: cold or shift.

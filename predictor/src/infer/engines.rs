@@ -7,11 +7,13 @@
 //! buffer is allocated when the engine is built.
 
 use super::kernels::{Panels, lstm_step};
+use super::onnx::OnnxNet;
 use super::weights::Weights;
 use crate::model_file::ModelError;
 use crate::net::{Arch, NetShape};
 use nalgebra::{DMatrix, DVector};
 use pulp::Arch as Isa;
+use std::path::Path;
 
 /// Adds `b` to every column of `m`.
 fn add_bias(m: &mut DMatrix<f32>, b: &DVector<f32>) {
@@ -308,19 +310,31 @@ enum Kind {
     Ff(Box<Ff>),
     Lstm(Box<Lstm>),
     Transformer(Box<Transformer>),
+    Onnx(Box<OnnxNet>),
 }
 
-/// One of the three forward passes, with its weights and buffers.
+/// One of the three built-in forward passes with its weights and buffers, or an ONNX
+/// network run by tract.
 pub struct Engine(Kind);
 
 impl Engine {
-    /// Loads the weights of a network of `shape`.
+    /// Loads the weights of a built-in network of `shape` (an [`Arch::Onnx`] one has
+    /// none: [`Engine::onnx`]).
     pub fn load(shape: &NetShape, weights: &Weights) -> Result<Self, ModelError> {
         Ok(Engine(match shape.arch {
             Arch::Ff => Kind::Ff(Box::new(Ff::load(shape, weights)?)),
             Arch::Lstm => Kind::Lstm(Box::new(Lstm::load(shape, weights)?)),
             Arch::Transformer => Kind::Transformer(Box::new(Transformer::load(shape, weights)?)),
+            Arch::Onnx => {
+                return Err(weights.refuse("an onnx network has no safetensors weights (its JSON names its file)"));
+            }
         }))
+    }
+
+    /// Loads the ONNX network `path` for a model of `shape` (its `inputs`, `steps` and
+    /// `width`), refusing in one line a file that does not fit.
+    pub fn onnx(path: &Path, shape: &NetShape) -> Result<Self, ModelError> {
+        Ok(Engine(Kind::Onnx(Box::new(OnnxNet::load(path, shape)?))))
     }
 
     /// Normalized theta (`inputs` numbers) to the `steps * width` outputs (step-major).
@@ -329,6 +343,7 @@ impl Engine {
             Kind::Ff(e) => e.forward(x, out),
             Kind::Lstm(e) => e.forward(x, out),
             Kind::Transformer(e) => e.forward(x, out),
+            Kind::Onnx(e) => e.forward(x, out),
         }
     }
 }

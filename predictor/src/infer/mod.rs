@@ -3,6 +3,7 @@
 
 mod engines;
 pub(crate) mod kernels;
+mod onnx;
 mod weights;
 
 pub use engines::Engine;
@@ -66,8 +67,8 @@ impl<P: Ocp> Predictor<P> {
         }
     }
 
-    /// Loads `stem.json` and `stem.safetensors` for `problem`, refusing a model of another
-    /// problem or layout.
+    /// Loads `stem.json` and `stem.safetensors` (an ONNX model: the JSON's `onnx` file)
+    /// for `problem`, refusing a model of another problem or layout.
     pub fn load(stem: &Path, problem: P) -> Result<Self, ModelError> {
         let (json, weights) = model_paths(stem);
         let model = ModelFile::read(&json)?;
@@ -88,7 +89,10 @@ impl<P: Ocp> Predictor<P> {
                 message: "its output_map is not the one of this build's problem (retrain the model)".into(),
             });
         }
-        let engine = Engine::load(&model.net, &Weights::read(&weights)?)?;
+        let engine = match model.onnx_path(&json) {
+            Some(onnx) => Engine::onnx(&onnx, &model.net)?,
+            None => Engine::load(&model.net, &Weights::read(&weights)?)?,
+        };
         let signs =
             if model.dual_feasible { model.output_map.dual_signs(&nlp) } else { vec![0.0; model.output_map.n_pred()] };
         let (n_w, n_g) = (nlp.n_w(), nlp.n_g());

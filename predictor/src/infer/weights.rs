@@ -21,7 +21,13 @@ impl Weights {
         Ok(Self { path: path.into(), bytes })
     }
 
-    fn get(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, ModelError> {
+    /// A refusal of this file, saying `message`.
+    pub fn refuse(&self, message: &str) -> ModelError {
+        ModelError::Weights { path: self.path.clone(), message: message.into() }
+    }
+
+    /// The tensor `name`, which must be f32 of `shape`, row-major.
+    pub fn tensor(&self, name: &str, shape: &[usize]) -> Result<Vec<f32>, ModelError> {
         let bad = |message: String| ModelError::Weights { path: self.path.clone(), message };
         let st = SafeTensors::deserialize(&self.bytes).map_err(|e| bad(e.to_string()))?;
         let t = st.tensor(name).map_err(|_| bad(format!("has no tensor `{name}`")))?;
@@ -33,11 +39,11 @@ impl Weights {
 
     /// A `[rows, cols]` row-major tensor as a matrix.
     pub fn matrix(&self, name: &str, rows: usize, cols: usize) -> Result<DMatrix<f32>, ModelError> {
-        Ok(DMatrix::from_row_slice(rows, cols, &self.get(name, &[rows, cols])?))
+        Ok(DMatrix::from_row_slice(rows, cols, &self.tensor(name, &[rows, cols])?))
     }
 
     /// A `[n]` tensor as a vector.
     pub fn vector(&self, name: &str, n: usize) -> Result<DVector<f32>, ModelError> {
-        Ok(DVector::from_vec(self.get(name, &[n])?))
+        Ok(DVector::from_vec(self.tensor(name, &[n])?))
     }
 }

@@ -49,10 +49,13 @@ pub enum Arch {
     Ff,
     /// Transformer encoder, one token per control step (the paper's PDG network).
     Transformer,
+    /// A network of one's own in an ONNX file (the model's `onnx`), run by tract: served,
+    /// never trained here (docs/onnx.md).
+    Onnx,
 }
 
 impl Arch {
-    /// Every architecture.
+    /// Every architecture this crate trains (not [`Arch::Onnx`]).
     pub const ALL: [Arch; 3] = [Arch::Lstm, Arch::Ff, Arch::Transformer];
 
     /// Its name on the command line and in model names.
@@ -61,6 +64,7 @@ impl Arch {
             Arch::Lstm => "lstm",
             Arch::Ff => "ff",
             Arch::Transformer => "transformer",
+            Arch::Onnx => "onnx",
         }
     }
 }
@@ -88,7 +92,8 @@ pub const MAX_HIDDEN: usize = 4096;
 /// The most layers a network may have.
 pub const MAX_LAYERS: usize = 64;
 
-/// Sizes of a network.
+/// Sizes of a network. An ONNX network gives only `arch`, `inputs`, `steps` and `width`
+/// (the others default to 0 and are not read).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NetShape {
     /// The architecture.
@@ -100,10 +105,13 @@ pub struct NetShape {
     /// Outputs per step.
     pub width: usize,
     /// Hidden size (d_model for the transformer).
+    #[serde(default)]
     pub hidden: usize,
     /// Layers.
+    #[serde(default)]
     pub layers: usize,
     /// Attention heads (transformer only).
+    #[serde(default)]
     pub heads: usize,
 }
 
@@ -146,6 +154,7 @@ impl Network {
             Arch::Ff => Network::Ff(ff::Ff::new(shape, params)?),
             Arch::Lstm => Network::Lstm(lstm::Lstm::new(shape, params)?),
             Arch::Transformer => Network::Transformer(transformer::Transformer::new(shape, params)?),
+            Arch::Onnx => return Err(candle_core::Error::Msg("an ONNX network is not trained here".into())),
         })
     }
 

@@ -1,0 +1,101 @@
+//! A network of one's own from an ONNX file, run by tract (pure Rust, no runtime
+//! download): the engine behind [`crate::net::Arch::Onnx`] models (docs/onnx.md).
+//!
+//! The contract is the built-in engines': one input, f32 `[batch, inputs]` (batch 1 or
+//! symbolic) of normalized theta; one output, f32, `steps * width` numbers per instance,
+//! step-major. The graph is typed with batch 1, optimized and planned once at load, and
+//! run once on zeros there, so that whatever does not fit (an operator or opset tract
+//! lacks, a shape, a type) is refused at load in one line. tract allocates its tensors
+//! per run (the built-in engines allocate nothing after load).
+
+use crate::model_file::ModelError;
+use crate::net::NetShape;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::Path;
+use tract_onnx::prelude::*;
+
+/// A planned ONNX network and its reusable run state.
+pub struct OnnxNet {
+    state: TypedSimpleState,
+    inputs: usize,
+}
+
+/// An error of tract's (a chain of contexts) as one line.
+fn one_line(e: &TractError) -> String {
+    e.chain().map(|c| c.to_string().replace('\n', " ")).collect::<Vec<_>>().join(": ")
+}
+
+impl OnnxNet {
+    /// Reads, types (input `[1, inputs]` f32), optimizes and plans `path`, then checks
+    /// that one run on zeros gives `steps * width` f32 numbers.
+    pub fn load(path: &Path, shape: &NetShape) -> Result<Self, ModelError> {
+        let bad = |message: String| ModelError::Onnx { path: path.into(), message };
+        if !path.is_file() {
+            return Err(ModelError::Read {
+                path: path.into(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+            });
+        }
+        let planned = catch_unwind(AssertUnwindSafe(|| plan(path, shape)))
+            .map_err(|_| bad("tract failed on it (a panic inside tract)".into()))?
+            .map_err(bad)?;
+        let mut net = Self { state: planned, inputs: shape.inputs };
+        let mut out = vec![0.0; shape.steps * shape.width];
+        net.run(&vec![0.0; shape.inputs], &mut out).map_err(bad)?;
+        Ok(net)
+    }
+
+    /// Normalized theta to the network's outputs; NaN outputs if tract fails (it does
+    /// not after the trial run of [`load`](Self::load), but if it did the serving
+    /// answers a non-finite prediction with the cold start).
+    pub fn forward(&mut self, x: &[f32], out: &mut [f32]) {
+        let ran = catch_unwind(AssertUnwindSafe(|| self.run(x, out)));
+        if !matches!(ran, Ok(Ok(()))) {
+            out.fill(f32::NAN);
+        }
+    }
+
+    fn run(&mut self, x: &[f32], out: &mut [f32]) -> Result<(), String> {
+        if x.len() != self.inputs {
+            return Err(format!("{} inputs given, the network takes {}", x.len(), self.inputs));
+        }
+        let input = Tensor::from_shape(&[1, x.len()], x).map_err(|e| one_line(&e))?;
+        let outputs = self.state.run(tvec!(input.into_tvalue())).map_err(|e| one_line(&e))?;
+        let [y] = outputs.as_slice() else {
+            return Err(format!("it has {} outputs, expected one", outputs.len()));
+        };
+        let wrong_type = |_| format!("its output is {:?}, expected f32", y.datum_type());
+        let view = y.try_as_plain_ram().map_err(|e| one_line(&e))?;
+        let y = view.as_slice::<f32>().map_err(wrong_type)?;
+        if y.len() != out.len() {
+            return Err(format!(
+                "its output has {} numbers (shape {:?}), the model's steps x width is {}",
+                y.len(),
+                outputs[0].shape(),
+                out.len()
+            ));
+        }
+        out.copy_from_slice(y);
+        Ok(())
+    }
+}
+
+/// tract's load, typed with batch 1, optimized and planned: one line on failure.
+fn plan(path: &Path, shape: &NetShape) -> Result<TypedSimpleState, String> {
+    let onnx = tract_onnx::onnx();
+    let model = onnx.model_for_path(path).map_err(|e| one_line(&e))?;
+    if model.inputs.len() != 1 || model.outputs.len() != 1 {
+        return Err(format!(
+            "it has {} inputs and {} outputs, expected one of each",
+            model.inputs.len(),
+            model.outputs.len()
+        ));
+    }
+    let fact = f32::fact([1, shape.inputs]);
+    let typed = model
+        .with_input_fact(0, fact.into())
+        .and_then(|m| m.into_optimized())
+        .map_err(|e| format!("with input f32 [1, {}] (normalized theta): {}", shape.inputs, one_line(&e)))?;
+    let plan = typed.into_runnable().map_err(|e| one_line(&e))?;
+    plan.spawn().map_err(|e| one_line(&e))
+}
