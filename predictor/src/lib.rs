@@ -12,13 +12,15 @@
 //!   one fused forward/BPTT operation per layer), with the `train` feature (default):
 //!   the pipeline's build leaves candle out; `checkpoint`: the per-epoch checkpoint
 //!   an interrupted training continues from (`train --resume`).
-//! * [`infer`]: real-time inference, rollout and warm-start conditioning.
+//! * [`infer`]: real-time inference, rollout and warm-start conditioning; a network of
+//!   one's own from an ONNX file (tract) behind the same engine.
+//! * [`export`]: a built-in model's network as ONNX (`toast-predictor export`).
 //! * [`serving`]: the predictor process's policy ([`serving::WarmStarter`]): which warm
 //!   start answers each problem.
 //!
 //! Depends on the planner and the wire only: evaluation against IPOPT, relabeling and
 //! the paper's figures are the offline lab's (`toast-lab`).
-//! * [`cli`]: the `toast-predictor` command line (`train`, `predict`, `serve`) for any
+//! * [`cli`]: the `toast-predictor` command line (`train`, `predict`, `serve`, `export`) for any
 //!   registry of problems: `cli::main::<R>()`.
 // Denied, not forbidden: `candle_threads` allows it for its one `std::env::set_var`.
 #![deny(unsafe_code)]
@@ -33,6 +35,7 @@ mod candle_threads;
 #[cfg(feature = "train")]
 pub mod checkpoint;
 pub mod cli;
+pub mod export;
 #[cfg(feature = "train")]
 pub mod grad_clip;
 pub mod infer;

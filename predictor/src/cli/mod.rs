@@ -3,6 +3,7 @@
 //! own list (docs/your-problem.md).
 
 mod conditioning;
+pub mod export;
 pub mod predict;
 pub mod serve;
 #[cfg(feature = "train")]
@@ -32,6 +33,7 @@ enum Command {
     Train(train::Args),
     Predict(predict::Args),
     Serve(serve::Args),
+    Export(export::Args),
     /// Moved: `toast-lab eval`, `relabel`, `compare` and `sensitivity` (the offline lab).
     #[command(external_subcommand)]
     Moved(Vec<String>),
@@ -57,6 +59,7 @@ pub fn main<R: Registry>() -> ExitCode {
         }
         Command::Predict(args) => predict::run::<R>(args),
         Command::Serve(args) => serve::run::<R>(args),
+        Command::Export(args) => export::run(args),
         Command::Moved(words) => Err(moved(words.first().map_or("", String::as_str))),
     };
     toast_shared::exit::finish("toast-predictor", result)
@@ -85,6 +88,8 @@ fn moved(command: &str) -> Failure {
     } else if LAB.contains(&command) {
         Failure::input(format!("`{command}` is a command of the offline lab now: run `toast-lab {command}`"))
     } else {
-        Failure::input(format!("unrecognized subcommand `{command}` (commands: train, predict, serve; see --help)"))
+        Failure::input(format!(
+            "unrecognized subcommand `{command}` (commands: train, predict, serve, export; see --help)"
+        ))
     }
 }
