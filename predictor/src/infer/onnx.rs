@@ -14,9 +14,13 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use tract_onnx::prelude::*;
 
-/// A planned ONNX network and its reusable run state.
+/// A planned ONNX network.
+///
+/// Each forward pass runs in a fresh state: a state kept between runs keeps the
+/// recurrent ops' hidden states too (tract's streaming semantics), which would carry
+/// an LSTM's last sequence into the next prediction.
 pub struct OnnxNet {
-    state: TypedSimpleState,
+    plan: Arc<TypedRunnableModel>,
     inputs: usize,
 }
 
@@ -39,7 +43,7 @@ impl OnnxNet {
         let planned = catch_unwind(AssertUnwindSafe(|| plan(path, shape)))
             .map_err(|_| bad("tract failed on it (a panic inside tract)".into()))?
             .map_err(bad)?;
-        let mut net = Self { state: planned, inputs: shape.inputs };
+        let net = Self { plan: planned, inputs: shape.inputs };
         let mut out = vec![0.0; shape.steps * shape.width];
         net.run(&vec![0.0; shape.inputs], &mut out).map_err(bad)?;
         Ok(net)
@@ -55,12 +59,12 @@ impl OnnxNet {
         }
     }
 
-    fn run(&mut self, x: &[f32], out: &mut [f32]) -> Result<(), String> {
+    fn run(&self, x: &[f32], out: &mut [f32]) -> Result<(), String> {
         if x.len() != self.inputs {
             return Err(format!("{} inputs given, the network takes {}", x.len(), self.inputs));
         }
         let input = Tensor::from_shape(&[1, x.len()], x).map_err(|e| one_line(&e))?;
-        let outputs = self.state.run(tvec!(input.into_tvalue())).map_err(|e| one_line(&e))?;
+        let outputs = self.plan.run(tvec!(input.into_tvalue())).map_err(|e| one_line(&e))?;
         let [y] = outputs.as_slice() else {
             return Err(format!("it has {} outputs, expected one", outputs.len()));
         };
@@ -81,7 +85,7 @@ impl OnnxNet {
 }
 
 /// tract's load, typed with batch 1, optimized and planned: one line on failure.
-fn plan(path: &Path, shape: &NetShape) -> Result<TypedSimpleState, String> {
+fn plan(path: &Path, shape: &NetShape) -> Result<Arc<TypedRunnableModel>, String> {
     let onnx = tract_onnx::onnx();
     let model = onnx.model_for_path(path).map_err(|e| one_line(&e))?;
     if model.inputs.len() != 1 || model.outputs.len() != 1 {
@@ -96,6 +100,5 @@ fn plan(path: &Path, shape: &NetShape) -> Result<TypedSimpleState, String> {
         .with_input_fact(0, fact.into())
         .and_then(|m| m.into_optimized())
         .map_err(|e| format!("with input f32 [1, {}] (normalized theta): {}", shape.inputs, one_line(&e)))?;
-    let plan = typed.into_runnable().map_err(|e| one_line(&e))?;
-    plan.spawn().map_err(|e| one_line(&e))
+    typed.into_runnable().map_err(|e| one_line(&e))
 }
