@@ -6,7 +6,8 @@
 #                 [--out DIR] [--cores 0,1] [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE]
 #                 [--events goal=10,obstacle=0,...] [--rate HZ] [--interleave] A B [C ...]
 #
-# Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse),
+# Each of A, B, ... is `cold`, `shift`, a model stem (models/rover-lstm-lagrangian-mse;
+# an ONNX model's stem, NAME.json or NAME.onnx alike: docs/onnx.md),
 # `select:STEM`, the selecting predictor over that model (the best by merit of the
 # model's prediction, the shift, the shifted controls' rollout and, for pdg, the re-timed
 # plan), or `race:STEM`, the portfolio (the solver races the model's prediction against
@@ -53,6 +54,8 @@ fi
 for p in "${PREDICTORS[@]}"; do
   stem=${p#select:}
   stem=${stem#race:}
+  stem=${stem%.onnx}
+  stem=${stem%.json}
   if [[ $p != cold && $p != shift && ! -e "$stem.json" ]]; then
     echo "$p: neither a baseline (cold, shift) nor a model ($stem.json is missing)" >&2
     exit 2
