@@ -24,9 +24,16 @@ pub struct OnnxNet {
     inputs: usize,
 }
 
-/// An error of tract's (a chain of contexts) as one line.
+/// The most of a tract error a message keeps (its contexts can dump whole graphs).
+const MESSAGE_CHARS: usize = 400;
+
+/// An error of tract's (a chain of contexts) as one line of at most [`MESSAGE_CHARS`].
 fn one_line(e: &TractError) -> String {
-    e.chain().map(|c| c.to_string().replace('\n', " ")).collect::<Vec<_>>().join(": ")
+    let line = e.chain().map(|c| c.to_string().replace('\n', " ")).collect::<Vec<_>>().join(": ");
+    match line.char_indices().nth(MESSAGE_CHARS) {
+        Some((cut, _)) => format!("{} ...", &line[..cut]),
+        None => line,
+    }
 }
 
 impl OnnxNet {
