@@ -318,7 +318,7 @@ impl ModelFile {
         if n.arch != Arch::Onnx
             && (!(1..=MAX_HIDDEN).contains(&n.hidden)
                 || !(1..=MAX_LAYERS).contains(&n.layers)
-                || (n.arch == Arch::Transformer && (n.heads == 0 || n.hidden % n.heads != 0)))
+                || (n.arch == Arch::Transformer && (n.heads == 0 || !n.hidden.is_multiple_of(n.heads))))
         {
             return Err(format!(
                 "net: hidden {}, layers {}, heads {} is not a network (hidden 1..={MAX_HIDDEN}, layers 1..={MAX_LAYERS})",

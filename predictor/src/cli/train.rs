@@ -316,7 +316,7 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     if args.clip_grad.is_some_and(|f| !(f.is_finite() && f >= 1.0)) {
         return Err(Failure::input("--clip-grad must be a finite factor of at least 1"));
     }
-    if args.arch == Arch::Transformer && (args.heads == 0 || args.hidden % args.heads != 0) {
+    if args.arch == Arch::Transformer && (args.heads == 0 || !args.hidden.is_multiple_of(args.heads)) {
         return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));
     }
     let dataset = Dataset::open(&args.data).map_err(Failure::input)?;

@@ -140,7 +140,7 @@ impl FusedLayer {
             return Err(bad());
         };
         let hidden = g / 4;
-        if g % 4 != 0 || g2 != g || cols != inputs + hidden || (in_steps != 1 && in_steps != self.steps) {
+        if !g.is_multiple_of(4) || g2 != g || cols != inputs + hidden || (in_steps != 1 && in_steps != self.steps) {
             return Err(bad());
         }
         Ok(Dims { steps: self.steps, in_steps, batch, inputs, hidden })
