@@ -303,7 +303,8 @@ pub struct TrajectoryHeader {
     pub budget_us: u32,
     /// The lane whose solve this is (0: the solver's own, 1: the predictor's).
     pub lane: u32,
-    /// The predictor whose warm start was used (empty if none).
+    /// The predictor serving the solver: the one whose warm start was used, else the one
+    /// that last announced itself or sent a warm start (empty if none has).
     pub predictor: [u8; NAME_LEN],
     /// What each lane did for this problem, when the answer went out.
     pub lanes: [LaneReport; LANES],

@@ -40,7 +40,8 @@ pub struct CycleRecord {
     pub warm: String,
     /// The warm start's source (network, cold, shift) or `"none"`.
     pub warm_source: String,
-    /// The predictor whose warm start was used (empty if none).
+    /// The predictor of the phase: the one whose warm start was used, else the one serving
+    /// the solver when its own lane answered (empty only before any predictor spoke).
     pub predictor: String,
     /// Prediction time of that warm start, microseconds.
     pub predictor_compute_us: f64,

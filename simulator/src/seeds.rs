@@ -24,6 +24,17 @@ fn class_mean(p: &PhaseReport, class: &str) -> f64 {
     p.classes.iter().find(|c| c.class == class && c.cycles > 0).map_or(f64::NAN, |c| c.ipopt_ms.mean)
 }
 
+fn class_iterations(p: &PhaseReport, class: &str) -> f64 {
+    p.classes.iter().find(|c| c.class == class && c.cycles > 0).map_or(f64::NAN, |c| c.iterations.mean)
+}
+
+/// The name of the metric of a class's mean iterations: one per class of cycle the
+/// runs hold (steady, event, each event kind, start, near-goal), so that a warm start
+/// that loses on one kind of event shows there.
+fn class_metric(class: &str) -> String {
+    format!("{class} mean iters")
+}
+
 /// A phase's name: the predictor of its warm starts (`shift`, `select:STEM`, ...).
 pub fn phase_name(p: &PhaseReport) -> String {
     p.predictors.first().cloned().unwrap_or_else(|| format!("phase {}", p.phase))
@@ -45,6 +56,12 @@ pub struct PhaseAcross {
     /// Cycles moved by a feasible iterate of a solve stopped at its budget, summed over
     /// the runs.
     pub iterates: usize,
+    /// Cycles both of the solver's lanes solved (a race), summed over the runs.
+    pub raced: usize,
+    /// Cycles of a raced phase the predictor's lane answered, summed over the runs.
+    pub predictor_won: usize,
+    /// Cycles of a raced phase the solver's own start answered, summed over the runs.
+    pub own_won: usize,
 }
 
 /// One metric of one phase over the seeds.
@@ -78,6 +95,20 @@ pub fn across(runs: &[Vec<PhaseReport>], baseline: &str) -> Result<Vec<PhaseAcro
         .iter()
         .position(|n| n == baseline)
         .ok_or_else(|| format!("no phase is named {baseline:?} (the phases: {names:?})"))?;
+    // Every class any run's baseline has, in the order the reports give them.
+    let mut classes: Vec<String> = Vec::new();
+    for c in runs.iter().flat_map(|run| &run[b].classes) {
+        if !classes.contains(&c.class) {
+            classes.push(c.class.clone());
+        }
+    }
+    let metric = |name: String, f: &dyn Fn(&PhaseReport) -> f64, k: usize| {
+        let per_seed: Vec<f64> = runs.iter().map(|run| f(&run[k]) / f(&run[b])).collect();
+        let defined: Vec<f64> = per_seed.iter().copied().filter(|r| r.is_finite()).collect();
+        let s = Stats::of(defined.clone());
+        let min = defined.iter().copied().fold(f64::NAN, f64::min);
+        MetricAcross { name, per_seed, mean: s.mean, min, max: s.max }
+    };
     Ok(names
         .iter()
         .enumerate()
@@ -85,17 +116,15 @@ pub fn across(runs: &[Vec<PhaseReport>], baseline: &str) -> Result<Vec<PhaseAcro
             phase: name.clone(),
             metrics: METRICS
                 .iter()
-                .map(|(metric, f)| {
-                    let per_seed: Vec<f64> = runs.iter().map(|run| f(&run[k]) / f(&run[b])).collect();
-                    let defined: Vec<f64> = per_seed.iter().copied().filter(|r| r.is_finite()).collect();
-                    let s = Stats::of(defined.clone());
-                    let min = defined.iter().copied().fold(f64::NAN, f64::min);
-                    MetricAcross { name: metric.to_string(), per_seed, mean: s.mean, min, max: s.max }
-                })
+                .map(|(name, f)| metric(name.to_string(), f, k))
+                .chain(classes.iter().map(|c| metric(class_metric(c), &|p| class_iterations(p, c), k)))
                 .collect(),
             fallbacks: runs.iter().map(|run| run[k].fallbacks).sum(),
             missed: runs.iter().map(|run| run[k].missed).sum(),
             iterates: runs.iter().map(|run| run[k].applied.iterate).sum(),
+            raced: runs.iter().map(|run| run[k].raced).sum(),
+            predictor_won: runs.iter().map(|run| run[k].predictor_won).sum(),
+            own_won: runs.iter().map(|run| if run[k].raced > 0 { run[k].own_won } else { 0 }).sum(),
         })
         .collect())
 }
@@ -121,6 +150,16 @@ pub fn across_table(phases: &[PhaseAcross], seeds: &[String], baseline: &str) ->
             "{:<44} fallbacks {}, feasible iterates followed {} and missed cycles {} over the seeds\n",
             "", p.fallbacks, p.iterates, p.missed
         );
+        if p.raced > 0 {
+            out += &format!(
+                "{:<44} {} cycles raced; answered by the predictor's lane {} ({:.0}%), by the solver's own start {}\n",
+                "",
+                p.raced,
+                p.predictor_won,
+                100.0 * p.predictor_won as f64 / (p.predictor_won + p.own_won).max(1) as f64,
+                p.own_won
+            );
+        }
     }
     out
 }
@@ -172,10 +211,44 @@ mod tests {
         assert_eq!(ipopt.per_seed, vec![0.5, 1.0]);
         assert_eq!((ipopt.mean, ipopt.min, ipopt.max), (0.75, 0.5, 1.0));
         assert_eq!(a[1].fallbacks, 2);
-        // No classes were recorded: those ratios are undefined, not zero.
+        // No classes were recorded: those ratios are undefined, not zero, and no class
+        // has a row of its own.
         assert!(a[1].metrics[5].per_seed.iter().all(|r| r.is_nan()) && a[1].metrics[5].mean.is_nan());
+        assert_eq!(a[1].metrics.len(), METRICS.len());
         let table = across_table(&a, &["1".into(), "2".into()], "shift");
         assert!(table.contains("0.750 [0.500, 1.000]"), "{table}");
+    }
+
+    #[test]
+    fn every_class_of_the_baseline_has_its_iterations_ratio_and_a_race_its_split() {
+        use crate::record::ClassReport;
+        let stats = |m: f64| Stats { mean: m, p50: m, p99: m, max: m };
+        let class = |name: &str, it: f64| ClassReport {
+            class: name.into(),
+            cycles: 4,
+            fallbacks: 0,
+            iterates: 0,
+            missed: 0,
+            iterations: stats(it),
+            ipopt_ms: stats(it),
+            cycle_ms: stats(it),
+            within: None,
+        };
+        let mut shift = phase("shift", 10.0);
+        shift.classes = vec![class("steady", 4.0), class("event:nav", 20.0)];
+        let mut race = phase("race:m", 6.0);
+        race.classes = vec![class("steady", 5.0), class("event:nav", 10.0)];
+        (race.raced, race.predictor_won, race.own_won) = (8, 3, 7);
+        let a = across(&[vec![shift, race]], "shift").unwrap();
+        let nav = a[1].metrics.iter().find(|m| m.name == "event:nav mean iters").expect("a row per class");
+        assert_eq!(nav.per_seed, vec![0.5]);
+        let steady = a[1].metrics.iter().find(|m| m.name == "steady mean iters").unwrap();
+        assert_eq!(steady.per_seed, vec![1.25]);
+        let table = across_table(&a, &["1".into()], "shift");
+        assert!(
+            table.contains("8 cycles raced; answered by the predictor's lane 3 (30%), by the solver's own start 7"),
+            "{table}"
+        );
     }
 
     #[test]

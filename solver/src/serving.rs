@@ -28,7 +28,7 @@ use thiserror::Error;
 use toast_planner::{Nlp, Ocp, ProblemSettings};
 use toast_shared::msg::{Dims, LANES, Malformed, Owned, ProblemRef, TrajectoryMut, WarmStartRef};
 use toast_shared::{
-    LaneReport, LaneState, PointKind, ProblemHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags, write_name,
+    LaneReport, LaneState, NAME_LEN, PointKind, ProblemHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags,
 };
 
 /// The own lane's index in [`LaneReport`]s.
@@ -54,6 +54,9 @@ pub struct Answer<'a> {
     pub source: Option<WarmSource>,
     /// The warm start's header, where the predictor's lane answers.
     pub warm: Option<&'a WarmStartHeader>,
+    /// The predictor serving the solver (its announcement's or last warm start's name),
+    /// named where the own lane answers: a record always names its phase's predictor.
+    pub serving: [u8; NAME_LEN],
     /// Clock reading (the shared clock) when the warm start was taken, 0 if none.
     pub warm_received_ns: u64,
     /// The solve's budget.
@@ -82,7 +85,7 @@ impl Answer<'_> {
             }
             None => {
                 (h.warm_sent_ns, h.warm_received_ns, h.predictor_compute_ns) = (0, 0, 0);
-                write_name(&mut h.predictor, "");
+                h.predictor = self.serving;
             }
         }
         h.status = self.status.code();
@@ -206,6 +209,9 @@ struct Shared {
     lanes: Mutex<[LaneReport; LANES]>,
     /// The flags of the last warm start seen ([`warm_flags`]): whether to race.
     flags: AtomicU32,
+    /// The name of the predictor serving now: its announcement's, or its last taken warm
+    /// start's (a new phase's predictor announces itself before its first cycle).
+    serving: Mutex<[u8; NAME_LEN]>,
     shutdown: AtomicBool,
     outbox: Box<dyn Outbox>,
     /// The last converged answer (either lane's), for the own lane's shift.
@@ -335,6 +341,7 @@ impl Shared {
             used: start.used,
             source: Some(start.source),
             warm: start.warm,
+            serving: *self.serving.lock(),
             warm_received_ns: start.warm_received_ns,
             budget,
             lanes,
@@ -441,6 +448,7 @@ impl<P: Ocp + Clone + 'static> SolveServer<P> {
             current: Mutex::new(Current { theta: vec![0.0; dims.n_theta], ..Current::default() }),
             lanes: Mutex::new([LaneReport::default(); LANES]),
             flags: AtomicU32::new(0),
+            serving: Mutex::new([0; NAME_LEN]),
             shutdown: AtomicBool::new(false),
             outbox,
             last: Mutex::new(Plan { w: vec![0.0; n], lambda: vec![0.0; m], nu: vec![0.0; n], ..Plan::default() }),
@@ -749,6 +757,7 @@ impl<P: Ocp> SolveServer<P> {
                 used: WarmUsed::FallbackLate,
                 source: None,
                 warm: None,
+                serving: *self.shared.serving.lock(),
                 warm_received_ns: 0,
                 budget,
                 lanes: *self.shared.lanes.lock(),
@@ -874,12 +883,14 @@ fn predictor_lane<P: Ocp>(
                 if h.flags & warm_flags::HELLO != 0 {
                     if h.problem == dims.problem && h.seq == 0 {
                         shared.flags.store(h.flags & !warm_flags::HELLO, Ordering::Release);
+                        *shared.serving.lock() = h.predictor;
                     }
                     return;
                 }
                 judged = judge(&shared, &dims, h, numbers, &mut start);
                 if matches!(judged, Judged::Taken(..)) {
                     shared.flags.store(h.flags, Ordering::Release);
+                    *shared.serving.lock() = h.predictor;
                 }
                 match judged {
                     Judged::Ahead => {
@@ -948,7 +959,7 @@ fn predictor_lane<P: Ocp>(
 mod tests {
     use super::*;
     use toast_planner::{Mission, Ocp, Pdg, Sampler};
-    use toast_shared::TrajectoryHeader;
+    use toast_shared::{TrajectoryHeader, write_name};
 
     const MARGIN: Duration = Duration::from_millis(5);
 
@@ -1126,6 +1137,11 @@ mod tests {
         let (a, t) = serve(&mut r, &p);
         assert!(a.raced && a.lane == OWN_LANE && a.used == WarmUsed::Own);
         assert_eq!(t.header.warm_source, WarmSource::Cold as u32, "a scenario's first cycle races from the cold start");
+        assert_eq!(
+            toast_shared::read_name(&t.header.predictor),
+            "test",
+            "the own lane's answer names the predictor serving"
+        );
         // The next cycle of the same scenario: its own start is the shift of that answer.
         r.server.prepare();
         (p.header.seq, p.header.mpc_step) = (3, 1);
