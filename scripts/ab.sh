@@ -11,7 +11,8 @@
 # `select:STEM`, the selecting predictor over that model (the best by merit of the
 # model's prediction, the shift, the shifted controls' rollout and, for pdg, the re-timed
 # plan), or `race:STEM`, the portfolio (the solver races the model's prediction against
-# its own shift on the two cores; the first to converge answers). --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg
+# its own shift on the two cores; the first to converge answers), or `race-select:STEM`
+# (the race's warm start is the selection's best but the shift). --cycles: per scenario at most (default one horizon, N-1 cycles: rover 60, pdg
 # 20). --events: scenario events every K cycles, the same in every phase
 # (toast-simulator run --help). The
 # scenarios start from the first N draws of the seed whose SPEC cold solve converges
@@ -53,6 +54,7 @@ if ((${#PREDICTORS[@]} < 1)); then
 fi
 for p in "${PREDICTORS[@]}"; do
   stem=${p#select:}
+  stem=${stem#race-select:}
   stem=${stem#race:}
   stem=${stem%.onnx}
   stem=${stem%.json}

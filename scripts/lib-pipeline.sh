@@ -132,6 +132,7 @@ start_predictor() {
   [[ $1 == cold || $1 == shift ]] && which=(--baseline "$1")
   [[ $1 == select:* ]] && which=(--model "${1#select:}" --select)
   [[ $1 == race:* ]] && which=(--model "${1#race:}" --race)
+  [[ $1 == race-select:* ]] && which=(--model "${1#race-select:}" --race --select)
   start "$3" "$BIN/toast-predictor" serve "${which[@]}" --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" "${SETS[@]}" --exit-with-parent \
     --out "$2" --ready-file "${3%.log}.ready" $SPIN
   PRED=$LAST_PID

@@ -2,7 +2,7 @@
 # Launch the toast-rt pipeline (solver, predictor, simulator as separate processes over
 # iceoryx2), pinned to at most two cores, run seeded scenarios, print one summary.
 #
-#   scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM]
+#   scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM|race-select:STEM]
 #                  [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1]
 #                  [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events goal=10,...]
 #                  [-- more toast-simulator run flags]
@@ -14,7 +14,7 @@
 # MPC cycle), *.hgrm (HdrHistogram percentile distributions per stage and process),
 # *-summary.json, phases.json, and each process's log.
 set -euo pipefail
-USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
+USAGE="scripts/run.sh [--problem NAME] [--predictor shift|cold|MODEL_STEM|select:STEM|race:STEM|race-select:STEM] [--scenarios N] [--cycles N] [--seed S] [--out DIR] [--cores 0,1] [--spin | --spin-us US] [--warm-deadline-ms MS] [--set NAME=VALUE] [--events LIST] [-- toast-simulator run flags]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
 
 PREDICTOR=shift
@@ -32,6 +32,7 @@ done
 NAME=$(basename "${PREDICTOR#*:}")
 [[ $PREDICTOR == select:* ]] && NAME=select-$NAME
 [[ $PREDICTOR == race:* ]] && NAME=race-$NAME
+[[ $PREDICTOR == race-select:* ]] && NAME=race-select-$NAME
 if [[ -n $OUT ]]; then fresh_out "$OUT"; else fresh_out "$ROOT/out/run-$PROBLEM-$NAME" --or-next; fi
 OUT=$FRESH_OUT
 PREFIX="toast-run-$$"

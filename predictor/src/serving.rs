@@ -47,12 +47,26 @@ pub const NETWORK_MERIT_SHARE: f64 = 0.2;
 /// iterations chosen so, against 0.79x; on the rover both rules chose the same plan in
 /// every cycle of its validation records (docs/history/closed-loop.md).
 pub fn selected(candidates: &[Candidate]) -> usize {
+    selected_among(candidates, &|_| true)
+}
+
+/// Which of `candidates` a racing selector sends: [`selected`] among all but the shift,
+/// which the solver's own lane already solves on the other core (the re-timed plan, the
+/// shifted controls' rollout, the network's prediction).
+pub fn selected_for_race(candidates: &[Candidate]) -> usize {
+    selected_among(candidates, &|c| c.source != WarmSource::Shift)
+}
+
+/// [`selected`]'s rule over the candidates `allowed` admits (the first candidate where
+/// it admits none).
+fn selected_among(candidates: &[Candidate], allowed: &dyn Fn(&Candidate) -> bool) -> usize {
     let value = |k: usize| candidates[k].merit.value();
     // A NaN anywhere makes a candidate's merit infinite: it is then never preferred.
     let primal = |k: usize| if value(k).is_finite() { candidates[k].merit.primal } else { f64::INFINITY };
     // The first of least key among the network's (or among the plan's) candidates.
     let best = |network: bool, key: &dyn Fn(usize) -> f64| {
         (0..candidates.len())
+            .filter(|&k| allowed(&candidates[k]))
             .filter(|&k| (candidates[k].source == WarmSource::Network) == network)
             .reduce(|b, k| if key(k) < key(b) { k } else { b })
     };
@@ -276,7 +290,9 @@ impl<P: Ocp> WarmStarter<P> {
         }
         self.candidates(h.seq, h.mpc_step, p.theta)?;
         // The other sources give one candidate, which `selected` returns.
-        let best = selected(&self.candidates[..self.count]);
+        let candidates = &self.candidates[..self.count];
+        let best =
+            if self.flags & warm_flags::RACE != 0 { selected_for_race(candidates) } else { selected(candidates) };
         let finite = |c: &Candidate| c.w.iter().chain(&c.lambda).chain(&c.nu).all(|x| x.is_finite());
         if !finite(&self.candidates[best]) {
             // A network's prediction overflowed (parameters far outside its training
@@ -451,6 +467,33 @@ mod tests {
         assert!(cands.iter().all(|c| c.merit.value().is_finite()));
         let sent = answer(&mut s, &p2, &mut m).unwrap();
         assert_eq!(sent, cands[selected(&cands)].source);
+    }
+
+    #[test]
+    fn a_race_is_sent_the_best_candidate_but_the_shift() {
+        let c = |source: WarmSource, primal: f64, dual: f64| Candidate {
+            source,
+            w: vec![],
+            lambda: vec![],
+            nu: vec![],
+            merit: Merit { primal, dual, complementarity: 0.0, dual_corrected: dual },
+        };
+        // The shift is the best plan, the rollout the next: a race gets the rollout.
+        let cs = [
+            c(WarmSource::Shift, 1e-9, 1e-3),
+            c(WarmSource::ShiftRollout, 1e-6, 1e-3),
+            c(WarmSource::Network, 1.0, 1.0),
+        ];
+        assert_eq!((selected(&cs), selected_for_race(&cs)), (0, 1));
+        // A network clearly better than the plans left is raced.
+        let cs = [
+            c(WarmSource::Shift, 1e-9, 1e-9),
+            c(WarmSource::ShiftRollout, 1e-2, 1e-2),
+            c(WarmSource::Network, 1e-4, 1e-4),
+        ];
+        assert_eq!((selected(&cs), selected_for_race(&cs)), (0, 2));
+        // A scenario's first cycle: the network alone.
+        assert_eq!(selected_for_race(&[c(WarmSource::Network, 1.0, 1.0)]), 0);
     }
 
     #[test]

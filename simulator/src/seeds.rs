@@ -133,14 +133,15 @@ pub fn across(runs: &[Vec<PhaseReport>], baseline: &str) -> Result<Vec<PhaseAcro
 /// `[min, max]`.
 pub fn across_table(phases: &[PhaseAcross], seeds: &[String], baseline: &str) -> String {
     let mut out = format!("ratio to {baseline} (phase / {baseline}, same seed; below 1 is faster)\n");
-    out += &format!("{:<44} {:<18}", "phase", "metric");
+    let width = phases.iter().flat_map(|p| &p.metrics).map(|m| m.name.chars().count()).fold(18, usize::max);
+    out += &format!("{:<44} {:<width$}", "phase", "metric");
     for s in seeds {
         out += &format!(" {:>15}", truncate(s.strip_prefix("seed-").unwrap_or(s), 15));
     }
     out += "   mean [min, max]\n";
     for p in phases.iter().filter(|p| p.phase != baseline) {
         for m in &p.metrics {
-            out += &format!("{:<44} {:<18}", truncate(&p.phase, 44), m.name);
+            out += &format!("{:<44} {:<width$}", truncate(&p.phase, 44), m.name);
             for r in &m.per_seed {
                 out += &format!(" {:>15}", fmt(*r));
             }

@@ -29,7 +29,9 @@ use toast_shared::{ProblemHeader, Services, TrajectoryHeader, WarmStartHeader};
 /// primal part is taken, ties to the shift, and the prediction is sent instead where its
 /// merit is below a fifth of that plan's. With --race (the portfolio) the model's
 /// prediction is sent as it is and the solver races it against its own shift, on the
-/// other core; the first to converge answers. Any number of predictors may be swapped in and
+/// other core; the first to converge answers. With --race --select the race's warm
+/// start is the selection's best among all but the shift (which the solver's own lane
+/// solves already): the rollout, the re-timed plan or the prediction. Any number of predictors may be swapped in and
 /// out while the simulator and solver run: the solver falls back to its own cold start
 /// meanwhile.
 /// Stops on SIGINT/SIGTERM, then prints its latency table and writes the histograms.
@@ -48,9 +50,10 @@ pub struct Args {
     select: bool,
     /// Race: ask the solver to start from its own start (the shift of its last answer,
     /// or the cold start) at once and to race this predictor's warm starts against it,
-    /// answering with the first to converge (the portfolio; needs --model, and no
-    /// merit is computed here; default name: race:<model>).
-    #[arg(long, requires = "model", conflicts_with_all = ["baseline", "select"])]
+    /// answering with the first to converge (the portfolio; needs --model; default
+    /// name: race:<model>). With --select, the warm start raced is the selection's best
+    /// but the shift (default name: race-select:<model>).
+    #[arg(long, requires = "model", conflicts_with = "baseline")]
     race: bool,
     /// Problem (with --model, taken from the model file; `toast-solver problems` lists
     /// them).
@@ -126,7 +129,9 @@ impl ProblemTask for Serve<'_> {
                 let mut p = Predictor::load(m, problem.clone()).map_err(Failure::input)?;
                 p.condition(args.conditioning.get());
                 let name = m.file_name().map_or_else(|| m.display().to_string(), |n| n.to_string_lossy().into_owned());
-                if args.select {
+                if args.select && args.race {
+                    (Source::Select(Box::new(p)), format!("race-select:{name}"))
+                } else if args.select {
                     (Source::Select(Box::new(p)), format!("select:{name}"))
                 } else if args.race {
                     (Source::Network(Box::new(p)), format!("race:{name}"))
