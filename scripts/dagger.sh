@@ -18,7 +18,10 @@
 #   --visit SEEDS@EVENTS  visiting runs: one pipeline run per seed with those scenario
 #                    events; repeatable (default: 2,3,4,5,6@goal=10,obstacle=15,slip=25 for
 #                    the stale plans, and 7,8@none for whole approaches to the goal; PDG
-#                    2,3,4,5,6@divert=10,kick=15 and 7,8@none for whole descents). Never
+#                    2,3,4,5,6@divert=10,kick=15 and 7,8@none for whole descents; any other
+#                    problem, a user's through TOAST_BIN included, its own events every 10,
+#                    15, 25, 35, ... cycles in the order `toast-solver problems` lists them,
+#                    and 7,8@none). Never
 #                    seed 0 (the A/B seed of scripts/ab.sh and main.sh) nor 1 (the merit
 #                    validation's). An --out visited before holds its visits in
 #                    visits.tsv: without --visit those are taken, and --visit must name
@@ -38,7 +41,9 @@
 #                    The --workdir of scripts/slurm/visits.sh is such a folder: with it
 #                    as --out, the visits, the solved (merged) set and its relabel done
 #                    on Slurm are kept, and what is missing runs here
-#   after --         the training flags (default, PDG: the shipped transformer's,
+#   after --         the training flags (default for a problem other than the two below:
+#                    the --model's own recorded settings, its architecture, sizes, loss,
+#                    epochs, rates, repair and frames; PDG: the shipped transformer's,
 #                    --arch transformer --loss lagrangian-mse --epochs 60 --lr 1e-4
 #                    --lr-final 1e-5 --repair 3 --beta-l 1e-11 --beta-warmup 30; rover:
 #                    the shipped feedforward's,
@@ -88,8 +93,13 @@ done
 [[ -f $MODEL.json ]] || usage_error "--model $MODEL: no $MODEL.json"
 [[ -z $DEADLINE || $DEADLINE =~ ^[1-9][0-9]*$ ]] || usage_error "--deadline-ms $DEADLINE: a positive whole number of ms"
 [[ -z $CYCLES || $CYCLES =~ ^[1-9][0-9]*$ ]] || usage_error "--cycles $CYCLES: a positive whole number"
-PROBLEM=$(sed -n 's/.*"problem":"\([a-z]*\)".*/\1/p' "$MODEL.json" | head -1)
-[[ $PROBLEM == rover || $PROBLEM == pdg ]] || usage_error "--model $MODEL: cannot read its problem"
+PROBLEM=$(sed -n 's/.*"problem": *"\([A-Za-z0-9_-]*\)".*/\1/p' "$MODEL.json" | head -1)
+[[ -n $PROBLEM ]] || usage_error "--model $MODEL: cannot read its problem"
+[[ -x $BIN/toast-solver ]] || { echo "$BIN/toast-solver is missing: run scripts/setup.sh first" >&2; exit 2; }
+# The problem's line of `toast-solver problems` and its closed-loop line: its events.
+SERVED=$("$BIN/toast-solver" problems | awk -v p="$PROBLEM" '$1 == p":" { on = 1; next } /^[^ ]/ { on = 0 } on && /closed loop:/')
+[[ -n $SERVED ]] || usage_error "--model $MODEL is of $PROBLEM, which $BIN/toast-solver does not serve (TOAST_BIN: a user's build)"
+[[ $SERVED == *"mission part"* ]] || usage_error "$PROBLEM has no closed-loop part (Ocp::mission): nothing to visit"
 OUT=${OUT:-$ROOT/out/dagger-$PROBLEM}
 # An --out that was visited already (by an earlier run, or by scripts/slurm/visits.sh)
 # holds its visits in visits.tsv, one "SEED EVENTS" a line: without --visit they are the
@@ -101,7 +111,20 @@ if ((${#VISITS[@]} == 0)) && [[ -f $TSV ]]; then
   echo "dagger: the visits of $TSV: ${VISITS[*]}"
 fi
 if ((${#VISITS[@]} == 0)); then
-  if [[ $PROBLEM == pdg ]]; then VISITS=(2,3,4,5,6@divert=10,kick=15 7,8@none); else VISITS=(2,3,4,5,6@goal=10,obstacle=15,slip=25 7,8@none); fi
+  case $PROBLEM in
+    pdg) VISITS=(2,3,4,5,6@divert=10,kick=15 7,8@none) ;;
+    rover) VISITS=(2,3,4,5,6@goal=10,obstacle=15,slip=25 7,8@none) ;;
+    *)
+      mix="" periods=(10 15 25 35 45 55 65 75)
+      k=0
+      for e in $(echo "${SERVED#*events }" | tr -d ,); do
+        [[ $SERVED == *events* ]] || break
+        mix+="${mix:+,}$e=${periods[$k]:-85}"
+        k=$((k + 1))
+      done
+      if [[ -n $mix ]]; then VISITS=(2,3,4,5,6@"$mix" 7,8@none); else VISITS=(2,3,4,5,6,7,8@none); fi
+      ;;
+  esac
 fi
 SEEDS=() EVENTS_OF=()
 for v in "${VISITS[@]}"; do
@@ -138,7 +161,38 @@ MAX_ITER=$(sed -n 's/.*"max_iter":\([0-9]*\).*/\1/p' "$DATA/dataset.json" | head
 if [[ $PROBLEM == pdg ]]; then
   ((${#TRAIN[@]})) || TRAIN=(--arch transformer --loss lagrangian-mse --epochs 60 --lr 1e-4 --lr-final 1e-5 --repair 3 --beta-l 1e-11 --beta-warmup 30)
 fi
-((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75 --max-dual 100)
+if [[ $PROBLEM == rover ]]; then
+  ((${#TRAIN[@]})) || TRAIN=(--arch ff --loss lagrangian-mse --epochs 150 --lr-final 1e-4 --floor-duals --beta-l 1e-4 --beta-warmup 75 --max-dual 100)
+fi
+# Any other problem: the model's own recorded training settings.
+if ((${#TRAIN[@]} == 0)); then
+  read -r -a TRAIN < <(python3 - "$MODEL.json" <<'PY'
+import json, sys
+m = json.load(open(sys.argv[1]))
+net, loss, tr = m["net"], m["loss"], m["training"]
+f = ["--arch", net["arch"], "--hidden", net["hidden"], "--layers", net["layers"]]
+if net["arch"] == "transformer":
+    f += ["--heads", net["heads"]]
+f += ["--loss", loss["kind"], "--beta-l", loss["beta_l"], "--beta-grad", loss["beta_grad"]]
+if loss["kind"] != "mse" and loss["kind"] != "primal-mse":
+    f += ["--lagrangian-unit", "raw" if loss.get("l_unit", 1.0) == 1.0 else "spread"]
+f += ["--epochs", tr["epochs"], "--batch", tr["batch"], "--lr", tr["lr"], "--beta-warmup", tr["beta_warmup"]]
+if tr.get("lr_final") is not None:
+    f += ["--lr-final", tr["lr_final"]]
+f += ["--repair", m.get("repair", 1)]
+if m.get("floor_duals"):
+    f.append("--floor-duals")
+if m.get("dual_clip") is not None:
+    f += ["--dual-clip", m["dual_clip"]]
+if not m.get("frame", True):
+    f.append("--world-frame")
+if not m.get("dual_feasible", True):
+    f.append("--free-duals")
+print(" ".join(str(x) for x in f))
+PY
+  ) || usage_error "--model $MODEL: its training settings are not readable (give the training flags after --)"
+  echo "dagger: training with the model's own settings: ${TRAIN[*]}"
+fi
 SIM=()
 [[ -n $DEADLINE ]] && SIM=(-- --solver-deadline-ms "$DEADLINE")
 
