@@ -24,6 +24,7 @@
 # Usage: scripts/build-ipopt.sh          (idempotent: does nothing when up to date)
 #        JOBS=2 TOAST_DEPS=/some/dir scripts/build-ipopt.sh
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"   # --help: the header above
 
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 DEPS=${TOAST_DEPS:-$ROOT/.deps}

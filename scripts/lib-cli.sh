@@ -3,6 +3,22 @@
 
 CLI_ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 
+# The sourcing script's header comment (what it runs, where its outputs go): its lines
+# after the shebang up to the first that is no comment.
+script_help() {
+  awk 'NR == 1 && /^#!/ { next } /^#/ { sub(/^# ?/, ""); print; next } { exit }' "$1"
+}
+
+# `-h` or `--help` among the script's arguments (before a `--`): its header, exit 0,
+# before it checks, builds or runs anything.
+for cli_arg in "$@"; do
+  case $cli_arg in
+    --) break ;;
+    -h | --help) script_help "$0"; exit 0 ;;
+  esac
+done
+unset cli_arg
+
 # Fails with the usage line: usage_error MESSAGE
 usage_error() {
   echo "$(basename "$0"): $1" >&2

@@ -8,8 +8,11 @@
 # the model's prediction against its own shift on the two cores; the first to converge
 # answers), swapping only the predictor, scenario by scenario
 # (--interleave: every phase meets the same drift of the machine). Prints the per-stage
-# latency table, the A/B table, and the same split into steady, event and start cycles.
+# latency table, the A/B table, and the same split into steady, event and start cycles;
+# outputs in out/ab-rover (ab.sh's default: records, histograms, tables). About 4
+# minutes after the set-up on 2 cores.
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"   # --help: the header above
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 scripts/setup.sh

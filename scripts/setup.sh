@@ -5,6 +5,7 @@
 # build of the pipeline's binaries (toast-predictor without its training: see below).
 # Idempotent: run it again after a pull. Needs Rust (rustup) already installed.
 set -euo pipefail
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"   # --help: the header above
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 

@@ -18,6 +18,11 @@ use crate::{Nlp, Ocp};
 
 /// A problem a registry can build: an [`Ocp`] and its settings.
 pub trait Problem: Ocp + Clone + 'static {
+    /// What the problem is, in one line (`toast-solver problems`; default: nothing said).
+    fn about() -> &'static str {
+        ""
+    }
+
     /// The settings this problem declares, with their defaults (default: none).
     fn settings() -> &'static [SettingSpec] {
         &[]
@@ -59,6 +64,8 @@ pub enum ProblemError {
 pub struct ProblemInfo {
     /// Its name.
     pub name: &'static str,
+    /// What it is, in one line ([`Problem::about`]).
+    pub about: &'static str,
     /// States, controls, nodes.
     pub layout: crate::Layout,
     /// Lengths of theta, w and g.
@@ -153,6 +160,7 @@ impl<P: Problem, R: Registry> Registry for (P, R) {
         let nlp = Nlp::new(p).map_err(|e| e.to_string())?;
         let mut infos = vec![ProblemInfo {
             name,
+            about: P::about(),
             layout: nlp.layout(),
             n_theta: nlp.n_theta(),
             n_w: nlp.n_w(),

@@ -297,12 +297,18 @@ fn every_command_has_help_and_bad_flags_are_refused() {
 }
 
 #[test]
-fn problems_lists_the_registry_with_sizes_settings_and_events() {
+fn problems_lists_the_registry_with_what_each_is_sizes_settings_and_events() {
     let out = toast_solver(&["problems"]);
     assert!(out.status.success(), "{}", stderr(&out));
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("rover: nx 6, nu 2, N 61; theta 19, w 486, g 669"), "{text}");
+    // Each problem: a line of what it is, then its sizes.
+    for name in ["rover", "pdg", "rendezvous"] {
+        let line =
+            text.lines().find(|l| l.starts_with(&format!("{name}: "))).unwrap_or_else(|| panic!("{name}: {text}"));
+        assert!(line.contains("SPEC section"), "{name} says what it is: {line}");
+    }
+    assert!(text.contains("\n  nx 6, nu 2, N 61; theta 19, w 486, g 669\n"), "{text}");
     assert!(text.contains("--set r_dist=0.075 (default)"), "{text}");
-    assert!(text.contains("pdg: nx 7, nu 3, N 21; theta 7, w 207, g 194"), "{text}");
+    assert!(text.contains("\n  nx 7, nu 3, N 21; theta 7, w 207, g 194\n"), "{text}");
     assert!(text.contains("events goal, obstacle, slip") && text.contains("events divert, kick"), "{text}");
 }

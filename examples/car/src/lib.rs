@@ -119,6 +119,9 @@ impl Mission for Car {
 const SETTINGS: [SettingSpec; 1] = [SettingSpec { name: "radius", default: 0.5, about: "obstacle radius, m (> 0)" }];
 
 impl Problem for Car {
+    fn about() -> &'static str {
+        "the template's car: to the origin around one obstacle (docs/your-problem.md)"
+    }
     fn settings() -> &'static [SettingSpec] {
         &SETTINGS
     }

@@ -276,6 +276,10 @@ const PDG_EVENTS: [EventSpec; 2] = [
 ];
 
 impl Problem for Pdg {
+    fn about() -> &'static str {
+        "the paper's Mars powered descent guidance, 3-DoF: a soft landing on the least thrust energy (SPEC section 3)"
+    }
+
     fn build(_: &ProblemSettings) -> Result<Self, String> {
         Ok(Self::default())
     }

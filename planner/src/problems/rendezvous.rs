@@ -278,6 +278,10 @@ const SETTINGS: [SettingSpec; 1] =
     [SettingSpec { name: "u_max", default: 1e-4, about: "thrust acceleration bound per axis, m/s^2 (> 0)" }];
 
 impl Problem for Rendezvous {
+    fn about() -> &'static str {
+        "spacecraft rendezvous in the Hill frame: to a hold point on the docking axis in one orbit, on least fuel (SPEC section 9)"
+    }
+
     fn settings() -> &'static [SettingSpec] {
         &SETTINGS
     }

@@ -330,6 +330,10 @@ const ROVER_SETTINGS: [SettingSpec; 1] =
     [SettingSpec { name: "r_dist", default: 0.075, about: "obstacle clearance radius, m (>= 0)" }];
 
 impl Problem for Rover {
+    fn about() -> &'static str {
+        "the paper's Lunar surface rover: to a goal around obstacles with smooth steering and little acceleration (SPEC section 2)"
+    }
+
     fn settings() -> &'static [SettingSpec] {
         &ROVER_SETTINGS
     }

@@ -15,7 +15,12 @@ pub fn run<R: Registry>(_: Args) -> Outcome {
     let infos = R::describe().map_err(super::Failure::internal)?;
     for p in infos {
         let l = p.layout;
-        outln!("{}: nx {}, nu {}, N {}; theta {}, w {}, g {}", p.name, l.nx, l.nu, l.nodes, p.n_theta, p.n_w, p.n_g)?;
+        let sizes = format!("nx {}, nu {}, N {}; theta {}, w {}, g {}", l.nx, l.nu, l.nodes, p.n_theta, p.n_w, p.n_g);
+        if p.about.is_empty() {
+            outln!("{}: {sizes}", p.name)?;
+        } else {
+            outln!("{}: {}\n  {sizes}", p.name, p.about)?;
+        }
         for s in p.settings {
             outln!("  --set {}={} (default): {}", s.name, s.default, s.about)?;
         }
