@@ -23,6 +23,8 @@ pub(crate) struct Adapter<P: Ocp> {
     ///
     /// [`SolveWork::setup`]: crate::SolveWork::setup
     pub first_iterate: Option<Instant>,
+    /// Iterations of the running solve in IPOPT's restoration phase.
+    pub restoration_iterations: usize,
     /// Another thread's request to stop the running solve ([`Interrupt`]).
     pub interrupt: Option<Interrupt>,
     /// Whether the running solve was stopped by it.
@@ -121,6 +123,7 @@ impl<P: Ocp> Adapter<P> {
             ran_out: false,
             evaluation_time: Duration::ZERO,
             first_iterate: None,
+            restoration_iterations: 0,
             interrupt: None,
             interrupted: false,
             jacobian: Memo::new(n, nlp_jac_nnz),
@@ -158,6 +161,7 @@ impl<P: Ocp> Adapter<P> {
         self.rows.valid = false;
         self.best.found = false;
         self.first_iterate = None;
+        self.restoration_iterations = 0;
     }
 
     /// The constraints of `w` into `g`: from the last evaluation where it was at `w`, bit
@@ -324,6 +328,7 @@ impl<P: Ocp> Callbacks for Adapter<P> {
             self.first_iterate = Some(Instant::now());
         }
         self.iterations = progress.iteration;
+        self.restoration_iterations += usize::from(progress.restoration);
         self.track(progress);
         self.ran_out = self.deadline.is_some_and(|d| Instant::now() >= d);
         self.interrupted =

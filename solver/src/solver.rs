@@ -85,6 +85,40 @@ pub struct SolveWork {
     /// The KKT solver's work during the solve (read while the solve holds the lock that
     /// serializes IPOPT calls, so other threads' solves are not counted).
     pub kkt: toast_kkt::Counters,
+    /// Iterations in IPOPT's restoration phase (which sets up a second NLP of its own).
+    pub restoration_iterations: usize,
+}
+
+/// The time budget of each of [`Solver::warm_up`]'s solves: one that reaches it has set
+/// up its structures all the same.
+pub const WARM_UP_BUDGET: Duration = Duration::from_secs(2);
+
+/// What [`Solver::warm_up`] solved: iterations, and those in the restoration phase, of
+/// each of its solves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct WarmUp {
+    /// The cold solve.
+    pub cold: [usize; 2],
+    /// The warm solve from the cold solve's point.
+    pub warm: [usize; 2],
+    /// The cold solve started in the restoration phase.
+    pub restoration: [usize; 2],
+    /// Wall time of the three.
+    pub took: Duration,
+}
+
+impl std::fmt::Display for WarmUp {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "cold {} iterations, warm {}, from the restoration phase {} ({} in it), {:.0} ms",
+            self.cold[0],
+            self.warm[0],
+            self.restoration[0],
+            self.restoration[1],
+            self.took.as_secs_f64() * 1e3
+        )
+    }
 }
 
 /// A full primal-dual guess for a warm-started solve.
@@ -412,6 +446,39 @@ impl<P: Ocp> Solver<P> {
         self.run()
     }
 
+    /// Reaches this solver's high-water mark of memory before it serves: the solves of
+    /// `theta` that set up what a serving solve may need, as flight software allocates at
+    /// initialization. A cold solve (IPOPT's structures, the linear solver's analysis and
+    /// factors), a warm solve from its point (the kept structure's path), and a cold solve
+    /// that starts in the restoration phase (IPOPT's `start_with_resto`: the restoration
+    /// phase's own NLP and its linear system, which it sets up whenever it starts,
+    /// `resto.warm_start_same_structure no`). The process keeps the pages these solves
+    /// freed (`toast_shared::allocator`), so a later solve that enters restoration, or
+    /// starts cold, finds them instead of raising the resident memory.
+    ///
+    /// Each solve has [`WARM_UP_BUDGET`] and no interrupt (those set stay for later solves); the
+    /// last solution is left in [`Solver::solution`], and statuses are reported, not
+    /// judged: an instance that does not converge still warms up.
+    pub fn warm_up(&mut self, theta: &[f64]) -> Result<WarmUp, SolveError> {
+        let started = Instant::now();
+        let (budget, interrupt) = (self.budget.replace(WARM_UP_BUDGET), self.adapter.interrupt.take());
+        let result = self.warm_up_solves(theta);
+        (self.budget, self.adapter.interrupt) = (budget, interrupt);
+        let (cold, warm, restoration) = result?;
+        Ok(WarmUp { cold, warm, restoration, took: started.elapsed() })
+    }
+
+    fn warm_up_solves(&mut self, theta: &[f64]) -> Result<([usize; 2], [usize; 2], [usize; 2]), SolveError> {
+        let seen = |s: &Solution| [s.iterations, s.work.restoration_iterations];
+        let cold = seen(self.solve_cold(theta)?);
+        let (w, lambda, nu) = (self.solution.w.clone(), self.solution.lambda.clone(), self.solution.nu.clone());
+        let warm = seen(self.solve_warm(theta, WarmStart { w: &w, lambda: &lambda, nu: &nu })?);
+        self.set_str("start_with_resto", "yes")?;
+        let restoration = self.solve_cold(theta).map(seen);
+        self.set_str("start_with_resto", "no")?;
+        Ok((cold, warm, restoration?))
+    }
+
     fn run(&mut self) -> Result<&Solution, SolveError> {
         let started = Instant::now();
         let budget = self.budget.or(self.options.max_wall_time_s.map(Duration::from_secs_f64));
@@ -431,7 +498,12 @@ impl<P: Ocp> Solver<P> {
         let s = &mut self.solution;
         s.solve_time = started.elapsed();
         let setup = self.adapter.first_iterate.map_or(s.solve_time, |t| t.saturating_duration_since(started));
-        s.work = SolveWork { evaluations: self.adapter.evaluation_time, setup, kkt: outcome.kkt };
+        s.work = SolveWork {
+            evaluations: self.adapter.evaluation_time,
+            setup,
+            kkt: outcome.kkt,
+            restoration_iterations: self.adapter.restoration_iterations,
+        };
         if outcome.panicked {
             self.kept = None;
             return Err(SolveError::CallbackPanicked);

@@ -15,9 +15,13 @@ fn key(s: &Solution) -> (String, usize, Vec<u64>) {
 }
 
 fn agrees_with_fresh<P: Ocp + Clone>(problem: P, options: SolverOptions) {
+    let reused = Solver::new(problem.clone(), options.clone()).unwrap();
+    agrees_with_fresh_after(problem, options, reused);
+}
+
+fn agrees_with_fresh_after<P: Ocp + Clone>(problem: P, options: SolverOptions, mut reused: Solver<P>) {
     let name = problem.name();
     let thetas: Vec<Vec<f64>> = (0..8).map(|i| problem.sample_theta(&mut Sampler::for_sample(9_001, i))).collect();
-    let mut reused = Solver::new(problem.clone(), options.clone()).unwrap();
     let mut last: Option<Solution> = None;
     let mut kept = 0;
     for (i, theta) in thetas.iter().enumerate() {
@@ -47,6 +51,27 @@ fn a_reused_solver_answers_as_a_fresh_one() {
     agrees_with_fresh(Rover::default(), options.clone());
     agrees_with_fresh(Pdg::default(), options.clone());
     agrees_with_fresh(Rendezvous::default(), options);
+}
+
+/// A serving lane warms up before it serves (`Solver::warm_up`: a cold solve, a warm
+/// one, and one started in the restoration phase, whose option it sets and unsets); what
+/// it answers afterwards is what a fresh solver answers.
+#[test]
+fn a_warmed_up_solver_answers_as_a_fresh_one() {
+    fn check<P: Ocp + Clone>(problem: P) {
+        let options = SolverOptions::default();
+        let mut s = Solver::new(problem.clone(), options.clone()).unwrap();
+        let w = s.warm_up(&problem.sample_theta(&mut Sampler::for_sample(9_003, 0))).unwrap();
+        assert!(
+            w.restoration[1] > 0,
+            "{}: the warm-up's restoration solve made no restoration iteration: {w}",
+            problem.name()
+        );
+        agrees_with_fresh_after(problem, options, s);
+    }
+    check(Rover::default());
+    check(Pdg::default());
+    check(Rendezvous::default());
 }
 
 /// The other way round: a solver that sets IPOPT up for every solve never keeps.
