@@ -238,3 +238,34 @@ impl<P: Ocp> LossWorkspace<P> {
         value
     }
 }
+
+/// The mean loss of a batch, as the trainer takes it, and, unless `grads` is `None`, the
+/// gradient of the mean with respect to the predictions (into `grads`, row-major: one
+/// row of [`OutputMap::n_pred`] numbers per sample). `samples` gives each sample's theta
+/// and target, `preds` its prediction, in the same order; every theta must be valid for
+/// the problem ([`Nlp::check_theta`]) and every vector of its length.
+pub fn batch_loss<'a, P: Ocp + 'a>(
+    ws: &mut LossWorkspace<P>,
+    settings: &LossSettings,
+    norm: &Normalization,
+    map: &OutputMap,
+    samples: impl ExactSizeIterator<Item = (&'a [f64], &'a Target)>,
+    preds: &[f64],
+    grads: Option<&mut [f64]>,
+) -> f64 {
+    let n = map.n_pred();
+    let b = samples.len();
+    let mut local = vec![0.0; if grads.is_some() { 0 } else { b * n }];
+    let grads = match grads {
+        Some(g) => g,
+        None => &mut local,
+    };
+    let total: f64 = samples
+        .zip(preds.chunks(n).zip(grads.chunks_mut(n)))
+        .map(|((theta, target), (p, g))| ws.loss(settings, norm, map, theta, p, target, g))
+        .sum();
+    for g in grads.iter_mut() {
+        *g /= b as f64;
+    }
+    total / b as f64
+}

@@ -127,8 +127,8 @@ struct Sample {
 }
 
 /// Mean loss of `batch` and, unless `grads` is `None`, the gradient of the mean with
-/// respect to the predictions (in `grads`, row-major). Runs on the caller's thread: the
-/// batch's shares are already spread over the workers ([`in_shares`]).
+/// respect to the predictions ([`crate::losses::batch_loss`]). Runs on the caller's
+/// thread: the batch's shares are already spread over the workers ([`in_shares`]).
 fn batch_loss<P: Ocp + Clone>(
     ws: &mut LossWorkspace<P>,
     settings: &LossSettings,
@@ -138,22 +138,8 @@ fn batch_loss<P: Ocp + Clone>(
     preds: &[f64],
     grads: Option<&mut [f64]>,
 ) -> f64 {
-    let n = map.n_pred();
-    let b = samples.len();
-    let mut local = vec![0.0; if grads.is_some() { 0 } else { b * n }];
-    let grads = match grads {
-        Some(g) => g,
-        None => &mut local,
-    };
-    let total: f64 = samples
-        .iter()
-        .zip(preds.chunks(n).zip(grads.chunks_mut(n)))
-        .map(|(s, (p, g))| ws.loss(settings, norm, map, &s.theta, p, &s.target, g))
-        .sum();
-    for g in grads.iter_mut() {
-        *g /= b as f64;
-    }
-    total / b as f64
+    let samples = samples.iter().map(|s| (s.theta.as_slice(), &s.target));
+    crate::losses::batch_loss(ws, settings, norm, map, samples, preds, grads)
 }
 
 /// `f` on each worker's share of `batch`, with that worker's loss workspace, on `pool`;
