@@ -8,7 +8,8 @@ set -euo pipefail
 ROOT=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$ROOT"
 
-PACKAGES=(gcc g++ gfortran make patch cmake pkg-config libclang-dev curl ca-certificates liblapack-dev libblas-dev util-linux fonts-dejavu-core)
+# python3-venv: the venv scripts/check-python.sh builds and tests the Python package in.
+PACKAGES=(gcc g++ gfortran make patch cmake pkg-config libclang-dev curl ca-certificates liblapack-dev libblas-dev util-linux fonts-dejavu-core python3-venv)
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -28,7 +29,9 @@ command -v cargo >/dev/null || { echo "setup: error: cargo not found; install Ru
 # predictor and simulator while IPOPT builds) resolve features apart and compile
 # iceoryx2, serde and the planner twice, which costs more than the overlap gains.
 scripts/build-ipopt.sh
-cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator --no-default-features --bins
+# --no-default-features leaves the trainer out; the malloc override stays in.
+cargo build --release --locked -p toast-solver -p toast-predictor -p toast-simulator --no-default-features \
+  --features toast-solver/malloc-override,toast-predictor/malloc-override --bins
 # Where a crate outside this checkout finds that IPOPT: .cargo/config.toml points
 # ipopt-sys at .deps/ by a path relative to this checkout, which a crate elsewhere does
 # not see (its build would try to download IPOPT). scripts/new-problem.sh installs this
@@ -48,4 +51,8 @@ cat >"$DEPS/cargo-config.toml.tmp" <<EOF
 PKG_CONFIG_PATH = "$PC"
 EOF
 mv "$DEPS/cargo-config.toml.tmp" "$DEPS/cargo-config.toml"
+# The IPOPT the Python package's extension module links (a shared library cannot take
+# the static system LAPACK, BLAS and gfortran of .deps/ipopt): python/.cargo/config.toml
+# points its build there (docs/python.md).
+TOAST_DEPS=$DEPS scripts/ipopt-pic.sh
 echo "setup: done; binaries in target/release (toast-solver, toast-predictor without training, toast-simulator)" >&2

@@ -100,7 +100,7 @@ impl PyProblem {
         let l = &self.info.layout;
         format!(
             "Problem('{}', {}: nx {}, nu {}, N {}; theta {}, w {}, g {})",
-            l_name(self),
+            self.info.name,
             self.info.settings,
             l.nx,
             l.nu,
@@ -519,10 +519,6 @@ impl PyProblem {
         let solution = py.detach(move || problem.solve(options, &t, warm)).map_err(refuse)?;
         Ok(PySolution { s: solution })
     }
-}
-
-fn l_name(p: &PyProblem) -> &'static str {
-    p.info.name
 }
 
 impl PyProblem {

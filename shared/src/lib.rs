@@ -19,7 +19,7 @@
 // refuses is exit 2, not `println!`'s panic).
 #![cfg_attr(not(test), deny(clippy::print_stdout))]
 
-#[cfg(feature = "mimalloc")]
+#[cfg(feature = "mimalloc-settings")]
 #[allow(unsafe_code)]
 pub mod allocator;
 pub mod cli;

@@ -1,0 +1,49 @@
+#!/usr/bin/env bash
+# Builds the Python package toast_rt (python/, docs/python.md) as a user does, into one
+# abi3 wheel with maturin (--locked: python/Cargo.lock), installs it into a venv with
+# numpy and pytest (target/python-venv; maturin, numpy and pytest from PyPI, nothing
+# else) and runs python/tests against the installed wheel. The wheel's Rust build uses
+# this checkout's target directory in the profile `wheel` (target/wheel, apart from the
+# binaries' target/release: the extension links scripts/ipopt-pic.sh's IPOPT,
+# TOAST_IPOPT_PIC, and ipopt-sys keeps the first it saw); the tests that compare with the
+# command line use target/release's binaries (skipped where one is not built). PyTorch
+# is not installed: the toast_rt.torch tests skip, the NumPy check of their math runs.
+# CI runs it (.ci/run).
+#
+#   scripts/check-python.sh [--venv DIR] [-- PYTEST_ARGS...]
+set -euo pipefail
+USAGE="scripts/check-python.sh [--venv DIR] [-- PYTEST_ARGS...]"
+source "$(dirname "${BASH_SOURCE[0]}")/lib-cli.sh"
+ROOT=$CLI_ROOT
+VENV=$ROOT/target/python-venv
+while (($#)); do
+  case "$1" in
+    --venv) need "$@"; VENV=$2; shift 2 ;;
+    --) shift; break ;;
+    -h | --help) sed -n '2,13p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) usage_error "unknown argument $1 (see --help)" ;;
+  esac
+done
+step() { echo "check-python: $*"; }
+started=$SECONDS
+if [[ ! -x $VENV/bin/python ]]; then
+  step "python3 -m venv $VENV"
+  python3 -m venv "$VENV"
+fi
+step "pip install maturin numpy pytest (PyPI)"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check maturin numpy pytest
+# The IPOPT a shared library can link (scripts/ipopt-pic.sh; scripts/setup.sh writes it).
+PIC=${TOAST_IPOPT_PIC:-${TOAST_DEPS:-$ROOT/.deps}/ipopt-pic}
+step "scripts/ipopt-pic.sh --out $PIC"
+"$ROOT/scripts/ipopt-pic.sh" --out "$PIC"
+WHEELS=$ROOT/target/wheels
+rm -f "$WHEELS"/toast_rt-*.whl
+step "maturin build --profile wheel --locked (python/, target directory $ROOT/target)"
+(cd "$ROOT/python" && CARGO_TARGET_DIR=$ROOT/target PKG_CONFIG_PATH=$PIC/lib/pkgconfig "$VENV/bin/maturin" build --profile wheel --locked \
+  --interpreter "$VENV/bin/python" --out "$WHEELS")
+step "pip install the wheel"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps "$WHEELS"/toast_rt-*.whl
+step "pytest python/tests"
+# From the checkout's root: python/ holds the package's sources without the native module.
+(cd "$ROOT" && TOAST_BIN=${TOAST_BIN:-$ROOT/target/release} "$VENV/bin/python" -m pytest -q -p no:cacheprovider python/tests "$@")
+step "done in $((SECONDS - started)) s"
