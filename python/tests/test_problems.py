@@ -41,10 +41,13 @@ def test_sizes_and_names_agree(name):
 
 def test_the_sizes_are_those_toast_solver_problems_prints():
     out = subprocess.run([binary("toast-solver"), "problems"], check=True, capture_output=True, text=True).stdout
+    lines = out.splitlines()
     for name in toast_rt.problems():
         p = toast_rt.Problem(name)
-        line = f"{name}: nx {p.nx}, nu {p.nu}, N {p.nodes}; theta {p.n_theta}, w {p.n_w}, g {p.n_g}"
-        assert line in out.splitlines(), line
+        # The problem's line (what it is), then its sizes.
+        at = next(k for k, line in enumerate(lines) if line.startswith(f"{name}: "))
+        sizes = f"  nx {p.nx}, nu {p.nu}, N {p.nodes}; theta {p.n_theta}, w {p.n_w}, g {p.n_g}"
+        assert lines[at + 1] == sizes, (lines[at:at + 2], sizes)
 
 
 def test_sample_draws_what_toast_solver_sample_writes(tmp):
