@@ -31,7 +31,7 @@ if [[ ! -x $VENV/bin/python ]]; then
   python3 -m venv "$VENV"
 fi
 step "pip install maturin numpy pytest (PyPI)"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check maturin numpy pytest
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" numpy pytest
 # The IPOPT a shared library can link (scripts/ipopt-pic.sh; scripts/setup.sh writes it).
 PIC=${TOAST_IPOPT_PIC:-${TOAST_DEPS:-$ROOT/.deps}/ipopt-pic}
 step "scripts/ipopt-pic.sh --out $PIC"
@@ -45,5 +45,7 @@ step "pip install the wheel"
 "$VENV/bin/python" -m pip install -q --disable-pip-version-check --force-reinstall --no-deps "$WHEELS"/toast_rt-*.whl
 step "pytest python/tests"
 # From the checkout's root: python/ holds the package's sources without the native module.
-(cd "$ROOT" && TOAST_BIN=${TOAST_BIN:-$ROOT/target/release} "$VENV/bin/python" -m pytest -q -p no:cacheprovider python/tests "$@")
+# -rs: every skipped test named with its reason (PyTorch's, without it); a missing
+# binary fails (TOAST_REQUIRE_BIN).
+(cd "$ROOT" && TOAST_BIN=${TOAST_BIN:-$ROOT/target/release} TOAST_REQUIRE_BIN=1 "$VENV/bin/python" -m pytest -q -rs -p no:cacheprovider python/tests "$@")
 step "done in $((SECONDS - started)) s"

@@ -47,7 +47,9 @@ def main():
     o = a.parse_args()
     torch.manual_seed(o.seed)
     torch.set_num_threads(o.threads)
-    like = json.load(open(o.like + ".json"))
+    like_file = o.like if o.like.endswith(".json") else o.like + ".json"
+    o.like = like_file[:-len(".json")]
+    like = json.load(open(like_file))
     t = like["training"]
     net_shape, loss_cfg = like["net"], like["loss"]
     epochs = o.epochs or t["epochs"]
@@ -57,6 +59,13 @@ def main():
     problem = data.problem()
     if problem.name != like["problem"]:
         sys.exit(f"{o.data} holds {problem.name} instances, {o.like} is a {like['problem']} model")
+    # The model's settings and layout are the dataset's (the trainer's rule): the
+    # reference gives the recipe only.
+    meta = data.meta
+    like_settings = like.get("problem_settings") or ({"r_dist": like["r_dist"]} if "r_dist" in like else {})
+    if meta["settings"]["problem_settings"] != like_settings or meta["layout"] != like["layout"]:
+        sys.exit(f"{o.data} was made with settings {meta['settings']['problem_settings']}, {o.like} with "
+                 f"{like_settings} (or another layout): give a reference model of the dataset's settings")
     train_rows, _ = data.solved_split()
     rng = np.random.default_rng(o.seed)
     rows = rng.permutation(train_rows)
@@ -88,7 +97,7 @@ def main():
     best = (math.inf, 0, None)
     for epoch in range(1, epochs + 1):
         if lr_final is not None:
-            progress = (epoch - 1) / max(epochs - 1, 1)
+            progress = (epoch - 1) / (epochs - 1) if epochs > 1 else 1.0
             for g in opt.param_groups:
                 g["lr"] = lr_final + 0.5 * (lr - lr_final) * (1 + math.cos(math.pi * progress))
         ramp = min((epoch - 1) / warmup, 1.0) if warmup > 0 else 1.0
@@ -114,6 +123,8 @@ def main():
             best = (v, epoch, {k: x.clone() for k, x in net.state_dict().items()})
         print(f"epoch {epoch}: train {total / len(train):.6g}, validation {v:.6g} ({time.time() - t0:.1f} s)",
               file=sys.stderr)
+    if best[2] is None:
+        sys.exit("no epoch had a finite validation loss: nothing to export")
     net.load_state_dict(best[2])
     export(net, problem, train, like, o, loss_cfg, best[1])
 

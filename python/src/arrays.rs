@@ -54,17 +54,18 @@ pub fn out1<T: numpy::Element>(py: Python<'_>, v: Vec<T>) -> Bound<'_, PyArray1<
     PyArray1::from_vec(py, v)
 }
 
-/// A new array of `rows` rows (a vector when `vector`).
+/// A new array of rows of `width` numbers, `[rows, width]` even with no rows (a vector
+/// when `vector`).
 pub fn out_rows<T: numpy::Element>(
     py: Python<'_>,
     v: Vec<T>,
-    rows: usize,
+    width: usize,
     vector: bool,
 ) -> PyResult<Bound<'_, numpy::PyArrayDyn<T>>> {
     let a = PyArray1::from_vec(py, v);
     if vector {
         return Ok(a.to_dyn().clone());
     }
-    let width = if rows == 0 { 0 } else { a.len() / rows };
+    let rows = a.len().checked_div(width).unwrap_or(0);
     Ok(a.reshape(vec![rows, width])?.to_dyn().clone())
 }

@@ -165,22 +165,22 @@ impl PyDataset {
     /// theta, `[records, n_theta]`.
     #[getter]
     fn theta<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        out_rows(py, self.d.records.theta.clone(), self.d.records.len(), false)
+        out_rows(py, self.d.records.theta.clone(), self.d.meta.layout.n_theta, false)
     }
     /// The optima's w, `[records, n_w]` (NaN for unsolved records).
     #[getter]
     fn w<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        out_rows(py, self.d.records.w.clone(), self.d.records.len(), false)
+        out_rows(py, self.d.records.w.clone(), self.d.meta.layout.n_w, false)
     }
     /// The optima's constraint multipliers, `[records, n_g]`.
     #[getter]
     fn lam<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        out_rows(py, self.d.records.lambda.clone(), self.d.records.len(), false)
+        out_rows(py, self.d.records.lambda.clone(), self.d.meta.layout.n_g, false)
     }
     /// The optima's bound multipliers, `[records, n_w]`.
     #[getter]
     fn nu<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-        out_rows(py, self.d.records.nu.clone(), self.d.records.len(), false)
+        out_rows(py, self.d.records.nu.clone(), self.d.meta.layout.n_w, false)
     }
     /// The optima's objective.
     #[getter]

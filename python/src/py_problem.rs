@@ -74,6 +74,21 @@ impl PyProblem {
         vector(a, self.name(), "w", self.info.layout.n_w)
     }
 
+    /// The controls `u_0 .. u_{N-2}`, checked before they are copied.
+    fn controls(&self, a: &In<'_>) -> PyResult<Vec<f64>> {
+        vector(a, self.name(), "controls", self.info.map.n_controls())
+    }
+
+    /// A vector of w's length, checked before it is copied.
+    fn w_sized(&self, a: &In<'_>, what: &str) -> PyResult<Vec<f64>> {
+        vector(a, self.name(), what, self.info.layout.n_w)
+    }
+
+    /// A vector of g's length, checked before it is copied.
+    fn g_sized(&self, a: &In<'_>, what: &str) -> PyResult<Vec<f64>> {
+        vector(a, self.name(), what, self.info.layout.n_g)
+    }
+
     fn point(&self, w: &In<'_>, lam: &In<'_>, nu: &In<'_>) -> PyResult<PrimalDual> {
         let n = &self.info.layout;
         Ok((self.w(w)?, vector(lam, self.name(), "lam", n.n_g)?, vector(nu, self.name(), "nu", n.n_w)?))
@@ -207,8 +222,12 @@ impl PyProblem {
     /// `toast-solver sample --seed SEED --first FIRST --count n` writes), shape `[n, n_theta]`.
     #[pyo3(signature = (seed, n, first = 0))]
     fn sample<'py>(&self, py: Python<'py>, seed: u64, n: usize, first: u64) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+        let width = self.info.layout.n_theta;
+        if n.checked_mul(width).is_none_or(|k| k > MAX_SAMPLED_NUMBERS) {
+            return Err(refuse(format!("sample: {n} draws of {width} numbers are too many at once")));
+        }
         let v = self.lock()?.sample(seed, first, n);
-        out_rows(py, v, n, false)
+        out_rows(py, v, width, false)
     }
 
     /// The problem's cold start `w` for theta (the SPEC's straight line).
@@ -219,14 +238,14 @@ impl PyProblem {
 
     /// `w` rolled out from theta's initial state with `controls` (clipped to their bounds).
     fn rollout<'py>(&self, py: Python<'py>, theta: In<'py>, controls: In<'py>) -> PyResult<Arr<'py>> {
-        let (t, u) = (self.theta(&theta)?, flat(&controls));
+        let (t, u) = (self.theta(&theta)?, self.controls(&controls)?);
         Ok(out1(py, self.lock()?.rollout(&t, &u).map_err(refuse)?))
     }
 
     /// The gradient with respect to `controls` of a function of their rollout whose
     /// gradient with respect to `w` is `grad_w` (zero where a control is clipped).
     fn rollout_vjp<'py>(&self, py: Python<'py>, theta: In<'py>, controls: In<'py>, grad_w: In<'py>) -> PyResult<Arr<'py>> {
-        let (t, u, g) = (self.theta(&theta)?, flat(&controls), flat(&grad_w));
+        let (t, u, g) = (self.theta(&theta)?, self.controls(&controls)?, self.w_sized(&grad_w, "grad_w")?);
         Ok(out1(py, self.lock()?.rollout_vjp(&t, &u, &g).map_err(refuse)?))
     }
 
@@ -250,13 +269,13 @@ impl PyProblem {
 
     /// The vector-Jacobian product `J(w)^T v` of the constraints (`v` of length n_g).
     fn constraints_vjp<'py>(&self, py: Python<'py>, theta: In<'py>, w: In<'py>, v: In<'py>) -> PyResult<Arr<'py>> {
-        let (t, w, v) = (self.theta(&theta)?, self.w(&w)?, flat(&v));
+        let (t, w, v) = (self.theta(&theta)?, self.w(&w)?, self.g_sized(&v, "v")?);
         Ok(out1(py, self.lock()?.constraints_vjp(&t, &w, &v).map_err(refuse)?))
     }
 
     /// The Jacobian-vector product `J(w) v` of the constraints (`v` of length n_w).
     fn constraints_jvp<'py>(&self, py: Python<'py>, theta: In<'py>, w: In<'py>, v: In<'py>) -> PyResult<Arr<'py>> {
-        let (t, w, v) = (self.theta(&theta)?, self.w(&w)?, flat(&v));
+        let (t, w, v) = (self.theta(&theta)?, self.w(&w)?, self.w_sized(&v, "v")?);
         Ok(out1(py, self.lock()?.constraints_jvp(&t, &w, &v).map_err(refuse)?))
     }
 
@@ -306,7 +325,7 @@ impl PyProblem {
         v: In<'py>,
         sigma: f64,
     ) -> PyResult<Arr<'py>> {
-        let (t, w, l, v) = (self.theta(&theta)?, self.w(&w)?, flat(&lam), flat(&v));
+        let (t, w, l, v) = (self.theta(&theta)?, self.w(&w)?, self.g_sized(&lam, "lam")?, self.w_sized(&v, "v")?);
         Ok(out1(py, self.lock()?.hessian_vector_product(&t, &w, sigma, &l, &v).map_err(refuse)?))
     }
 
@@ -346,7 +365,7 @@ impl PyProblem {
         pred: In<'py>,
     ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
         let m = &self.info.map;
-        let (v, r, one) = rows(&pred, self.name(), "pred", m.n_pred())?;
+        let (v, _, one) = rows(&pred, self.name(), "pred", m.n_pred())?;
         let (nc, ng) = (m.n_controls(), m.n_g);
         let (mut u, mut l, mut n) = (Vec::new(), Vec::new(), Vec::new());
         for row in v.chunks(m.n_pred()) {
@@ -354,7 +373,7 @@ impl PyProblem {
             l.extend_from_slice(&row[nc..nc + ng]);
             n.extend_from_slice(&row[nc + ng..]);
         }
-        Ok((out_rows(py, u, r, one)?, out_rows(py, l, r, one)?, out_rows(py, n, r, one)?))
+        Ok((out_rows(py, u, nc, one)?, out_rows(py, l, ng, one)?, out_rows(py, n, m.n_pred() - nc - ng, one)?))
     }
 
     /// The output normalization fit on training samples as the trainer fits it (rows of
@@ -387,6 +406,7 @@ impl PyProblem {
                 )
             })
             .collect();
+        let dual_clip = checked_dual_clip(dual_clip)?;
         Ok(PyNormalization::from(self.lock()?.fit_normalization(&samples, dual_clip)))
     }
 
@@ -404,6 +424,7 @@ impl PyProblem {
         dual_clip: Option<f64>,
     ) -> PyResult<(Arr<'py>, f64)> {
         let (t, p) = (self.theta(&theta)?, self.point(&w, &lam, &nu)?);
+        let dual_clip = checked_dual_clip(dual_clip)?;
         let (pred, l_star) = self.lock()?.target(&t, ref3(&p), dual_clip).map_err(refuse)?;
         Ok((out1(py, pred), l_star))
     }
@@ -442,6 +463,9 @@ impl PyProblem {
         let (pred, rp, one) = rows(&pred, name, "pred", m.n_pred())?;
         let (target_pred, rt, _) = rows(&target_pred, name, "target_pred", m.n_pred())?;
         let (target_w, rw, _) = rows(&target_w, name, "target_w", l.n_w)?;
+        if l_star.ndim() > 1 {
+            return Err(refuse(format!("l_star must be a number or one-dimensional, not of shape {:?}", l_star.shape())));
+        }
         let l_star = flat(&l_star);
         if [rp, rt, rw, l_star.len()] != [r, r, r, r] {
             return Err(refuse(format!(
@@ -459,11 +483,16 @@ impl PyProblem {
             target_w: &target_w,
             l_star: &l_star,
         };
-        let mut guard = self.lock()?;
-        let inner: &mut Box<dyn DynProblem> = &mut guard;
-        let (value, grad) = py.detach(|| inner.batch_loss(&batch)).map_err(refuse)?;
-        drop(guard);
-        Ok((value, out_rows(py, grad, r, one)?))
+        // The lock is taken and released without the GIL: a thread holding the GIL and
+        // waiting for this problem's lock would otherwise keep this call from ending.
+        let inner = &self.inner;
+        let (value, grad) = py
+            .detach(|| match inner.lock() {
+                Ok(mut guard) => guard.batch_loss(&batch),
+                Err(_) => Err("an earlier call on this problem panicked (a bug in toast-rt)".to_string()),
+            })
+            .map_err(refuse)?;
+        Ok((value, out_rows(py, grad, m.n_pred(), one)?))
     }
 
     /// One IPOPT solve of theta, cold or from `warm` = `(w, lam, nu)` (or a `Solution`),
@@ -518,6 +547,19 @@ impl PyProblem {
         let problem = self.fork()?;
         let solution = py.detach(move || problem.solve(options, &t, warm)).map_err(refuse)?;
         Ok(PySolution { s: solution })
+    }
+}
+
+/// The most numbers `sample` draws in one call (2 GB of them).
+const MAX_SAMPLED_NUMBERS: usize = 1 << 28;
+
+/// A clip of the multipliers: a finite number >= 0, or none.
+fn checked_dual_clip(dual_clip: Option<f64>) -> PyResult<Option<f64>> {
+    match dual_clip {
+        Some(c) if !(c.is_finite() && c >= 0.0) => {
+            Err(refuse(format!("dual_clip must be a finite number >= 0 or None, not {c}")))
+        }
+        c => Ok(c),
     }
 }
 

@@ -18,6 +18,9 @@ def binary(name):
     d = pathlib.Path(os.environ.get("TOAST_BIN", ROOT / "target" / "release"))
     path = d / name
     if not path.is_file():
+        # CI (scripts/check-python.sh) has them: there a missing one is a failure.
+        if os.environ.get("TOAST_REQUIRE_BIN") == "1":
+            pytest.fail(f"{path} is not built (scripts/setup.sh builds it)")
         pytest.skip(f"{path} is not built (scripts/setup.sh builds it)")
     return str(path)
 

@@ -74,6 +74,7 @@ def test_rollout_vjp(case):
     ulo = np.concatenate([lo[t * (p.nx + p.nu) + p.nx:(t + 1) * (p.nx + p.nu)] for t in range(p.nodes - 1)])
     uhi = np.concatenate([hi[t * (p.nx + p.nu) + p.nx:(t + 1) * (p.nx + p.nu)] for t in range(p.nodes - 1)])
     inside = (u - ulo > 1e-3) & (uhi - u > 1e-3)
+    assert inside.any(), "every control at a bound: the check would compare nothing"
     d = d * inside
     close(gu @ d, fd(lambda x: gw @ p.rollout(theta, x), u, d))
 
