@@ -2,22 +2,27 @@
 //! as an ONNX model through tract predicts what the built-in engine predicts; files
 //! that do not fit are refused with an error, never a panic.
 //!
-//! Tolerance of the network outputs: `|onnx - builtin| <= 1e-6 * max(|builtin|, 1)` for
+//! Tolerance of the network outputs: `|onnx - builtin| <= 1e-5 * max(|builtin|, 1)` for
 //! every output of the feedforward and transformer networks (f32 throughout; the
-//! outputs are normalized, of order 1, so the floor of 1 makes it 1e-6 absolute where
-//! an output is near 0). The LSTMs' bound is 5e-6: the built-in LSTM kernel's `exp`
-//! is a polynomial (2e-7 relative, `infer/kernels.rs`) whose error the 60-step
-//! recurrence compounds; measured, four shipped LSTMs are within 1e-6 and
-//! rover-lstm-lagrangian-grad within 3.1e-6, where onnxruntime differs from the
-//! built-in engine by the same 2.9e-6 (`scripts/onnx-check.py`).
+//! outputs are normalized, of order 1, so the floor of 1 makes it 1e-5 absolute where
+//! an output is near 0): about 80 f32 epsilons. The two engines sum their dot products
+//! in different orders (tract's kernels and gemm's, each picked by the CPU's vector
+//! extensions), so the bound is one of f32 round-off over a few layers of 128-wide sums,
+//! not a figure measured on one machine: 1e-6 held on one VM and failed by 1.3% on a
+//! machine with AVX-512 (the PDG transformer, 1.01e-6). A wrong graph (a gate out of
+//! order, a missing bias or norm) is off by far more than 1e-3. The LSTMs' bound is
+//! 2e-5: the built-in LSTM kernel's `exp` is also a polynomial (2e-7 relative,
+//! `infer/kernels.rs`) whose error the 60-step recurrence compounds (rover-lstm-
+//! lagrangian-grad 3.1e-6 on the first machine, where onnxruntime differs from the
+//! built-in engine by the same 2.9e-6, `scripts/onnx-check.py`).
 
 use std::path::{Path, PathBuf};
 use toast_planner::{Builtin, Problem, ProblemSettings, ProblemTask, Registry, Sampler};
 use toast_predictor::infer::{Engine, Predictor, Weights};
 use toast_predictor::model_file::{ModelError, ModelFile, model_paths};
 
-const RELATIVE: f32 = 1e-6;
-const RELATIVE_LSTM: f32 = 5e-6;
+const RELATIVE: f32 = 1e-5;
+const RELATIVE_LSTM: f32 = 2e-5;
 const FLOOR: f32 = 1.0;
 
 fn models() -> Vec<PathBuf> {
