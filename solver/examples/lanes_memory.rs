@@ -6,10 +6,9 @@
 //! which the process's VmRSS passed its highest value by more than 16 kB (which lane,
 //! what solve), then the rise after the lanes' first `settle` solves each.
 //!
-//!     target/release/examples/lanes_memory [rover|pdg] [solves 1500] [settle 50] [seed 11] [warm-up]
+//!     target/release/examples/lanes_memory [rover|pdg] [solves 1500] [settle 50] [seed 11]
 //!
-//! `warm-up`: each lane first makes `Solver::warm_up`'s solves (as `SolveServer::new`
-//! does), and `settle` counts from there. `MIMALLOC_PURGE_DELAY` (0: freed pages go back
+//! `MIMALLOC_PURGE_DELAY` (0: freed pages go back
 //! to the kernel at once) shows what is live rather than kept: a leak grows under
 //! either setting, a high-water mark only with freed pages kept.
 use std::sync::Arc;
@@ -44,7 +43,6 @@ struct Lane {
     solves: usize,
     settle: usize,
     seed: u64,
-    warm_up: bool,
     high: Arc<AtomicU64>,
 }
 
@@ -53,10 +51,6 @@ fn lane<P: Ocp + Clone>(problem: P, l: Lane) -> Result<(u64, String), String> {
     let max_iter = options.max_iter;
     let mut solver = Solver::new(problem.clone(), options).map_err(|e| e.to_string())?;
     let theta = |k: usize| problem.sample_theta(&mut Sampler::for_sample(l.seed, (l.index * 1_000_000 + k) as u64));
-    if l.warm_up {
-        let w = solver.warm_up(&theta(999_999)).map_err(|e| e.to_string())?;
-        println!("lane {}: warm-up {w}", l.index);
-    }
     let mut rng = l.seed ^ (l.index as u64 + 1).wrapping_mul(0x1234_5678_9abc_def1);
     let mut last = solver.solve_cold(&theta(0)).map_err(|e| e.to_string())?.clone();
     let mut far = last.clone();
@@ -108,7 +102,6 @@ fn run<P: Ocp + Clone + Send + 'static>(problem: P, args: &[String]) -> Result<(
     let solves: usize = args.get(1).map_or(Ok(1500), |a| a.parse())?;
     let settle: usize = args.get(2).map_or(Ok(50), |a| a.parse())?;
     let seed: u64 = args.get(3).map_or(Ok(11), |a| a.parse())?;
-    let warm_up = args.get(4).is_some_and(|a| a == "warm-up");
     println!(
         "freed pages: {:?} (MIMALLOC_PURGE_DELAY {:?})",
         toast_shared::allocator::keep_freed_pages(),
@@ -119,7 +112,7 @@ fn run<P: Ocp + Clone + Send + 'static>(problem: P, args: &[String]) -> Result<(
     let lanes: Vec<_> = (0..2)
         .map(|index| {
             let (problem, high) = (problem.clone(), high.clone());
-            std::thread::spawn(move || lane(problem, Lane { index, solves, settle, seed, warm_up, high }))
+            std::thread::spawn(move || lane(problem, Lane { index, solves, settle, seed, high }))
         })
         .collect();
     let mut settled = 0;

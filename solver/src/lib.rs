@@ -34,5 +34,5 @@ pub mod stats;
 
 pub use adapter::Interrupt;
 pub use options::{DEFAULT_LINEAR_SOLVER, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions};
-pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart, WarmUp};
+pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart};
 pub use toast_planner::{SolveStatus, UnknownStatus};

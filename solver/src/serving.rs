@@ -17,7 +17,7 @@
 //! budget, and one that reaches it answers with its best feasible iterate where it has
 //! one; a problem the planner finds infeasible without solving is answered at once.
 
-use crate::{Interrupt, Solution, SolveError, SolveStatus, Solver, SolverError, SolverOptions, WarmStart, WarmUp};
+use crate::{Interrupt, Solution, SolveStatus, Solver, SolverError, SolverOptions, WarmStart};
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender};
 use parking_lot::Mutex;
 use std::sync::Arc;
@@ -25,7 +25,7 @@ use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use thiserror::Error;
-use toast_planner::{Nlp, Ocp, ProblemSettings, Sampler};
+use toast_planner::{Nlp, Ocp, ProblemSettings};
 use toast_shared::msg::{Dims, LANES, Malformed, Owned, ProblemRef, TrajectoryMut, WarmStartRef};
 use toast_shared::{
     LaneReport, LaneState, NAME_LEN, PointKind, ProblemHeader, WarmSource, WarmStartHeader, WarmUsed, warm_flags,
@@ -430,7 +430,7 @@ impl<P: Ocp + Clone + 'static> SolveServer<P> {
         mail: Mailboxes,
     ) -> Result<Self, ServeError> {
         let Mailboxes { inbox, outbox, waker } = mail;
-        let mut own = Solver::new(problem.clone(), options.clone())?;
+        let own = Solver::new(problem.clone(), options.clone())?;
         let lane = Solver::new(problem.clone(), options)?;
         let spare = Spare {
             job: 0,
@@ -458,26 +458,10 @@ impl<P: Ocp + Clone + 'static> SolveServer<P> {
         });
         let (tx, events) = crossbeam_channel::unbounded();
         let lane_shared = shared.clone();
-        // Each lane reaches its memory's high-water mark on its own thread before the
-        // server serves (`Solver::warm_up`): the allocator keeps a thread's freed pages,
-        // so a lane's first cold or restoration solve no longer raises the process's
-        // resident memory mid-run (docs/faults.md, the soak).
-        let theta = problem.sample_theta(&mut Sampler::for_sample(WARM_UP_SEED, 0));
-        let (ready_tx, ready) = crossbeam_channel::bounded(1);
-        let lane_theta = theta.clone();
         let predictor_lane = std::thread::Builder::new()
             .name("predictor-lane".into())
-            .spawn(move || {
-                let mut lane = lane;
-                let _ = ready_tx.send(lane.warm_up(&lane_theta));
-                predictor_lane(lane, dims, lane_shared, inbox, tx)
-            })
+            .spawn(move || predictor_lane(lane, dims, lane_shared, inbox, tx))
             .map_err(|e| ServeError::Lane(e.to_string()))?;
-        report_warm_up("own", own.warm_up(&theta));
-        match ready.recv() {
-            Ok(w) => report_warm_up("predictor's", w),
-            Err(_) => return Err(ServeError::Lane("the predictor's lane died warming up".into())),
-        }
         Ok(Self {
             own,
             nlp,
@@ -820,18 +804,6 @@ fn fit(h: &WarmStartHeader, c: &Current, answered: u64) -> Fit {
         Fit::Ahead
     } else {
         Fit::Stale
-    }
-}
-
-/// The seed of the instance the lanes warm up on (`Solver::warm_up`): any draw of the
-/// problem's sampler, the same in every run.
-const WARM_UP_SEED: u64 = 0x7761_726d;
-
-/// Logs a lane's warm-up: what it solved, or why it could not (the lane serves anyway).
-fn report_warm_up(lane: &str, w: Result<WarmUp, SolveError>) {
-    match w {
-        Ok(w) => eprintln!("toast-solver: {lane} lane warmed up: {w}"),
-        Err(e) => eprintln!("toast-solver: {lane} lane's warm-up: {e} (serving without it)"),
     }
 }
 

@@ -89,38 +89,6 @@ pub struct SolveWork {
     pub restoration_iterations: usize,
 }
 
-/// The time budget of each of [`Solver::warm_up`]'s solves: one that reaches it has set
-/// up its structures all the same.
-pub const WARM_UP_BUDGET: Duration = Duration::from_secs(2);
-
-/// What [`Solver::warm_up`] solved: iterations, and those in the restoration phase, of
-/// each of its solves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct WarmUp {
-    /// The cold solve.
-    pub cold: [usize; 2],
-    /// The warm solve from the cold solve's point.
-    pub warm: [usize; 2],
-    /// The cold solve started in the restoration phase.
-    pub restoration: [usize; 2],
-    /// Wall time of the three.
-    pub took: Duration,
-}
-
-impl std::fmt::Display for WarmUp {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "cold {} iterations, warm {}, from the restoration phase {} ({} in it), {:.0} ms",
-            self.cold[0],
-            self.warm[0],
-            self.restoration[0],
-            self.restoration[1],
-            self.took.as_secs_f64() * 1e3
-        )
-    }
-}
-
 /// A full primal-dual guess for a warm-started solve.
 #[derive(Debug, Clone, Copy)]
 pub struct WarmStart<'a> {
@@ -444,39 +412,6 @@ impl<P: Ocp> Solver<P> {
         }
         self.apply_mode(Mode::Warm)?;
         self.run()
-    }
-
-    /// Reaches this solver's high-water mark of memory before it serves: the solves of
-    /// `theta` that set up what a serving solve may need, as flight software allocates at
-    /// initialization. A cold solve (IPOPT's structures, the linear solver's analysis and
-    /// factors), a warm solve from its point (the kept structure's path), and a cold solve
-    /// that starts in the restoration phase (IPOPT's `start_with_resto`: the restoration
-    /// phase's own NLP and its linear system, which it sets up whenever it starts,
-    /// `resto.warm_start_same_structure no`). The process keeps the pages these solves
-    /// freed (`toast_shared::allocator`), so a later solve that enters restoration, or
-    /// starts cold, finds them instead of raising the resident memory.
-    ///
-    /// Each solve has [`WARM_UP_BUDGET`] and no interrupt (those set stay for later solves); the
-    /// last solution is left in [`Solver::solution`], and statuses are reported, not
-    /// judged: an instance that does not converge still warms up.
-    pub fn warm_up(&mut self, theta: &[f64]) -> Result<WarmUp, SolveError> {
-        let started = Instant::now();
-        let (budget, interrupt) = (self.budget.replace(WARM_UP_BUDGET), self.adapter.interrupt.take());
-        let result = self.warm_up_solves(theta);
-        (self.budget, self.adapter.interrupt) = (budget, interrupt);
-        let (cold, warm, restoration) = result?;
-        Ok(WarmUp { cold, warm, restoration, took: started.elapsed() })
-    }
-
-    fn warm_up_solves(&mut self, theta: &[f64]) -> Result<([usize; 2], [usize; 2], [usize; 2]), SolveError> {
-        let seen = |s: &Solution| [s.iterations, s.work.restoration_iterations];
-        let cold = seen(self.solve_cold(theta)?);
-        let (w, lambda, nu) = (self.solution.w.clone(), self.solution.lambda.clone(), self.solution.nu.clone());
-        let warm = seen(self.solve_warm(theta, WarmStart { w: &w, lambda: &lambda, nu: &nu })?);
-        self.set_str("start_with_resto", "yes")?;
-        let restoration = self.solve_cold(theta).map(seen);
-        self.set_str("start_with_resto", "no")?;
-        Ok((cold, warm, restoration?))
     }
 
     fn run(&mut self) -> Result<&Solution, SolveError> {

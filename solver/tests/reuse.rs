@@ -53,27 +53,6 @@ fn a_reused_solver_answers_as_a_fresh_one() {
     agrees_with_fresh(Rendezvous::default(), options);
 }
 
-/// A serving lane warms up before it serves (`Solver::warm_up`: a cold solve, a warm
-/// one, and one started in the restoration phase, whose option it sets and unsets); what
-/// it answers afterwards is what a fresh solver answers.
-#[test]
-fn a_warmed_up_solver_answers_as_a_fresh_one() {
-    fn check<P: Ocp + Clone>(problem: P) {
-        let options = SolverOptions::default();
-        let mut s = Solver::new(problem.clone(), options.clone()).unwrap();
-        let w = s.warm_up(&problem.sample_theta(&mut Sampler::for_sample(9_003, 0))).unwrap();
-        assert!(
-            w.restoration[1] > 0,
-            "{}: the warm-up's restoration solve made no restoration iteration: {w}",
-            problem.name()
-        );
-        agrees_with_fresh_after(problem, options, s);
-    }
-    check(Rover::default());
-    check(Pdg::default());
-    check(Rendezvous::default());
-}
-
 /// The other way round: a solver that sets IPOPT up for every solve never keeps.
 #[test]
 fn fresh_setup_keeps_nothing() {
