@@ -3,7 +3,7 @@
 use crate::arrays::{In, flat, out_rows, out1, refuse, rows, vector};
 use crate::data::PyNormalization;
 use crate::problem::{self, Batch, DynProblem, PrimalDual};
-use numpy::{PyArray1, PyArrayDyn};
+use numpy::{PyArray1, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyFloat, PyInt, PyString};
 use std::collections::HashMap;
@@ -573,7 +573,8 @@ impl PyProblem {
         let (w, lam, nu): (In<'_>, In<'_>, In<'_>) =
             obj.extract().map_err(|_| refuse("warm must be a Solution or a tuple (w, lam, nu) of arrays"))?;
         let p = self.point(&w, &lam, &nu);
-        p.map_err(|e| refuse(format!("warm start: {e}")))
+        // The refusal's message, without its type's name.
+        p.map_err(|e| refuse(format!("warm start: {}", e.value(obj.py()))))
     }
 }
 

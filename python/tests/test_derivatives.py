@@ -5,11 +5,15 @@ import pytest
 
 import toast_rt
 
-H = 1e-6
+H = 1e-7
 
 
 def fd(f, x, d):
-    return (f(x + H * d) - f(x - H * d)) / (2 * H)
+    """The central difference of f at x along d, with a step relative to x's largest
+    entry: PDG's variables are of order 1e3 and its Lagrangian of 1e5-1e6, where a step
+    of 1e-6 leaves the difference to round-off (eps |f| / h ~ 1e-4)."""
+    h = H * max(1.0, np.max(np.abs(x)))
+    return (f(x + h * d) - f(x - h * d)) / (2 * h)
 
 
 @pytest.fixture(scope="module", params=toast_rt.problems())

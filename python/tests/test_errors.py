@@ -104,5 +104,6 @@ def test_bad_loss_arguments(rover, solved):
     bad[1] = np.inf
     with raises("is inf, not a finite number"):
         rover.loss("mse", norm, bad, pred, pred, s.w, l_star)
-    with raises("toast_rt.Problem|Normalization|argument"):
+    # An argument of the wrong type is PyO3's TypeError, naming the argument.
+    with pytest.raises(TypeError, match="normalization"):
         rover.loss("mse", "not a normalization", theta, pred, pred, s.w, l_star)
