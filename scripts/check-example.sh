@@ -47,7 +47,8 @@ step "cargo test --release --locked --test derivatives (toast_planner::check::de
 cargo test --release --locked --test derivatives
 step "toast-solver problems"
 "$B/toast-solver" problems | tee "$T/problems.txt"
-grep -q '^car: nx 4, nu 2, N 31; theta 6, w 184, g 157$' "$T/problems.txt"
+grep -q '^car: ' "$T/problems.txt"
+grep -q '^  nx 4, nu 2, N 31; theta 6, w 184, g 157$' "$T/problems.txt"
 step "toast-lab check (the checklist of docs/your-problem.md)"
 "$B/toast-lab" check --problem car --count 20 | tee "$T/check.txt"
 step "sample (the obstacle radius as a setting)"
