@@ -187,8 +187,7 @@ fn study<P: Ocp + Clone>(problem: P, seed: u64, cycles: usize) -> Result<(), Str
         }
         println!();
         if std::env::var("PRINT_CYCLE").ok().and_then(|c| c.parse::<usize>().ok()) == Some(k) {
-            let mut o = SolverOptions::default();
-            o.print_level = 5;
+            let o = SolverOptions { print_level: 5, ..SolverOptions::default() };
             let mut loud = Solver::new(problem.clone(), o).map_err(|e| e.to_string())?;
             nlp.set_theta(&theta).map_err(|e| e.to_string())?;
             nlp.shift(&last.w, &last.lambda, &last.nu, &mut w, &mut lam, &mut nu);

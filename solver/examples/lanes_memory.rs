@@ -60,15 +60,15 @@ fn lane<P: Ocp + Clone>(problem: P, l: Lane) -> Result<(u64, String), String> {
         let t = theta(k);
         let pick = next(&mut rng) % 100;
         let (kind, s) = match pick {
-            0..=2 => (0, solver.solve_cold(&t).map(|s| s.clone())),
+            0..=2 => (0, solver.solve_cold(&t).cloned()),
             3..=5 => {
                 solver.set_max_iter(3).map_err(|e| e.to_string())?;
-                let s = solver.solve_warm(&t, WarmStart::from_solution(&last)).map(|s| s.clone());
+                let s = solver.solve_warm(&t, WarmStart::from_solution(&last)).cloned();
                 solver.set_max_iter(max_iter).map_err(|e| e.to_string())?;
                 (1, s)
             }
-            6..=8 => (2, solver.solve_warm(&t, WarmStart::from_solution(&far)).map(|s| s.clone())),
-            _ => (3, solver.solve_warm(&t, WarmStart::from_solution(&last)).map(|s| s.clone())),
+            6..=8 => (2, solver.solve_warm(&t, WarmStart::from_solution(&far)).cloned()),
+            _ => (3, solver.solve_warm(&t, WarmStart::from_solution(&last)).cloned()),
         };
         kinds[kind] += 1;
         let s = s.map_err(|e| e.to_string())?;
