@@ -138,7 +138,12 @@ impl PyDataset {
         Ok(Self { d, dir })
     }
     fn __repr__(&self) -> String {
-        format!("Dataset('{}', {} records of {})", self.dir.display(), self.d.records.len(), self.d.meta.settings.problem)
+        format!(
+            "Dataset('{}', {} records of {})",
+            self.dir.display(),
+            self.d.records.len(),
+            self.d.meta.settings.problem
+        )
     }
     fn __len__(&self) -> usize {
         self.d.records.len()

@@ -32,6 +32,9 @@ pub struct Info {
     pub bounds: [Vec<f64>; 4],
 }
 
+/// One solved sample as the normalization fits it: `(theta, w, lambda, nu)`.
+pub type Sample<'a> = (&'a [f64], &'a [f64], &'a [f64], &'a [f64]);
+
 /// A primal-dual point `(w, lambda, nu)`.
 pub type PrimalDual = (Vec<f64>, Vec<f64>, Vec<f64>);
 
@@ -89,8 +92,7 @@ pub trait DynProblem: Send {
     /// `L(w, lambda, nu)` (the losses' Lagrangian).
     fn lagrangian(&mut self, theta: &[f64], point: (&[f64], &[f64], &[f64])) -> Result<f64, String>;
     /// `dL/dw, dL/dlambda, dL/dnu` (what the Lagrangian losses differentiate).
-    fn lagrangian_derivatives(&mut self, theta: &[f64], point: (&[f64], &[f64], &[f64]))
-    -> Result<PrimalDual, String>;
+    fn lagrangian_derivatives(&mut self, theta: &[f64], point: (&[f64], &[f64], &[f64])) -> Result<PrimalDual, String>;
     /// `grad_w L = grad f + J^T lambda + nu` (the stationarity residual).
     fn lagrangian_gradient(&mut self, theta: &[f64], point: (&[f64], &[f64], &[f64])) -> Result<Vec<f64>, String>;
     /// `H v`, `H` the Hessian of `sigma f + lambda^T g`.
@@ -110,7 +112,7 @@ pub trait DynProblem: Send {
         to_frame: bool,
     ) -> Result<(Vec<f64>, PrimalDual), String>;
     /// The scaling of the training data, fit as the trainer fits it.
-    fn fit_normalization(&self, samples: &[(&[f64], &[f64], &[f64], &[f64])], dual_clip: Option<f64>) -> Normalization;
+    fn fit_normalization(&self, samples: &[Sample<'_>], dual_clip: Option<f64>) -> Normalization;
     /// A training target: the optimum's prediction vector and `L*`.
     fn target(
         &mut self,
@@ -295,11 +297,7 @@ impl<P: Problem> DynProblem for Erased<P> {
         Ok(self.nlp.lagrangian(w, lambda, nu, &mut self.scratch))
     }
 
-    fn lagrangian_derivatives(
-        &mut self,
-        theta: &[f64],
-        point: (&[f64], &[f64], &[f64]),
-    ) -> Result<PrimalDual, String> {
+    fn lagrangian_derivatives(&mut self, theta: &[f64], point: (&[f64], &[f64], &[f64])) -> Result<PrimalDual, String> {
         self.at_point(theta, point)?;
         let (w, lambda, nu) = point;
         let (mut d_w, mut d_l, mut d_n) = (vec![0.0; w.len()], vec![0.0; lambda.len()], vec![0.0; nu.len()]);
@@ -351,7 +349,7 @@ impl<P: Problem> DynProblem for Erased<P> {
         Ok((t, (w, lambda, nu)))
     }
 
-    fn fit_normalization(&self, samples: &[(&[f64], &[f64], &[f64], &[f64])], dual_clip: Option<f64>) -> Normalization {
+    fn fit_normalization(&self, samples: &[Sample<'_>], dual_clip: Option<f64>) -> Normalization {
         Normalization::fit(&self.info.layout, &self.info.map, samples.iter().copied(), dual_clip)
     }
 
@@ -397,8 +395,7 @@ impl<P: Problem> DynProblem for Erased<P> {
         let ws = self.losses.get_or_insert_with(|| LossWorkspace::new(self.nlp.clone()));
         let mut grad = vec![0.0; b.pred.len()];
         let samples = b.theta.chunks(n_theta).zip(&targets);
-        let value =
-            toast_predictor::losses::batch_loss(ws, &b.settings, norm, map, samples, b.pred, Some(&mut grad));
+        let value = toast_predictor::losses::batch_loss(ws, &b.settings, norm, map, samples, b.pred, Some(&mut grad));
         Ok((value, grad))
     }
 
@@ -414,7 +411,7 @@ impl<P: Problem> DynProblem for Erased<P> {
                 solver.solve_warm(theta, start)
             }
         };
-        solution.map(Solution::clone).map_err(|e| e.to_string())
+        solution.cloned().map_err(|e| e.to_string())
     }
 
     fn predictor(&self, stem: &std::path::Path, conditioning: Conditioning) -> Result<Box<dyn DynPredictor>, String> {

@@ -115,14 +115,7 @@ impl PyProblem {
         let l = &self.info.layout;
         format!(
             "Problem('{}', {}: nx {}, nu {}, N {}; theta {}, w {}, g {})",
-            self.info.name,
-            self.info.settings,
-            l.nx,
-            l.nu,
-            l.nodes,
-            l.n_theta,
-            l.n_w,
-            l.n_g
+            self.info.name, self.info.settings, l.nx, l.nu, l.nodes, l.n_theta, l.n_w, l.n_g
         )
     }
 
@@ -244,7 +237,13 @@ impl PyProblem {
 
     /// The gradient with respect to `controls` of a function of their rollout whose
     /// gradient with respect to `w` is `grad_w` (zero where a control is clipped).
-    fn rollout_vjp<'py>(&self, py: Python<'py>, theta: In<'py>, controls: In<'py>, grad_w: In<'py>) -> PyResult<Arr<'py>> {
+    fn rollout_vjp<'py>(
+        &self,
+        py: Python<'py>,
+        theta: In<'py>,
+        controls: In<'py>,
+        grad_w: In<'py>,
+    ) -> PyResult<Arr<'py>> {
         let (t, u, g) = (self.theta(&theta)?, self.controls(&controls)?, self.w_sized(&grad_w, "grad_w")?);
         Ok(out1(py, self.lock()?.rollout_vjp(&t, &u, &g).map_err(refuse)?))
     }
@@ -309,7 +308,14 @@ impl PyProblem {
 
     /// `grad_w L = grad f + J^T lam + nu`, the stationarity residual (zero at an
     /// optimum; the `lagrangian-grad` loss's term).
-    fn lagrangian_gradient<'py>(&self, py: Python<'py>, theta: In<'py>, w: In<'py>, lam: In<'py>, nu: In<'py>) -> PyResult<Arr<'py>> {
+    fn lagrangian_gradient<'py>(
+        &self,
+        py: Python<'py>,
+        theta: In<'py>,
+        w: In<'py>,
+        lam: In<'py>,
+        nu: In<'py>,
+    ) -> PyResult<Arr<'py>> {
         let (t, p) = (self.theta(&theta)?, self.point(&w, &lam, &nu)?);
         Ok(out1(py, self.lock()?.lagrangian_gradient(&t, ref3(&p)).map_err(refuse)?))
     }
@@ -345,6 +351,7 @@ impl PyProblem {
     }
 
     /// `(w, lam, nu)` moved from the canonical frame of the world's theta back to the world.
+    #[allow(clippy::wrong_self_convention)] // Python's name, the inverse of `to_frame`
     fn from_frame<'py>(
         &self,
         py: Python<'py>,
@@ -359,11 +366,7 @@ impl PyProblem {
     }
 
     /// A prediction vector (or rows of them) split into `(controls, lam, nu)`.
-    fn split_prediction<'py>(
-        &self,
-        py: Python<'py>,
-        pred: In<'py>,
-    ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>, Bound<'py, PyArrayDyn<f64>>)> {
+    fn split_prediction<'py>(&self, py: Python<'py>, pred: In<'py>) -> PyResult<(Rows<'py>, Rows<'py>, Rows<'py>)> {
         let m = &self.info.map;
         let (v, _, one) = rows(&pred, self.name(), "pred", m.n_pred())?;
         let (nc, ng) = (m.n_controls(), m.n_g);
@@ -394,7 +397,9 @@ impl PyProblem {
         let (lm, rl, _) = rows(&lam, self.name(), "lam", l.n_g)?;
         let (n, rn, _) = rows(&nu, self.name(), "nu", l.n_w)?;
         if r == 0 || [rw, rl, rn] != [r, r, r] {
-            return Err(refuse(format!("theta, w, lam and nu need the same number of rows, at least one: {r}, {rw}, {rl}, {rn}")));
+            return Err(refuse(format!(
+                "theta, w, lam and nu need the same number of rows, at least one: {r}, {rw}, {rl}, {rn}"
+            )));
         }
         let samples: Vec<_> = (0..r)
             .map(|k| {
@@ -464,7 +469,10 @@ impl PyProblem {
         let (target_pred, rt, _) = rows(&target_pred, name, "target_pred", m.n_pred())?;
         let (target_w, rw, _) = rows(&target_w, name, "target_w", l.n_w)?;
         if l_star.ndim() > 1 {
-            return Err(refuse(format!("l_star must be a number or one-dimensional, not of shape {:?}", l_star.shape())));
+            return Err(refuse(format!(
+                "l_star must be a number or one-dimensional, not of shape {:?}",
+                l_star.shape()
+            )));
         }
         let l_star = flat(&l_star);
         if [rp, rt, rw, l_star.len()] != [r, r, r, r] {
@@ -522,10 +530,10 @@ impl PyProblem {
             None => None,
             Some(obj) => Some(self.warm_of(obj)?),
         };
-        if let Some(ms) = max_solve_ms {
-            if !(ms.is_finite() && ms > 0.0) {
-                return Err(refuse(format!("max_solve_ms = {ms} is not a positive number of milliseconds")));
-            }
+        if let Some(ms) = max_solve_ms
+            && !(ms.is_finite() && ms > 0.0)
+        {
+            return Err(refuse(format!("max_solve_ms = {ms} is not a positive number of milliseconds")));
         }
         let defaults = WarmOptions::default();
         let mut options = SolverOptions {
@@ -549,6 +557,9 @@ impl PyProblem {
         Ok(PySolution { s: solution })
     }
 }
+
+/// Rows of a result: a vector or a `[rows, width]` array.
+type Rows<'py> = Bound<'py, PyArrayDyn<f64>>;
 
 /// The most numbers `sample` draws in one call (2 GB of them).
 const MAX_SAMPLED_NUMBERS: usize = 1 << 28;
