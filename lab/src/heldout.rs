@@ -173,48 +173,143 @@ pub fn heldout<P: Ocp + Clone + 'static>(
     settings: &ProblemSettings,
     stem: &Path,
     o: &HeldoutOptions,
-    mut progress: impl FnMut(usize, usize),
+    progress: impl FnMut(usize, usize),
 ) -> Result<HeldoutReport, String> {
-    let mut predictor = Predictor::load(stem, problem.clone()).map_err(|e| e.to_string())?;
-    predictor.condition(o.conditioning);
-    let model = predictor.model.clone();
+    let mut reports = heldout_side_by_side(problem, settings, &[stem], o, progress)?;
+    reports.pop().ok_or_else(|| "no model".to_string())
+}
+
+/// The held-out evaluation of several models of one problem side by side: every instance
+/// is solved cold once and warm from each model's prediction, by one IPOPT in this
+/// process, the order of the solves rotating from instance to instance. So two models
+/// are compared on the same instances, against the same cold solves, under the same
+/// load, which separate runs cannot give (the same cold solves moved by a third between
+/// two runs on the project's VM). One report per model, in the order of `stems`; every
+/// report holds the shared cold solves.
+pub fn heldout_side_by_side<P: Ocp + Clone + 'static>(
+    problem: P,
+    settings: &ProblemSettings,
+    stems: &[&Path],
+    o: &HeldoutOptions,
+    mut progress: impl FnMut(usize, usize),
+) -> Result<Vec<HeldoutReport>, String> {
+    let mut predictors = Vec::with_capacity(stems.len());
+    for stem in stems {
+        let mut p = Predictor::load(stem, problem.clone()).map_err(|e| format!("{}: {e}", stem.display()))?;
+        p.condition(o.conditioning);
+        if let Some(first) = predictors.first().map(|f: &Predictor<P>| &f.model)
+            && (first.problem != p.model.problem || first.problem_settings != p.model.problem_settings)
+        {
+            return Err(format!(
+                "{}: a model of {} ({}), not of {} ({}) as the first: side by side needs one problem",
+                stem.display(),
+                p.model.problem,
+                p.model.problem_settings,
+                first.problem,
+                first.problem_settings
+            ));
+        }
+        predictors.push(p);
+    }
     let mut solver = Solver::new(problem.clone(), o.solver.clone()).map_err(|e| e.to_string())?;
     let total = o.seeds.len() * o.count as usize;
-    let mut instances = Vec::with_capacity(total);
+    let mut instances: Vec<Vec<Instance>> = vec![Vec::with_capacity(total); predictors.len()];
     for &seed in &o.seeds {
         for index in 0..o.count {
             let theta = problem.sample_theta(&mut Sampler::for_sample(seed, index));
-            predictor.predict(&theta).map_err(|e| format!("seed {seed} sample {index}: {e}"))?;
-            let warm = |s: &mut Solver<P>, p: &Predictor<P>| {
-                let start = WarmStart { w: &p.w, lambda: &p.lambda, nu: &p.nu };
-                s.solve_warm(&theta, start).map(Solve::of).map_err(|e| e.to_string())
-            };
-            let cold = |s: &mut Solver<P>| s.solve_cold(&theta).map(Solve::of).map_err(|e| e.to_string());
-            // The two orders alternate: neither solve always follows the other.
-            let (cold, warm) = if index % 2 == 0 {
-                let c = cold(&mut solver)?;
-                (c, warm(&mut solver, &predictor)?)
-            } else {
-                let w = warm(&mut solver, &predictor)?;
-                (cold(&mut solver)?, w)
-            };
-            instances.push(Instance { seed, index, cold, warm });
-            progress(instances.len(), total);
+            for p in &mut predictors {
+                p.predict(&theta).map_err(|e| format!("seed {seed} sample {index}: {e}"))?;
+            }
+            // Solve k of n + 1: 0 cold, m + 1 warm from model m. The order rotates by
+            // one per instance, so that no solve always follows another (with one model:
+            // cold first on even instances, warm first on odd ones).
+            let n = predictors.len() + 1;
+            let mut solves: Vec<Option<Solve>> = vec![None; n];
+            for k in (0..n).map(|k| (k + index as usize) % n) {
+                let solved = if k == 0 {
+                    solver.solve_cold(&theta)
+                } else {
+                    let p = &predictors[k - 1];
+                    solver.solve_warm(&theta, WarmStart { w: &p.w, lambda: &p.lambda, nu: &p.nu })
+                };
+                solves[k] = Some(solved.map(|s| Solve::of(&s)).map_err(|e| e.to_string())?);
+            }
+            let mut solves = solves.into_iter().flatten();
+            let cold = solves.next().ok_or("no cold solve")?;
+            for (m, warm) in solves.enumerate() {
+                instances[m].push(Instance { seed, index, cold: cold.clone(), warm });
+            }
+            progress(instances[0].len(), total);
         }
     }
-    let seeds =
-        o.seeds.iter().map(|&s| summary(s, &instances.iter().filter(|i| i.seed == s).collect::<Vec<_>>())).collect();
-    Ok(HeldoutReport {
-        format: HELDOUT_FORMAT.into(),
-        model: model.name.clone(),
-        problem: model.problem.clone(),
-        settings: settings.clone(),
-        cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
-        solver: o.solver.clone(),
-        conditioning: (predictor.repair, predictor.floor_duals),
-        seeds,
-        instances,
-    })
+    Ok(predictors
+        .iter()
+        .zip(instances)
+        .map(|(p, instances)| HeldoutReport {
+            format: HELDOUT_FORMAT.into(),
+            model: p.model.name.clone(),
+            problem: p.model.problem.clone(),
+            settings: settings.clone(),
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            solver: o.solver.clone(),
+            conditioning: (p.repair, p.floor_duals),
+            seeds: o
+                .seeds
+                .iter()
+                .map(|&s| summary(s, &instances.iter().filter(|i| i.seed == s).collect::<Vec<_>>()))
+                .collect(),
+            instances,
+        })
+        .collect())
+}
+
+/// The side-by-side table of [`heldout_side_by_side`]'s reports: per seed, each
+/// model's time and iteration reductions against the shared cold solves, and each
+/// model's difference from the first.
+pub fn side_by_side_markdown(reports: &[HeldoutReport]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let Some(first) = reports.first() else { return s };
+    let _ = writeln!(
+        s,
+        "# Side by side on fresh seeds ({}, settings {}; {} core(s)): less IPOPT time (fewer iterations), %, against the same cold solves\n",
+        first.problem, first.settings, first.cores
+    );
+    let _ = write!(s, "| seed |");
+    for r in reports {
+        let _ = write!(s, " {} |", r.model);
+    }
+    for r in &reports[1..] {
+        let _ = write!(s, " {} minus {} (points) |", r.model, first.model);
+    }
+    let _ = writeln!(s, "\n|{}", "---|".repeat(2 * reports.len()));
+    let row = |s: &mut String, label: &str, pick: &dyn Fn(&HeldoutReport) -> (f64, f64)| {
+        let _ = write!(s, "| {label} |");
+        for r in reports {
+            let (t, i) = pick(r);
+            let _ = write!(s, " {t:.1} ({i:.1}) |");
+        }
+        let (t0, i0) = pick(first);
+        for r in &reports[1..] {
+            let (t, i) = pick(r);
+            let _ = write!(s, " {:+.1} ({:+.1}) |", t - t0, i - i0);
+        }
+        let _ = writeln!(s);
+    };
+    for (k, seed) in first.seeds.iter().enumerate() {
+        row(&mut s, &seed.seed.to_string(), &|r| {
+            let x = &r.seeds[k];
+            (x.time_reduction_percent, x.iteration_reduction_percent)
+        });
+    }
+    row(&mut s, "mean", &|r| {
+        let n = r.seeds.len().max(1) as f64;
+        (
+            r.seeds.iter().map(|x| x.time_reduction_percent).sum::<f64>() / n,
+            r.seeds.iter().map(|x| x.iteration_reduction_percent).sum::<f64>() / n,
+        )
+    });
+    s
 }
 
 impl HeldoutReport {

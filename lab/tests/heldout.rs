@@ -52,3 +52,66 @@ fn heldout_solves_fresh_seeds_cold_and_warm_and_records_them() {
     let missing = run(&["heldout", "--model", tmp.path().join("none").to_str().unwrap()]);
     assert_eq!(missing.status.code(), Some(2));
 }
+
+#[test]
+fn heldout_side_by_side_shares_the_cold_solves_and_refuses_another_problem() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("both");
+    let (a, b) = (shipped("rover-ff-lagrangian-mse"), shipped("rover-ff-lagrangian-mse-dagger2"));
+    let printed = run(&[
+        "heldout",
+        "--model",
+        &a,
+        "--against",
+        &a,
+        "--against",
+        &b,
+        "--seed",
+        "4242",
+        "--count",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    ok(&printed);
+    let read = |p: &Path| -> Value { serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap() };
+    let (first, same, other) = (
+        read(&out.join("heldout.json")),
+        read(&out.join("against-1/heldout.json")),
+        read(&out.join("against-2/heldout.json")),
+    );
+    assert_eq!(other["model"], "rover-ff-lagrangian-mse-dagger2");
+    let instances = |r: &Value| r["instances"].as_array().unwrap().clone();
+    let (f, s, o) = (instances(&first), instances(&same), instances(&other));
+    assert_eq!((f.len(), s.len(), o.len()), (3, 3, 3));
+    for k in 0..3 {
+        // One cold solve per instance, shared by every report, times included.
+        assert_eq!(f[k]["cold"], s[k]["cold"]);
+        assert_eq!(f[k]["cold"], o[k]["cold"]);
+        // The same model twice: the same warm start, so the same iterations and optimum.
+        assert_eq!(f[k]["warm"]["iterations"], s[k]["warm"]["iterations"]);
+        assert_eq!(f[k]["warm"]["cost"], s[k]["warm"]["cost"]);
+    }
+    let md = std::fs::read_to_string(out.join("side-by-side.md")).unwrap();
+    assert!(md.contains("| 4242 |") && md.contains("| mean |") && md.contains("minus rover-ff-lagrangian-mse"), "{md}");
+
+    // Another problem's model: one line, exit 2.
+    let refused = run(&[
+        "heldout",
+        "--model",
+        &a,
+        "--against",
+        &shipped("rendezvous-ff-lagrangian-mse"),
+        "--seed",
+        "1",
+        "--count",
+        "1",
+        "--out",
+        tmp.path().join("refused").to_str().unwrap(),
+    ]);
+    assert_eq!(refused.status.code(), Some(2));
+    let stderr = String::from_utf8_lossy(&refused.stderr);
+    let last = stderr.trim().lines().last().unwrap_or_default();
+    assert!(last.starts_with("toast-lab: error:") && last.contains("rendezvous model"), "{stderr}");
+    assert_eq!(stderr.lines().filter(|l| l.contains("error")).count(), 1, "{stderr}");
+}

@@ -2,8 +2,8 @@
 
 use super::eval::progress_bar;
 use super::{Failure, Outcome};
-use crate::heldout::{HeldoutOptions, heldout};
-use std::path::PathBuf;
+use crate::heldout::{HeldoutOptions, heldout_side_by_side, side_by_side_markdown};
+use std::path::{Path, PathBuf};
 use toast_planner::{Problem, ProblemSettings, ProblemTask, Registry};
 use toast_predictor::model_file::{ModelFile, model_paths};
 use toast_solver::SolverOptions;
@@ -18,11 +18,23 @@ use toast_solver::SolverOptions;
 /// iteration and time reductions, statuses, the largest warm solve against the cold
 /// mean, the cost of an iteration) and the mean and range over the seeds; writes
 /// OUT/heldout.json (every solve) and OUT/heldout.md.
+///
+/// With --against M2 (repeatable), every instance is also solved warm from each further
+/// model, in the same process and against the same cold solves, the order of the solves
+/// rotating: the way to compare two models (separate runs move the same cold solves by a
+/// third on a shared machine). Their reports go to OUT/against-K/ (K = 1, 2, ...) and the
+/// comparison, per seed and each model's difference from --model, to
+/// OUT/side-by-side.md.
+///
+/// Example: toast-lab heldout --model models/rover-ff-lagrangian-mse --against out/my-rover-ff
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Model stem (MODEL.json + MODEL.safetensors).
     #[arg(long)]
     model: PathBuf,
+    /// Further models of the same problem, solved warm on the same instances (repeatable).
+    #[arg(long)]
+    against: Vec<PathBuf>,
     /// Sampling seeds (repeatable); default: --seeds fresh ones, drawn at random.
     #[arg(long = "seed")]
     seed: Vec<u64>,
@@ -55,17 +67,29 @@ impl ProblemTask for Run<'_> {
         solver.validate().map_err(Failure::input)?;
         let options = HeldoutOptions { seeds, count: a.count, solver, conditioning: a.conditioning.get() };
         let bar = progress_bar("solve");
-        let report = heldout(problem, settings, &a.model, &options, |done, total| {
+        let stems: Vec<&Path> = std::iter::once(&a.model).chain(&a.against).map(PathBuf::as_path).collect();
+        let reports = heldout_side_by_side(problem, settings, &stems, &options, |done, total| {
             bar.set_length(total as u64);
             bar.set_position(done as u64);
         })
         .map_err(Failure::input)?;
         bar.finish_and_clear();
-        std::fs::create_dir_all(out).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
-        toast_planner::files::write_json(&out.join("heldout.json"), &report).map_err(Failure::output)?;
-        let md = report.markdown();
-        std::fs::write(out.join("heldout.md"), &md).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
-        toast_shared::out!("{md}")?;
+        let write = |dir: &Path, name: &str, text: &str| {
+            std::fs::create_dir_all(dir)
+                .and_then(|()| std::fs::write(dir.join(name), text))
+                .map_err(|e| Failure::output(format!("{}: {e}", dir.join(name).display())))
+        };
+        for (k, report) in reports.iter().enumerate() {
+            let dir = if k == 0 { out.clone() } else { out.join(format!("against-{k}")) };
+            write(&dir, "heldout.md", &report.markdown())?;
+            toast_planner::files::write_json(&dir.join("heldout.json"), report).map_err(Failure::output)?;
+            toast_shared::out!("{}", report.markdown())?;
+        }
+        if reports.len() > 1 {
+            let md = side_by_side_markdown(&reports);
+            write(out, "side-by-side.md", &md)?;
+            toast_shared::out!("{md}")?;
+        }
         eprintln!("heldout: wrote {}", out.display());
         Ok(())
     }
