@@ -63,7 +63,10 @@ stop() {
 cleanup() {
   local status=$?
   trap - EXIT INT TERM
-  kill "$WATCH" 2>/dev/null || true
+  # Only this script's own shell cleans up: a subshell forked from it (the watch below)
+  # that is killed before it has reset the inherited traps runs them too.
+  [[ $BASHPID == "$$" ]] || exit "$status"
+  kill "${WATCH:-}" 2>/dev/null || true
   stop "${PIDS[@]}"
   "$BIN/toast-simulator" cleanup >/dev/null 2>&1 || true
   exit "$status"
@@ -114,10 +117,12 @@ make_starts() {
 
 # Starts the solver for $PROBLEM under $PREFIX, logging to OUT/solver.log, and waits
 # until its ports are open; sets SOLVER to its pid. LINEAR_SOLVER=mumps in the
-# environment picks IPOPT's MUMPS instead of the default faer.
+# environment picks IPOPT's MUMPS instead of the default faer; MEMORY_TRACE=FILE has the
+# solver write a line there whenever its resident memory changed over a cycle.
 start_solver() {
   start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" "${SETS[@]}" --exit-with-parent \
     --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN \
+    ${MEMORY_TRACE:+--memory-trace "$MEMORY_TRACE"} \
     ${LINEAR_SOLVER:+--linear-solver "$LINEAR_SOLVER"}
   SOLVER=$LAST_PID
   wait_for_file "$OUT/solver.ready" "$SOLVER"
