@@ -14,7 +14,7 @@
 //! 2e-5: the built-in LSTM kernel's `exp` is also a polynomial (2e-7 relative,
 //! `infer/kernels.rs`) whose error the 60-step recurrence compounds (rover-lstm-
 //! lagrangian-grad 3.1e-6 on the first machine, where onnxruntime differs from the
-//! built-in engine by the same 2.9e-6, `scripts/onnx-check.py`).
+//! built-in engine by the same 2.9e-6, `python/tests/test_onnxruntime.py`).
 
 use std::path::{Path, PathBuf};
 use toast_planner::{Builtin, Problem, ProblemSettings, ProblemTask, Registry, Sampler};
@@ -88,7 +88,7 @@ impl ProblemTask for Compare<'_> {
 
 /// With `TOAST_ONNX_REFERENCE=DIR` the exports stay in DIR, each beside
 /// `NAME.reference.json` (the inputs and the built-in engine's outputs), for
-/// `scripts/onnx-check.py` to run them through onnxruntime.
+/// `python/tests/test_onnxruntime.py` to run them through onnxruntime.
 #[test]
 fn every_shipped_model_exports_and_predicts_as_the_builtin_engine() {
     let tmp = tempfile::tempdir().unwrap();
