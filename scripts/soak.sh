@@ -15,7 +15,9 @@
 # The simulator runs scenario after scenario (each one horizon or to its goal) until the
 # time is up, then is stopped with SIGTERM (so the run is marked INCOMPLETE: the soak
 # ends it, not a fault). Outputs in DIR (default out/soak): rss.tsv (seconds, cycles, the
-# three processes' VmRSS in kB), records.jsonl, the logs, summary.txt.
+# three processes' VmRSS in kB), solver-memory.tsv (every cycle over which the solver's
+# memory changed, with its seq and how it was answered: join with records.jsonl to name
+# the solve that raised it), records.jsonl, the logs, summary.txt.
 set -euo pipefail
 USAGE="scripts/soak.sh [--minutes N] [--rate HZ] [--predictor P] [--events LIST] [--every S] [--settle S] [--problem NAME] [--seed S] [--out DIR]"
 source "$(dirname "${BASH_SOURCE[0]}")/lib-pipeline.sh"
@@ -29,7 +31,7 @@ while (($#)); do
     --predictor) need "$@"; PREDICTOR=$2; shift 2 ;;
     --every) need "$@"; EVERY=$2; shift 2 ;;
     --settle) need "$@"; SETTLE=$2; shift 2 ;;
-    -h | --help) sed -n '2,18p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h | --help) sed -n '2,20p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     *) usage_error "unknown argument $1 (see --help)" ;;
   esac
 done
@@ -42,7 +44,7 @@ OUT=$FRESH_OUT
 PREFIX="toast-soak-$$"
 echo "soak: $PROBLEM at $RATE Hz for $MINUTES min, predictor $PREDICTOR, events $EVENTS, VmRSS every $EVERY s (reference at $SETTLE s), cores $CORES; $(date -u '+%F %T UTC'), $(nproc) cores ($(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs)); outputs in $OUT"
 
-start_solver
+MEMORY_TRACE=$OUT/solver-memory.tsv start_solver
 start_predictor "$PREDICTOR" "$OUT" "$OUT/predictor.log"
 taskset -c "$CORES" "$BIN/toast-simulator" run --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" --exit-with-parent \
   --scenarios 1000000 --seed "$SEED" --rate "$RATE" --events "$EVENTS" --out "$OUT" "${SETS[@]}" $SPIN \

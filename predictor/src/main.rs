@@ -14,5 +14,6 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn main() -> std::process::ExitCode {
     let _ = toast_shared::allocator::keep_freed_pages();
+    let _ = toast_shared::allocator::no_transparent_huge_pages();
     toast_predictor::cli::main::<toast_planner::Builtin>()
 }

@@ -57,6 +57,26 @@ pub fn keep_freed_pages() -> PagesKept {
     PagesKept::Kept
 }
 
+/// Turns transparent huge pages off for this process (`prctl(PR_SET_THP_DISABLE)`), unless
+/// `MIMALLOC_ALLOW_THP` says otherwise; returns whether it did.
+///
+/// mimalloc asks the kernel for huge pages on its arenas (`madvise(MADV_HUGEPAGE)`,
+/// honoured where THP is `always` or `madvise`, as on Debian's default). The heap then
+/// becomes resident 2 MB at a time: a solve that reaches one byte past the high-water
+/// mark makes the kernel zero a whole 2 MB page inside that solve, and the resident
+/// memory steps by 2,048 kB (the soak's steps; docs/faults.md). With 4 kB pages it grows
+/// by what is touched. Real-time practice turns THP off for the same reason (the
+/// zeroing and khugepaged's compaction are latency). Memory made huge before the call
+/// stays so.
+pub fn no_transparent_huge_pages() -> Result<bool, String> {
+    if std::env::var_os("MIMALLOC_ALLOW_THP").is_some() {
+        return Ok(false);
+    }
+    rustix::thread::disable_transparent_huge_pages(true)
+        .map(|()| true)
+        .map_err(|e| format!("cannot turn transparent huge pages off: {e}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -72,5 +92,14 @@ mod tests {
         assert_eq!(unsafe { mi_option_get(PURGE_DELAY) }, -1);
         // Once set, it reads -1: a second call leaves it alone.
         assert_eq!(keep_freed_pages(), PagesKept::UnknownOption(-1));
+    }
+
+    #[test]
+    fn transparent_huge_pages_are_turned_off() {
+        if std::env::var_os("MIMALLOC_ALLOW_THP").is_some() {
+            return;
+        }
+        assert_eq!(no_transparent_huge_pages(), Ok(true));
+        assert_eq!(rustix::thread::transparent_huge_pages_are_disabled(), Ok(true));
     }
 }

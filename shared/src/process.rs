@@ -19,6 +19,14 @@ pub fn exit_with_parent() -> Result<(), String> {
     Ok(())
 }
 
+/// This process's resident memory (the `resident` field of `/proc/self/statm`, as
+/// VmRSS counts it), kB; `None` where the kernel does not say (not Linux).
+pub fn resident_kb() -> Option<u64> {
+    let statm = std::fs::read_to_string("/proc/self/statm").ok()?;
+    let pages: u64 = statm.split_whitespace().nth(1)?.parse().ok()?;
+    Some(pages.saturating_mul(rustix::param::page_size() as u64) / 1024)
+}
+
 /// An exclusive lock on a directory (a `.lock` file in it, holding the holder's pid),
 /// released when dropped or when the process dies.
 #[derive(Debug)]
@@ -61,6 +69,17 @@ impl DirLock {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn resident_memory_is_read_and_grows_with_touched_pages() {
+        let before = resident_kb().expect("Linux reports it");
+        assert!(before > 0);
+        let block = vec![1u8; 64 << 20];
+        std::hint::black_box(&block);
+        let after = resident_kb().unwrap();
+        assert!(after >= before + 32 * 1024, "{before} -> {after} kB with 64 MB touched");
+        drop(block);
+    }
 
     #[test]
     fn a_directory_is_locked_once_and_freed_when_dropped() {

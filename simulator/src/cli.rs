@@ -242,6 +242,12 @@ fn solver_deadline_ms(a: &RunArgs) -> f64 {
 /// command, and exits as every toast-rt binary does (0, 2 for bad input with a one-line
 /// message, 1 otherwise).
 pub fn main<R: Registry>() -> ExitCode {
+    // As the solver and the predictor: freed pages kept, 4 kB pages, so that the resident
+    // memory is flat after the first scenarios (toast_shared::allocator; with the C
+    // library's malloc it dipped by 1.4-1.9 MB at the same cycle of every 30-minute
+    // soak, and came back). Memory, not results: neither can fail in a way that matters.
+    let _ = toast_shared::allocator::keep_freed_pages();
+    let _ = toast_shared::allocator::no_transparent_huge_pages();
     if let Err(e) = R::check() {
         return toast_shared::exit::finish(
             "toast-simulator",

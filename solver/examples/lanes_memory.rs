@@ -107,6 +107,8 @@ fn run<P: Ocp + Clone + Send + 'static>(problem: P, args: &[String]) -> Result<(
         toast_shared::allocator::keep_freed_pages(),
         std::env::var("MIMALLOC_PURGE_DELAY").ok()
     );
+    // As toast-solver does (solver/src/cli/mod.rs).
+    println!("transparent huge pages off: {:?}", toast_shared::allocator::no_transparent_huge_pages());
     let high = Arc::new(AtomicU64::new(rss_kb()));
     let started = std::time::Instant::now();
     let lanes: Vec<_> = (0..2)

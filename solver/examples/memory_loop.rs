@@ -34,6 +34,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = args.next().map_or(Ok(11), |a| a.parse())?;
     if args.next().as_deref() != Some("purge") {
         println!("freed pages: {:?}", toast_shared::allocator::keep_freed_pages());
+        println!("transparent huge pages off: {:?}", toast_shared::allocator::no_transparent_huge_pages());
     }
     let problem = Rover::default();
     let thetas: Vec<Vec<f64>> =

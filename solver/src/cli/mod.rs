@@ -53,8 +53,10 @@ enum Command {
 /// message, 1 otherwise).
 pub fn main<R: Registry>() -> ExitCode {
     // Before the first solve: the resident memory is then its first solves' high-water
-    // mark for the life of the process (toast_shared::allocator).
+    // mark for the life of the process, grown 4 kB at a time (toast_shared::allocator).
+    // Neither can fail in a way that matters for the answers: memory, not results.
     let _ = toast_shared::allocator::keep_freed_pages();
+    let _ = toast_shared::allocator::no_transparent_huge_pages();
     if let Err(e) = R::check() {
         return toast_shared::exit::finish(
             "toast-solver",

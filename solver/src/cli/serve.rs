@@ -73,6 +73,13 @@ pub struct Args {
     /// Directory for the latency histograms (solver-*.hgrm, solver-summary.json).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write a line to this file whenever the process's resident memory changed during
+    /// a cycle (read after the answer is sent and the next shift prepared, off the
+    /// critical path): seconds, the problem's seq, VmRSS and its change in kB, and how
+    /// the cycle was answered. What `scripts/soak.sh` keeps, to name the solve that
+    /// raised the memory.
+    #[arg(long)]
+    memory_trace: Option<PathBuf>,
     /// File created once the ports are open (for launch scripts).
     #[arg(long)]
     ready_file: Option<PathBuf>,
@@ -242,6 +249,7 @@ impl ProblemTask for Serve<'_> {
         // The problem of this cycle, copied out of shared memory (its buffer reused).
         let mut problem_msg: Owned<ProblemHeader> = Owned::new(ProblemHeader::default(), dims.problem_len());
         let mut saved = std::time::Instant::now();
+        let mut trace = args.memory_trace.as_deref().map(MemoryTrace::create).transpose()?;
         while !ipc::stop_requested(&node) && args.cycles.is_none_or(|c| answered < c) {
             // Every few seconds the histograms reach the disk: a kill loses at most those.
             if let Some(dir) = args.out.as_deref()
@@ -268,6 +276,7 @@ impl ProblemTask for Serve<'_> {
             problem_msg.copy_from(p.user_header(), p.payload());
             drop(p);
             let problem = problem_msg.view(&dims).map_err(Failure::internal)?;
+            let seq = problem.header.seq;
             outbox.received_ns.store(received, Ordering::Release);
             let a = server.serve(&problem, received).map_err(Failure::internal)?;
             let sent = outbox.sent_ns.load(Ordering::Acquire);
@@ -290,6 +299,9 @@ impl ProblemTask for Serve<'_> {
             answered += 1;
             // Off the critical path: the next cycle's shift.
             server.prepare();
+            if let Some(t) = trace.as_mut() {
+                t.after(seq, &a)?;
+            }
         }
         let (bad_warm, stale_warm) = server.warm_tallies();
         drop(server);
@@ -301,6 +313,51 @@ impl ProblemTask for Serve<'_> {
             foreign_warm.load(Ordering::Relaxed)
         );
         stages.lock().finish(args.out.as_deref()).map_err(Failure::output)
+    }
+}
+
+/// `--memory-trace`: a line whenever the resident memory changed over a cycle.
+struct MemoryTrace {
+    file: std::io::BufWriter<std::fs::File>,
+    path: PathBuf,
+    start: std::time::Instant,
+    last_kb: u64,
+}
+
+impl MemoryTrace {
+    fn create(path: &std::path::Path) -> Result<Self, Failure> {
+        let failed = |e: std::io::Error| Failure::output(format!("{}: {e}", path.display()));
+        let mut file = std::io::BufWriter::new(std::fs::File::create(path).map_err(failed)?);
+        let last_kb = toast_shared::process::resident_kb().unwrap_or(0);
+        use std::io::Write;
+        writeln!(file, "seconds\tseq\trss_kB\tchange_kB\tlane\tstatus\tstart\tipopt_ms\traced\titerate")
+            .and_then(|()| writeln!(file, "0.000\t-\t{last_kb}\t0\t-\t-\t-\t-\t-\t-"))
+            .and_then(|()| file.flush())
+            .map_err(failed)?;
+        Ok(Self { file, path: path.to_path_buf(), start: std::time::Instant::now(), last_kb })
+    }
+
+    fn after(&mut self, seq: u64, a: &crate::serving::Answered) -> Result<(), Failure> {
+        let Some(kb) = toast_shared::process::resident_kb() else { return Ok(()) };
+        if kb == self.last_kb {
+            return Ok(());
+        }
+        use std::io::Write;
+        let change = kb as i64 - self.last_kb as i64;
+        self.last_kb = kb;
+        writeln!(
+            self.file,
+            "{:.3}\t{seq}\t{kb}\t{change:+}\t{}\t{}\t{:?}\t{:.3}\t{}\t{}",
+            self.start.elapsed().as_secs_f64(),
+            a.lane,
+            a.status.name(),
+            a.used,
+            a.ipopt_ns as f64 / 1e6,
+            a.raced,
+            a.iterate
+        )
+        .and_then(|()| self.file.flush())
+        .map_err(|e| Failure::output(format!("{}: {e}", self.path.display())))
     }
 }
 
