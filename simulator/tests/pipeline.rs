@@ -153,12 +153,29 @@ impl Pipeline {
 #[test]
 fn every_cycle_gets_a_trajectory_from_the_predictors_warm_start() {
     let pl = Pipeline::new("clean");
-    let solver = pl.solver("solver.ready", 5000);
+    let trace = pl.path("solver-memory.tsv");
+    let solver = pl.serve(
+        "toast-solver",
+        "solver.ready",
+        &["--problem", "rover", "--warm-deadline-ms", "5000", "--memory-trace", trace.to_str().unwrap()],
+    );
     let predictor = pl.predictor("cold", "predictor.ready");
     let mut sim = pl.simulator(20, 30_000);
     assert!(sim.0.wait().unwrap().success());
     let recs = records(pl.dir.path());
     assert_eq!(recs.len(), 20);
+    // The memory trace: a header, the start, then a line per cycle over which the
+    // solver's memory changed (the first solve's, at least), each change adding up.
+    let lines: Vec<Vec<String>> =
+        std::fs::read_to_string(&trace).unwrap().lines().map(|l| l.split('\t').map(str::to_string).collect()).collect();
+    assert_eq!(lines[0][..4], ["seconds", "seq", "rss_kB", "change_kB"]);
+    assert!(lines.len() >= 3 && lines[1][1] == "-", "{lines:?}");
+    let kb = |l: &Vec<String>| l[2].parse::<i64>().unwrap();
+    for w in lines[1..].windows(2) {
+        let seq: u64 = w[1][1].parse().unwrap();
+        assert!((1..=20).contains(&seq) && w[1][5] == "Solve_Succeeded", "{w:?}");
+        assert_eq!(kb(&w[1]) - kb(&w[0]), w[1][3].parse::<i64>().unwrap(), "{w:?}");
+    }
     for r in &recs {
         assert!(r.answered && r.solved, "cycle {}: {r:?}", r.seq);
         assert_eq!((r.warm.as_str(), r.warm_source.as_str(), r.applied.as_str()), ("predictor", "cold", "solver"));

@@ -77,7 +77,8 @@ pub struct Args {
     /// a cycle (read after the answer is sent and the next shift prepared, off the
     /// critical path): seconds, the problem's seq, VmRSS and its change in kB, and how
     /// the cycle was answered. What `scripts/soak.sh` keeps, to name the solve that
-    /// raised the memory.
+    /// raised the memory. A path that cannot be created is refused at start; a write
+    /// that fails later stops the trace, not the solver.
     #[arg(long)]
     memory_trace: Option<PathBuf>,
     /// File created once the ports are open (for launch scripts).
@@ -299,8 +300,10 @@ impl ProblemTask for Serve<'_> {
             answered += 1;
             // Off the critical path: the next cycle's shift.
             server.prepare();
-            if let Some(t) = trace.as_mut() {
-                t.after(seq, &a)?;
+            // A trace that cannot be written any more is dropped, never the loop.
+            if let Some(Err(e)) = trace.as_mut().map(|t| t.after(seq, &a)) {
+                eprintln!("toast-solver: {e}; the memory trace stops here");
+                trace = None;
             }
         }
         let (bad_warm, stale_warm) = server.warm_tallies();
@@ -337,7 +340,7 @@ impl MemoryTrace {
         Ok(Self { file, path: path.to_path_buf(), start: std::time::Instant::now(), last_kb })
     }
 
-    fn after(&mut self, seq: u64, a: &crate::serving::Answered) -> Result<(), Failure> {
+    fn after(&mut self, seq: u64, a: &crate::serving::Answered) -> Result<(), String> {
         let Some(kb) = toast_shared::process::resident_kb() else { return Ok(()) };
         if kb == self.last_kb {
             return Ok(());
@@ -357,7 +360,7 @@ impl MemoryTrace {
             a.iterate
         )
         .and_then(|()| self.file.flush())
-        .map_err(|e| Failure::output(format!("{}: {e}", self.path.display())))
+        .map_err(|e| format!("{}: {e}", self.path.display()))
     }
 }
 
