@@ -51,7 +51,8 @@ def test_onnxruntime_gives_the_builtin_outputs(ref):
     except ImportError as e:
         need("onnxruntime", str(e))
     name = ref.name.removesuffix(".reference.json")
-    arch = json.loads(ref.with_name(name + ".json").read_text())["net"]["arch"]
+    # The shipped model's architecture (the export's own JSON says `onnx`).
+    arch = json.loads((SHIPPED / (name + ".json")).read_text())["net"]["arch"]
     cases = json.loads(ref.read_text())
     assert len(cases) >= 5
     session = ort.InferenceSession(str(ref.with_name(name + ".onnx")), providers=["CPUExecutionProvider"])
