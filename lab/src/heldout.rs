@@ -232,7 +232,7 @@ pub fn heldout_side_by_side<P: Ocp + Clone + 'static>(
                     let p = &predictors[k - 1];
                     solver.solve_warm(&theta, WarmStart { w: &p.w, lambda: &p.lambda, nu: &p.nu })
                 };
-                solves[k] = Some(solved.map(|s| Solve::of(&s)).map_err(|e| e.to_string())?);
+                solves[k] = Some(solved.map(Solve::of).map_err(|e| e.to_string())?);
             }
             let mut solves = solves.into_iter().flatten();
             let cold = solves.next().ok_or("no cold solve")?;
