@@ -175,7 +175,7 @@ pub fn heldout<P: Ocp + Clone + 'static>(
     o: &HeldoutOptions,
     progress: impl FnMut(usize, usize),
 ) -> Result<HeldoutReport, String> {
-    let mut reports = heldout_side_by_side(problem, settings, &[stem], o, progress)?;
+    let mut reports = heldout_side_by_side(problem, settings, &[stem], o, || (), progress)?;
     reports.pop().ok_or_else(|| "no model".to_string())
 }
 
@@ -185,12 +185,14 @@ pub fn heldout<P: Ocp + Clone + 'static>(
 /// are compared on the same instances, against the same cold solves, under the same
 /// load, which separate runs cannot give (the same cold solves moved by a third between
 /// two runs on the project's VM). One report per model, in the order of `stems`; every
-/// report holds the shared cold solves.
+/// report holds the shared cold solves. `loaded()` runs once every model has loaded,
+/// before the first solve (so that what a caller prints then follows no refusal).
 pub fn heldout_side_by_side<P: Ocp + Clone + 'static>(
     problem: P,
     settings: &ProblemSettings,
     stems: &[&Path],
     o: &HeldoutOptions,
+    loaded: impl FnOnce(),
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Vec<HeldoutReport>, String> {
     let mut predictors = Vec::with_capacity(stems.len());
@@ -212,6 +214,7 @@ pub fn heldout_side_by_side<P: Ocp + Clone + 'static>(
         predictors.push(p);
     }
     let mut solver = Solver::new(problem.clone(), o.solver.clone()).map_err(|e| e.to_string())?;
+    loaded();
     let total = o.seeds.len() * o.count as usize;
     let mut instances: Vec<Vec<Instance>> = vec![Vec::with_capacity(total); predictors.len()];
     for &seed in &o.seeds {

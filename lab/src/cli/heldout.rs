@@ -65,10 +65,14 @@ impl ProblemTask for Run<'_> {
         let (a, seeds, out) = (self.0, self.1, &self.2);
         let solver = SolverOptions { linear_solver: a.linear_solver.clone(), ..SolverOptions::default() };
         solver.validate().map_err(Failure::input)?;
-        let options = HeldoutOptions { seeds, count: a.count, solver, conditioning: a.conditioning.get() };
-        let bar = progress_bar("solve");
+        let options =
+            HeldoutOptions { seeds: seeds.clone(), count: a.count, solver, conditioning: a.conditioning.get() };
+        // The output folder and every model first: a refusal is the only line printed.
+        std::fs::create_dir_all(out).map_err(|e| Failure::output(format!("{}: {e}", out.display())))?;
         let stems: Vec<&Path> = std::iter::once(&a.model).chain(&a.against).map(PathBuf::as_path).collect();
-        let reports = heldout_side_by_side(problem, settings, &stems, &options, |done, total| {
+        let bar = progress_bar("solve");
+        let loaded = || eprintln!("heldout: seeds {}", seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", "));
+        let reports = heldout_side_by_side(problem, settings, &stems, &options, loaded, |done, total| {
             bar.set_length(total as u64);
             bar.set_position(done as u64);
         })
@@ -112,7 +116,6 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     } else {
         args.seed.clone()
     };
-    eprintln!("heldout: seeds {}", seeds.iter().map(u64::to_string).collect::<Vec<_>>().join(", "));
     let out = args.out.clone().unwrap_or_else(|| args.model.with_extension("heldout"));
     R::run(&file.problem, &file.problem_settings, Run(&args, seeds, out)).map_err(Failure::input)?
 }
