@@ -219,6 +219,8 @@ impl ProblemTask for Task<'_> {
             }
             // The run's outputs (its --out folder and files) refused by the system.
             Err(e @ crate::run::RunError::Io(_)) => return Err(Failure::output(e)),
+            // A prefix, starts or events the problem refuses: one line, exit 2.
+            Err(e @ crate::run::RunError::Setup(_)) => return Err(Failure::input(e)),
             Err(e) => return Err(Failure::internal(e)),
         }
         // The tables from the file the run wrote (the run keeps no records in memory).

@@ -71,7 +71,11 @@ pub enum RunError {
     /// Files.
     #[error("{0}")]
     Io(String),
-    /// Problem setup.
+    /// The run's set-up refused before the first cycle (the service prefix, the
+    /// scenario starts or events against the problem): bad input.
+    #[error("{0}")]
+    Setup(String),
+    /// The problem during the loop.
     #[error("{0}")]
     Problem(String),
     /// SIGINT or SIGTERM stopped the run before its end.
@@ -134,11 +138,11 @@ pub fn marker_stem(r: usize, interleave: bool) -> String {
 /// `records.jsonl` and the problem it posed to `instances.jsonl`, and neither is kept
 /// here: a run's memory does not grow with its length (a soak runs for hours).
 pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> {
-    let services = Services::new(&cfg.prefix).map_err(RunError::Problem)?;
+    let services = Services::new(&cfg.prefix).map_err(RunError::Setup)?;
     let mut lp = ClosedLoop::new(problem, &cfg.settings, cfg.seed, cfg.plant)
         .and_then(|lp| lp.with_events(cfg.events.clone()))
         .and_then(|lp| lp.with_starts(cfg.starts.clone()))
-        .map_err(|e| RunError::Problem(e.to_string()))?;
+        .map_err(|e| RunError::Setup(e.to_string()))?;
     let dims = *lp.dims();
     std::fs::create_dir_all(&cfg.out).map_err(io(&cfg.out))?;
     let records_path = cfg.out.join("records.jsonl");
