@@ -195,6 +195,9 @@ pub fn heldout_side_by_side<P: Ocp + Clone + 'static>(
     loaded: impl FnOnce(),
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Vec<HeldoutReport>, String> {
+    if stems.is_empty() {
+        return Err("no model to evaluate".into());
+    }
     let mut predictors = Vec::with_capacity(stems.len());
     for stem in stems {
         let mut p = Predictor::load(stem, problem.clone()).map_err(|e| format!("{}: {e}", stem.display()))?;
