@@ -19,12 +19,7 @@ use toast_solver::{Solver, SolverOptions, WarmStart};
 static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 fn rss_kb() -> u64 {
-    let status = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
-    status
-        .lines()
-        .find_map(|l| l.strip_prefix("VmRSS:"))
-        .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
-        .unwrap_or(0)
+    toast_shared::process::resident_kb().unwrap_or(0)
 }
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -85,9 +85,10 @@ impl ProblemTask for Run<'_> {
         };
         for (k, report) in reports.iter().enumerate() {
             let dir = if k == 0 { out.clone() } else { out.join(format!("against-{k}")) };
-            write(&dir, "heldout.md", &report.markdown())?;
+            let md = report.markdown();
+            write(&dir, "heldout.md", &md)?;
             toast_planner::files::write_json(&dir.join("heldout.json"), report).map_err(Failure::output)?;
-            toast_shared::out!("{}", report.markdown())?;
+            toast_shared::out!("{md}")?;
         }
         if reports.len() > 1 {
             let md = side_by_side_markdown(&reports);
