@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the Python package toast_rt (python/, docs/python.md) as a user does, into one
 # abi3 wheel with maturin (--locked: python/Cargo.lock), installs it into a venv with
-# numpy and pytest (target/python-venv; maturin, numpy, pytest and onnxruntime from PyPI,
+# numpy and pytest (target/python-venv; maturin, numpy, pytest, onnxruntime and onnx from PyPI,
 # nothing else) and runs python/tests against the installed wheel, with the shipped
 # models' ONNX exports and the built-in engine's outputs (predictor/tests/onnx.rs, run
 # with TOAST_ONNX_REFERENCE=target/onnx-reference) for the onnxruntime check. The
@@ -32,8 +32,8 @@ if [[ ! -x $VENV/bin/python ]]; then
   step "python3 -m venv $VENV"
   python3 -m venv "$VENV"
 fi
-step "pip install maturin numpy pytest onnxruntime (PyPI)"
-"$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" numpy pytest onnxruntime
+step "pip install maturin numpy pytest onnxruntime onnx (PyPI)"
+"$VENV/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" numpy pytest onnxruntime onnx
 # The IPOPT a shared library can link (scripts/ipopt-pic.sh; scripts/setup.sh writes it).
 PIC=${TOAST_IPOPT_PIC:-${TOAST_DEPS:-$ROOT/.deps}/ipopt-pic}
 step "scripts/ipopt-pic.sh --out $PIC"
