@@ -172,12 +172,33 @@ fn same(args: &[String]) -> Result<bool, String> {
     }
 }
 
+const USAGE: &str = "usage: toast-records check DIR [--cycles N] [--misses-within A-B] [--misses-at-least K] [--unexplained-at-most K] [--answered-after K] | same DIR_A DIR_B";
+
+const HELP: &str = "Check what a pipeline run's records.jsonl says: every cycle recorded, the misses where
+and as many as expected (check), or two runs doing the same cycle by cycle (same).
+Exits 0 when every check holds, 1 otherwise, 2 on bad usage.";
+
+const EXAMPLE: &str = "Example (as the fault suite runs it):
+  toast-records check out/run --cycles 40 --unexplained-at-most 0
+  toast-records same out/run-a out/run-b";
+
 fn main() -> std::process::ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.first().map(String::as_str) {
         Some("check") => check(&args[1..]),
         Some("same") => same(&args[1..]),
-        _ => Err("usage: toast-records check DIR [--cycles N] [--misses-within A-B] [--misses-at-least K] [--unexplained-at-most K] [--answered-after K] | same DIR_A DIR_B".into()),
+        Some("-h" | "--help") => {
+            use std::io::Write;
+            // Not println!: a closed pipe or a full disk is an error, not a panic.
+            return match writeln!(std::io::stdout(), "{HELP}\n\n{USAGE}\n\n{EXAMPLE}") {
+                Ok(()) => std::process::ExitCode::SUCCESS,
+                Err(e) => {
+                    eprintln!("toast-records: error: stdout: {e}");
+                    std::process::ExitCode::from(2)
+                }
+            };
+        }
+        _ => Err(format!("{USAGE} (see --help)")),
     };
     match result {
         Ok(true) => std::process::ExitCode::SUCCESS,
