@@ -29,6 +29,25 @@ def references():
     return sorted(pathlib.Path(d).glob("*.reference.json"))
 
 
+def shipped_arch(ref):
+    """The shipped model's architecture (the export's own JSON says `onnx`)."""
+    name = ref.name.removesuffix(".reference.json")
+    return json.loads((SHIPPED / (name + ".json")).read_text())["net"]["arch"]
+
+
+def onnxruntime_outputs(ref, theta):
+    """The export of `ref` run by onnxruntime on the batch `theta` (the exported graphs
+    have a symbolic batch dimension), float32 as it computes."""
+    try:
+        import onnxruntime as ort
+    except ImportError as e:
+        need("onnxruntime", str(e))
+    onnx_file = ref.with_name(ref.name.removesuffix(".reference.json") + ".onnx")
+    session = ort.InferenceSession(str(onnx_file), providers=["CPUExecutionProvider"])
+    (got,) = session.run(None, {session.get_inputs()[0].name: theta})
+    return np.asarray(got)
+
+
 def need(what, why):
     # scripts/check-python.sh sets TOAST_REQUIRE_ONNXRUNTIME: there a missing piece fails.
     if os.environ.get("TOAST_REQUIRE_ONNXRUNTIME") == "1":
@@ -47,21 +66,13 @@ def test_every_shipped_model_has_a_reference():
 
 @pytest.mark.parametrize("ref", references(), ids=lambda r: r.name.removesuffix(".reference.json"))
 def test_onnxruntime_gives_the_builtin_outputs(ref):
-    try:
-        import onnxruntime as ort
-    except ImportError as e:
-        need("onnxruntime", str(e))
     name = ref.name.removesuffix(".reference.json")
-    # The shipped model's architecture (the export's own JSON says `onnx`).
-    arch = json.loads((SHIPPED / (name + ".json")).read_text())["net"]["arch"]
+    arch = shipped_arch(ref)
     cases = json.loads(ref.read_text())
     assert len(cases) >= 5
-    session = ort.InferenceSession(str(ref.with_name(name + ".onnx")), providers=["CPUExecutionProvider"])
-    # One batch: the exported graphs have a symbolic batch dimension.
     x = np.array([c["input"] for c in cases], dtype=np.float32)
     expected = np.array([c["output"] for c in cases], dtype=np.float32)
-    (got,) = session.run(None, {session.get_inputs()[0].name: x})
-    got = np.asarray(got).reshape(expected.shape)
+    got = onnxruntime_outputs(ref, x).reshape(expected.shape)
     worst = float(np.max(np.abs(got - expected) / np.maximum(np.abs(expected), 1.0)))
     bound = RELATIVE.get(arch, DEFAULT)
     print(f"{name} ({arch}): worst relative difference {worst:.2e}, bound {bound:.0e}")
@@ -98,7 +109,7 @@ def lstm_forward_f64(path, theta):
     return y.reshape(theta.shape[0], -1)
 
 
-LSTM_REFERENCES = [r for r in references() if json.loads((SHIPPED / r.name.replace(".reference", "")).read_text())["net"]["arch"] == "lstm"]
+LSTM_REFERENCES = [r for r in references() if shipped_arch(r) == "lstm"]
 
 
 @pytest.mark.parametrize("ref", LSTM_REFERENCES, ids=lambda r: r.name.removesuffix(".reference.json"))
@@ -106,18 +117,12 @@ def test_builtin_lstm_is_as_close_to_exact_arithmetic_as_onnxruntime(ref):
     """Where the two f32 engines differ by more than 1e-6, the cause is f32 itself: against
     the float64 forward both are equally far off (the built-in kernel's polynomial `exp`
     adds nothing that onnxruntime's own kernels do not)."""
-    try:
-        import onnxruntime as ort
-    except ImportError as e:
-        need("onnxruntime", str(e))
     name = ref.name.removesuffix(".reference.json")
     cases = json.loads(ref.read_text())
     theta = np.array([c["input"] for c in cases], dtype=np.float32)
     builtin = np.array([c["output"] for c in cases], dtype=np.float64)
-    session = ort.InferenceSession(str(ref.with_name(name + ".onnx")), providers=["CPUExecutionProvider"])
-    (got,) = session.run(None, {session.get_inputs()[0].name: theta})
     exact = lstm_forward_f64(ref.with_name(name + ".onnx"), theta.astype(np.float64))
-    got = np.asarray(got, dtype=np.float64).reshape(exact.shape)
+    got = onnxruntime_outputs(ref, theta).astype(np.float64).reshape(exact.shape)
 
     def off(a):
         return float(np.max(np.abs(a - exact) / np.maximum(np.abs(exact), 1.0)))
