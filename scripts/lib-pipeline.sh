@@ -117,13 +117,15 @@ make_starts() {
 
 # Starts the solver for $PROBLEM under $PREFIX, logging to OUT/solver.log, and waits
 # until its ports are open; sets SOLVER to its pid. LINEAR_SOLVER=mumps in the
-# environment picks IPOPT's MUMPS instead of the default faer; MEMORY_TRACE=FILE has the
-# solver write a line there whenever its resident memory changed over a cycle.
+# environment picks IPOPT's MUMPS instead of the default faer; HARD=1 has it solve the
+# hard problem where the problem lets real-time solves soften blocks (toast-solver serve
+# --hard); MEMORY_TRACE=FILE has the solver write a line there whenever its resident
+# memory changed over a cycle.
 start_solver() {
   start "$OUT/solver.log" "$BIN/toast-solver" serve --problem "$PROBLEM" --prefix "$PREFIX" --run "$RUN" "${SETS[@]}" --exit-with-parent \
     --warm-deadline-ms "$DEADLINE" --out "$OUT" --ready-file "$OUT/solver.ready" $SPIN \
     ${MEMORY_TRACE:+--memory-trace "$MEMORY_TRACE"} \
-    ${LINEAR_SOLVER:+--linear-solver "$LINEAR_SOLVER"}
+    ${LINEAR_SOLVER:+--linear-solver "$LINEAR_SOLVER"} ${HARD:+--hard}
   SOLVER=$LAST_PID
   wait_for_file "$OUT/solver.ready" "$SOLVER"
 }

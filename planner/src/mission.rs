@@ -18,6 +18,20 @@ pub const NEAR_GOAL_DISTANCE: f64 = 3.0;
 /// `Solve_Succeeded`. A feasible iterate is then as feasible as a converged answer.
 pub const ITERATE_TOLERANCE: f64 = 1e-4;
 
+/// A constraint block that a real-time solve may soften ([`Mission::soft_blocks`]), and
+/// the price of softening it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoftBlock {
+    /// The block's name among the problem's [`Ocp::blocks`](crate::Ocp::blocks).
+    pub block: &'static str,
+    /// The exact L1 penalty of a row's violation, in the cost's units per unit of the
+    /// row: finite and positive. Above every multiplier the row takes at a feasible
+    /// optimum, the elastic problem's optimum is the hard one wherever the hard problem is
+    /// feasible (the exact penalty); choose it from the multipliers of a dataset's
+    /// validation solves.
+    pub weight: f64,
+}
+
 /// The closed-loop facts of a problem. Object-safe (plain `f64` slices), so that the
 /// simulator asks any problem through `Option<&dyn Mission>`.
 pub trait Mission {
@@ -47,6 +61,17 @@ pub trait Mission {
     /// none does (a budget stop is then never followed, as before this fact).
     fn iterate_tolerance(&self) -> f64 {
         ITERATE_TOLERANCE
+    }
+
+    /// The constraint blocks a real-time solve may soften. The serving solver then solves
+    /// the elastic problem: each row of these blocks gets a slack variable with the
+    /// block's exact L1 penalty ([`SoftBlock::weight`]), so that an event that leaves no
+    /// feasible plan (an obstacle that appears too close to pass) gives the plan of least
+    /// weighted violation within the cycle's budget instead of IPOPT's proof of
+    /// infeasibility, and the record says how far the plan violates them. Offline solves
+    /// (datasets, benches, evaluations) stay hard. Default: none (every block hard).
+    fn soft_blocks(&self) -> Vec<SoftBlock> {
+        Vec::new()
     }
 
     /// Whether a closed-loop run of instance `theta` is over at state `z`. Default:

@@ -547,6 +547,7 @@ impl PyProblem {
             max_wall_time_s: max_solve_ms.map(|ms| ms / 1e3),
             extra: ipopt_options(ipopt)?,
             keep_structure: !fresh_setup,
+            elastic: false,
         };
         if warm.is_none() {
             // One cold solve: mu_init is its barrier start (as `toast-solver solve`).

@@ -317,6 +317,11 @@ pub struct TrajectoryHeader {
     /// IPOPT's time before its first iterate (its set-up, the start's evaluations, the
     /// initial multipliers: `toast_solver::SolveWork::setup`), microseconds, saturating.
     pub setup_us: u32,
+    /// How far `w` violates the rows the solver was allowed to soften (the problem's
+    /// soft blocks, solved elastic: the largest excess over their bounds, in the
+    /// problem's units; `violation` counts them only beyond their slacks). 0 for a hard
+    /// solve; infinite where the solver had no point. Never NaN.
+    pub slack: f64,
 }
 
 impl Default for TrajectoryHeader {
@@ -630,8 +635,8 @@ impl<'a> WarmStartMut<'a> {
 
 impl<'a> TrajectoryRef<'a> {
     /// The trajectory of `header` and `numbers`, if it is one of `dims`' problem (the
-    /// fingerprint, lengths, known warm and point codes, a violation of at least 0 and not
-    /// NaN, finite numbers); its run and cycle are the reader's to judge.
+    /// fingerprint, lengths, known warm and point codes, a violation and a slack of at
+    /// least 0 and not NaN, finite numbers); its run and cycle are the reader's to judge.
     pub fn new(header: &'a TrajectoryHeader, numbers_: &'a [f64], dims: &Dims) -> Result<Self, Malformed> {
         if header.problem != dims.problem {
             return Err(Malformed::Problem { got: header.problem, expected: dims.problem });
@@ -645,8 +650,10 @@ impl<'a> TrajectoryRef<'a> {
         if PointKind::from_code(header.point).is_none() {
             return Err(Malformed::Code { field: "point", code: header.point });
         }
-        if header.violation.is_nan() || header.violation < 0.0 {
-            return Err(Malformed::Range { field: "violation", value: header.violation, range: ">= 0, not NaN" });
+        for (field, value) in [("violation", header.violation), ("slack", header.slack)] {
+            if value.is_nan() || value < 0.0 {
+                return Err(Malformed::Range { field, value, range: ">= 0, not NaN" });
+            }
         }
         let (w, rest) = numbers_.split_at(dims.n_w);
         let (lambda, nu) = rest.split_at(dims.n_g);

@@ -31,7 +31,7 @@ fn warm_start_header_layout() {
 
 #[test]
 fn trajectory_header_layout() {
-    assert_eq!((size_of::<TrajectoryHeader>(), align_of::<TrajectoryHeader>()), (272, 8));
+    assert_eq!((size_of::<TrajectoryHeader>(), align_of::<TrajectoryHeader>()), (280, 8));
     assert_eq!(offset_of!(TrajectoryHeader, run), 0);
     assert_eq!(offset_of!(TrajectoryHeader, ipopt_ns), 64);
     assert_eq!(offset_of!(TrajectoryHeader, cost), 80);
@@ -43,6 +43,7 @@ fn trajectory_header_layout() {
     assert_eq!(offset_of!(TrajectoryHeader, lanes), 192);
     assert_eq!(offset_of!(TrajectoryHeader, violation), 256);
     assert_eq!(offset_of!(TrajectoryHeader, point), 264);
+    assert_eq!(offset_of!(TrajectoryHeader, slack), 272);
 }
 
 #[test]

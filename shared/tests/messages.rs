@@ -90,6 +90,17 @@ fn malformed_messages_are_refused_with_the_reason() {
         assert!(matches!(e, Malformed::Range { field: "violation", .. }), "{bad}: {e}");
         assert!(!e.to_string().contains('\n'));
     }
+    t.header.violation = 0.0;
+    // So is the slack of the soft blocks (0 for a hard solve).
+    for ok in [0.0, 5.6e-3, f64::INFINITY] {
+        t.header.slack = ok;
+        assert!(t.view(&d).is_ok(), "{ok}");
+    }
+    for bad in [f64::NAN, -1e-12, f64::NEG_INFINITY] {
+        t.header.slack = bad;
+        let e = t.view(&d).unwrap_err();
+        assert!(matches!(e, Malformed::Range { field: "slack", .. }), "{bad}: {e}");
+    }
 }
 
 #[test]

@@ -264,6 +264,7 @@ impl<P: Ocp> ClosedLoop<P> {
             applied: "stop".into(),
             cost: None,
             violation: None,
+            slack: None,
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
             distance: None,
@@ -293,6 +294,7 @@ impl<P: Ocp> ClosedLoop<P> {
             rec.predictor_compute_us = t.predictor_compute_ns as f64 / 1e3;
             rec.cost = Some(t.cost);
             rec.violation = Some(t.violation).filter(|v| v.is_finite());
+            rec.slack = Some(t.slack).filter(|&s| s > self.tolerance && s.is_finite());
             rec.budget_ms = f64::from(t.budget_us) / 1e3;
             rec.timed_out = SolveStatus::from_code(t.status).is_out_of_time();
             rec.lane = Some(t.lane);
@@ -440,6 +442,30 @@ mod tests {
         let rec = lp.apply(4, None).unwrap();
         assert_eq!(rec.applied, "stop");
         assert_eq!(lp.u[0], lp.theta()[3]);
+    }
+
+    #[test]
+    fn a_plan_that_used_the_soft_blocks_slack_is_followed_and_counted() {
+        let mut lp = ClosedLoop::new(Rover::default(), &rover(), 3, Plant { noise: 0.0 }).unwrap();
+        lp.start(0, 1);
+        let mut m: Owned<ProblemHeader> = Owned::default();
+        let mut w = vec![0.0; lp.dims.n_w];
+        lp.nlp.problem().cold_start(lp.theta(), &mut w);
+        let mut records = Vec::new();
+        // Slack within the iterate tolerance is no slack; beyond it, the record says how much.
+        for (seq, slack) in [(1, 0.0), (2, 1e-6), (3, 3e-4)] {
+            pose(&mut lp, seq, &mut m);
+            let mut t = trajectory(&lp, &w, SolveStatus::SolveSucceeded.code());
+            t.header.slack = slack;
+            let rec = answer(&mut lp, seq, &t);
+            assert_eq!(rec.applied, "solver", "a converged elastic plan is a plan");
+            assert_eq!(rec.slack, (slack > lp.tolerance).then_some(slack));
+            records.push(rec);
+        }
+        let reports = crate::record::phases(&records);
+        assert_eq!((reports[0].softened, reports[0].max_slack), (1, 3e-4));
+        let table = crate::record::phase_table(&reports, "rover");
+        assert!(table.contains("phase 0: 1 answers violated a soft block"), "{table}");
     }
 
     #[test]

@@ -55,6 +55,11 @@ pub struct CycleRecord {
     /// units (none without a trajectory or a point; absent in older records).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub violation: Option<f64>,
+    /// How far the answer violates the rows its solve was allowed to soften (the
+    /// problem's soft blocks, `Mission::soft_blocks`), where that is beyond the problem's
+    /// iterate tolerance: the cycle used slack. Absent otherwise, and in older records.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub slack: Option<f64>,
     /// Problem sent -> trajectory received, microseconds (0 without one).
     pub cycle_us: f64,
     /// Solver send -> simulator receive, microseconds.
@@ -228,6 +233,13 @@ pub struct PhaseReport {
     /// every answer is the predictor's and the count says nothing).
     #[serde(default)]
     pub predictor_won: usize,
+    /// Cycles whose answer used slack ([`CycleRecord::slack`]): a plan that violates a
+    /// soft block because no plan within the budget met it (absent in older reports).
+    #[serde(default)]
+    pub softened: usize,
+    /// The largest slack used (0 where none was).
+    #[serde(default)]
+    pub max_slack: f64,
 }
 
 /// What moved the plant over some cycles, by kind ([`CycleRecord::applied`]).
@@ -461,6 +473,8 @@ pub fn phases(records: &[CycleRecord]) -> Vec<PhaseReport> {
                 raced,
                 own_won: rs.iter().filter(|r| r.warm == "own").count(),
                 predictor_won: if raced > 0 { rs.iter().filter(|r| r.warm == "predictor").count() } else { 0 },
+                softened: rs.iter().filter(|r| r.slack.is_some()).count(),
+                max_slack: rs.iter().filter_map(|r| r.slack).fold(0.0, f64::max),
             }
         })
         .collect()
@@ -547,6 +561,12 @@ pub fn phase_table(reports: &[PhaseReport], problem: &str) -> String {
             "phase {}: {} of {} cycles solved on both of the solver's lanes; the solver's own start answered {}, \
              the predictor's {}\n",
             r.phase, r.raced, r.cycles, r.own_won, r.predictor_won
+        );
+    }
+    for r in reports.iter().filter(|r| r.softened > 0) {
+        out += &format!(
+            "phase {}: {} answers violated a soft block (the elastic solve found no plan that meets it), by at most {:.3e}\n",
+            r.phase, r.softened, r.max_slack
         );
     }
     for r in reports {
@@ -681,6 +701,7 @@ mod tests {
             applied: "solver".into(),
             cost: Some(1.0),
             violation: Some(0.0),
+            slack: None,
             cycle_us: 0.0,
             solver_to_simulator_us: 0.0,
             distance: Some(1.0),

@@ -200,6 +200,8 @@ mod tests {
             raced: 0,
             own_won: 0,
             predictor_won: 0,
+            softened: 0,
+            max_slack: 0.0,
         }
     }
 

@@ -1,12 +1,18 @@
-//! Feeds IPOPT from any planner OCP: the NLP callbacks over [`toast_planner::Nlp`].
+//! Feeds IPOPT from any planner OCP: the NLP callbacks over [`toast_planner::Nlp`], and
+//! the slacks of its elastic problem where the solver softens blocks ([`Slacks`]; IPOPT's
+//! variables are then `x = (w, y)`).
 
+use crate::elastic::Slacks;
 use crate::ipopt::{Callbacks, Progress, Sizes};
 use std::time::{Duration, Instant};
 use toast_planner::{Nlp, Ocp};
 
-/// An [`Nlp`] plus the starting point of the next solve.
+/// An [`Nlp`] plus the starting point of the next solve (of IPOPT's `n_x` variables:
+/// the NLP's, then the slacks).
 pub(crate) struct Adapter<P: Ocp> {
     pub nlp: Nlp<P>,
+    /// The slack variables of the soft blocks (none for the hard problem).
+    pub slacks: Slacks,
     pub start_w: Vec<f64>,
     pub start_z_l: Vec<f64>,
     pub start_z_u: Vec<f64>,
@@ -110,9 +116,9 @@ pub struct Interrupt {
 }
 
 impl<P: Ocp> Adapter<P> {
-    pub fn new(nlp: Nlp<P>) -> Self {
-        let (n, m) = (nlp.n_w(), nlp.n_g());
-        let nlp_jac_nnz = nlp.jacobian_nnz();
+    pub fn new(nlp: Nlp<P>, slacks: Slacks) -> Self {
+        let (n, m) = (slacks.n_x(), nlp.n_g());
+        let nlp_jac_nnz = nlp.jacobian_nnz() + slacks.len();
         Self {
             start_w: vec![0.0; n],
             start_z_l: vec![0.0; n],
@@ -138,6 +144,7 @@ impl<P: Ocp> Adapter<P> {
                 found: false,
             },
             nlp,
+            slacks,
         }
     }
 
@@ -151,6 +158,7 @@ impl<P: Ocp> Adapter<P> {
         let kind = |l: f64, u: f64| u8::from(l > -INF) | u8::from(u < INF) << 1 | u8::from(l == u) << 2;
         let ((wl, wu), (gl, gu)) = (self.nlp.w_bounds(), self.nlp.g_bounds());
         into.extend(wl.iter().zip(wu).map(|(&l, &u)| kind(l, u)));
+        into.extend(std::iter::repeat_n(kind(0.0, f64::INFINITY), self.slacks.len()));
         into.extend(gl.iter().zip(gu).map(|(&l, &u)| kind(l, u)));
     }
 
@@ -164,12 +172,19 @@ impl<P: Ocp> Adapter<P> {
         self.restoration_iterations = 0;
     }
 
-    /// The constraints of `w` into `g`: from the last evaluation where it was at `w`, bit
-    /// for bit (the final iterate's, mostly), else evaluated.
-    pub fn rows_at(&mut self, w: &[f64], g: &mut [f64]) {
-        if !self.rows.recall(w, g) {
-            self.nlp.constraints(w, g);
+    /// The constraints of IPOPT's point `x` into `g` (slacks included): from the last
+    /// evaluation where it was at `x`, bit for bit (the final iterate's, mostly), else
+    /// evaluated.
+    pub fn rows_at(&mut self, x: &[f64], g: &mut [f64]) {
+        if !self.rows.recall(x, g) {
+            self.nlp.constraints(&x[..self.nlp.n_w()], g);
+            self.slacks.add_to_rows(x, g);
         }
+    }
+
+    /// The objective of IPOPT's point `x`: the NLP's and the slacks' penalty.
+    fn objective_at(&self, x: &[f64]) -> f64 {
+        self.nlp.objective(&x[..self.nlp.n_w()]) + self.slacks.objective(x)
     }
 
     /// Keeps IPOPT's current iterate as the best so far if it is feasible enough and its
@@ -190,14 +205,14 @@ impl<P: Ocp> Adapter<P> {
         if progress.restoration || !same || (self.best.found && progress.objective > self.best.objective) {
             return;
         }
-        let violation = self.nlp.constraint_violation(&rows.at, &rows.values);
+        let violation = self.nlp.constraint_violation(&rows.at[..self.nlp.n_w()], &rows.values);
         // False for a NaN on either side.
         let within = violation <= self.tolerance;
         if !within {
             return;
         }
         let started = Instant::now();
-        let f = self.nlp.objective(&self.rows.at);
+        let f = self.objective_at(&self.rows.at);
         self.evaluation_time += started.elapsed();
         let reported = (f - progress.objective).abs() <= 1e-9 * f.abs().max(1.0);
         if !reported {
@@ -234,9 +249,9 @@ fn to_index(dst: &mut [i32], src: &[usize]) {
 impl<P: Ocp> Callbacks for Adapter<P> {
     fn sizes(&self) -> Sizes {
         Sizes {
-            n: self.nlp.n_w(),
+            n: self.slacks.n_x(),
             m: self.nlp.n_g(),
-            nnz_jac: self.nlp.jacobian_nnz(),
+            nnz_jac: self.nlp.jacobian_nnz() + self.slacks.len(),
             nnz_hess: self.nlp.hessian_nnz(),
         }
     }
@@ -245,8 +260,9 @@ impl<P: Ocp> Callbacks for Adapter<P> {
         // IPOPT reads anything beyond +-1e19 as "no bound", infinities included.
         let (wl, wu) = self.nlp.w_bounds();
         let (gl, gu) = self.nlp.g_bounds();
-        x_l.copy_from_slice(wl);
-        x_u.copy_from_slice(wu);
+        x_l[..wl.len()].copy_from_slice(wl);
+        x_u[..wu.len()].copy_from_slice(wu);
+        self.slacks.bounds(x_l, x_u);
         g_l.copy_from_slice(gl);
         g_u.copy_from_slice(gu);
     }
@@ -265,14 +281,19 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn objective(&mut self, x: &[f64]) -> Option<f64> {
-        Some(self.timed(|nlp| nlp.objective(x))).filter(|f| f.is_finite())
+        let started = Instant::now();
+        let f = self.objective_at(x);
+        self.evaluation_time += started.elapsed();
+        Some(f).filter(|f| f.is_finite())
     }
 
     fn objective_gradient(&mut self, x: &[f64], grad: &mut [f64]) -> bool {
         if self.gradient.recall(x, grad) {
             return true;
         }
-        self.timed(|nlp| nlp.objective_gradient(x, grad));
+        let n_w = self.nlp.n_w();
+        self.timed(|nlp| nlp.objective_gradient(&x[..n_w], &mut grad[..n_w]));
+        self.slacks.gradient(grad);
         let ok = all_finite(grad);
         if ok {
             self.gradient.keep(x, grad);
@@ -281,7 +302,9 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn constraints(&mut self, x: &[f64], g: &mut [f64]) -> bool {
-        self.timed(|nlp| nlp.constraints(x, g));
+        let n_w = self.nlp.n_w();
+        self.timed(|nlp| nlp.constraints(&x[..n_w], g));
+        self.slacks.add_to_rows(x, g);
         let ok = all_finite(g);
         if ok {
             self.rows.keep(x, g);
@@ -295,13 +318,16 @@ impl<P: Ocp> Callbacks for Adapter<P> {
         let (r, c) = self.nlp.jacobian_structure();
         to_index(rows, r);
         to_index(cols, c);
+        self.slacks.jacobian_structure(&mut rows[r.len()..], &mut cols[c.len()..]);
     }
 
     fn jacobian_values(&mut self, x: &[f64], values: &mut [f64]) -> bool {
         if self.jacobian.recall(x, values) {
             return true;
         }
-        self.timed(|nlp| nlp.jacobian_values(x, values));
+        let (n_w, nnz) = (self.nlp.n_w(), self.nlp.jacobian_nnz());
+        self.timed(|nlp| nlp.jacobian_values(&x[..n_w], &mut values[..nnz]));
+        self.slacks.jacobian_values(&mut values[nnz..]);
         let ok = all_finite(values);
         if ok {
             self.jacobian.keep(x, values);
@@ -316,7 +342,9 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn hessian_values(&mut self, x: &[f64], sigma: f64, lambda: &[f64], values: &mut [f64]) -> bool {
-        self.timed(|nlp| nlp.hessian_values(x, sigma, lambda, values));
+        // The slacks are linear: the Hessian is the NLP's.
+        let n_w = self.nlp.n_w();
+        self.timed(|nlp| nlp.hessian_values(&x[..n_w], sigma, lambda, values));
         all_finite(values)
     }
 

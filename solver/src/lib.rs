@@ -23,6 +23,7 @@
 mod adapter;
 pub mod cli;
 pub mod dataset;
+mod elastic;
 #[allow(unsafe_code)]
 mod ipopt;
 #[allow(unsafe_code)]
@@ -33,6 +34,7 @@ mod solver;
 pub mod stats;
 
 pub use adapter::Interrupt;
+pub use elastic::ElasticError;
 pub use options::{DEFAULT_LINEAR_SOLVER, LINEAR_SOLVERS, OptionsError, SolverOptions, WarmOptions};
 pub use solver::{Solution, SolveError, SolveWork, Solver, SolverError, WarmStart};
 pub use toast_planner::{SolveStatus, UnknownStatus};

@@ -50,6 +50,18 @@ pub struct SolverOptions {
     /// itself up again for every solve. Not written when `true`.
     #[serde(skip_serializing_if = "is_true")]
     pub keep_structure: bool,
+    /// Solve the elastic problem: the rows of the blocks the problem's mission lets a
+    /// real-time solve soften ([`Mission::soft_blocks`](toast_planner::Mission::soft_blocks))
+    /// get slacks with their exact L1 penalty, so an instance without a feasible plan
+    /// ends at the plan of least weighted violation ([`crate::Solution::slack`]) instead of
+    /// a proof of infeasibility. The serving solver's default; offline solves stay hard.
+    /// Not written when `false`.
+    #[serde(skip_serializing_if = "is_false")]
+    pub elastic: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn is_true(b: &bool) -> bool {
@@ -69,6 +81,7 @@ impl Default for SolverOptions {
             max_wall_time_s: None,
             extra: Vec::new(),
             keep_structure: true,
+            elastic: false,
         }
     }
 }

@@ -95,13 +95,14 @@ impl Answer<'_> {
                 h.violation = if s.violation.is_nan() { f64::INFINITY } else { s.violation };
                 h.point = point_kind(s) as u32;
                 h.setup_us = u32::try_from(s.work.setup.as_micros()).unwrap_or(u32::MAX);
+                h.slack = if s.slack.is_nan() { f64::INFINITY } else { s.slack };
                 t.w.copy_from_slice(&s.w);
                 t.lambda.copy_from_slice(&s.lambda);
                 t.nu.copy_from_slice(&s.nu);
             }
             None => {
                 (h.cost, h.iterations, h.ipopt_ns) = (0.0, 0, 0);
-                (h.violation, h.point, h.setup_us) = (f64::INFINITY, PointKind::Final as u32, 0);
+                (h.violation, h.point, h.setup_us, h.slack) = (f64::INFINITY, PointKind::Final as u32, 0, 0.0);
             }
         }
     }
@@ -1209,6 +1210,7 @@ mod tests {
             nu: vec![],
             violation: if iterate.is_some() { 0.0 } else { 1.0 },
             feasible_iterate: iterate,
+            slack: 0.0,
         };
         let (own_none, own_2) = (solution(None, 1.0), solution(Some(2), 5.0));
         assert!(spare_is_better(&own_none, &solution(Some(1), 9.0)), "a feasible iterate over none");

@@ -1,6 +1,7 @@
 //! The reusable IPOPT solver of one problem: built once, re-solved for each new `theta`.
 
 use crate::adapter::{Adapter, Interrupt};
+use crate::elastic::{ElasticError, Slacks};
 use crate::ipopt::{CreateError, IpoptApp, Outputs, RawOutcome};
 use crate::{OptionsError, SolveStatus, SolverOptions};
 use std::time::{Duration, Instant};
@@ -42,6 +43,11 @@ pub struct Solution {
     /// later iterate otherwise: IPOPT's callback gives no multipliers). `None`: `w` is
     /// IPOPT's final point under `status`.
     pub feasible_iterate: Option<usize>,
+    /// How far `w` violates the rows the solver was allowed to soften
+    /// ([`SolverOptions::elastic`]: the largest excess of a soft block's row over its
+    /// bounds, in the problem's units; `violation` counts them only beyond their slacks).
+    /// Zero for the hard problem; infinite where IPOPT gave no point.
+    pub slack: f64,
 }
 
 impl Solution {
@@ -49,7 +55,7 @@ impl Solution {
     pub fn copy_from(&mut self, other: &Solution) {
         (self.status, self.cost, self.iterations, self.solve_time, self.work) =
             (other.status, other.cost, other.iterations, other.solve_time, other.work);
-        (self.violation, self.feasible_iterate) = (other.violation, other.feasible_iterate);
+        (self.violation, self.feasible_iterate, self.slack) = (other.violation, other.feasible_iterate, other.slack);
         for (to, from) in [(&mut self.w, &other.w), (&mut self.lambda, &other.lambda), (&mut self.nu, &other.nu)] {
             to.clear();
             to.extend_from_slice(from);
@@ -119,6 +125,9 @@ pub enum SolverError {
     /// IPOPT could not be set up.
     #[error("{0}")]
     Create(String),
+    /// The problem's soft blocks are malformed.
+    #[error(transparent)]
+    Elastic(#[from] ElasticError),
 }
 
 impl From<CreateError> for SolverError {
@@ -182,6 +191,8 @@ pub struct Solver<P: Ocp> {
     options: SolverOptions,
     mode: Option<Mode>,
     solution: Solution,
+    /// IPOPT's final point: the solution's `w` and the slacks.
+    x: Vec<f64>,
     /// The rows `g(w)` of the solution's point, for its violation.
     rows: Vec<f64>,
     mult_x_l: Vec<f64>,
@@ -218,10 +229,11 @@ impl<P: Ocp> Solver<P> {
                 .unwrap_or_else(|| nlp.problem().kkt_static_regularization()),
             ..KktSettings::default()
         };
-        let (n, m) = (nlp.n_w(), nlp.n_g());
+        let slacks = Slacks::new(&nlp, options.elastic)?;
+        let (n, n_x, m) = (nlp.n_w(), slacks.n_x(), nlp.n_g());
         let mut solver = Self {
             app: IpoptApp::new()?,
-            adapter: Adapter::new(nlp),
+            adapter: Adapter::new(nlp, slacks),
             options,
             mode: None,
             solution: Solution {
@@ -235,10 +247,12 @@ impl<P: Ocp> Solver<P> {
                 nu: vec![0.0; n],
                 violation: f64::INFINITY,
                 feasible_iterate: None,
+                slack: 0.0,
             },
+            x: vec![0.0; n_x],
             rows: vec![0.0; m],
-            mult_x_l: vec![0.0; n],
-            mult_x_u: vec![0.0; n],
+            mult_x_l: vec![0.0; n_x],
+            mult_x_u: vec![0.0; n_x],
             budget: None,
             kkt,
             kept: None,
@@ -374,10 +388,12 @@ impl<P: Ocp> Solver<P> {
     pub fn solve_cold(&mut self, theta: &[f64]) -> Result<&Solution, SolveError> {
         self.adapter.nlp.set_theta(theta)?;
         let a = &mut self.adapter;
-        a.nlp.cold_start(&mut a.start_w);
+        let n_w = a.nlp.n_w();
+        a.nlp.cold_start(&mut a.start_w[..n_w]);
         a.start_lambda.fill(0.0);
         a.start_z_l.fill(0.0);
         a.start_z_u.fill(0.0);
+        self.start_slacks();
         self.apply_mode(Mode::Cold)?;
         self.run()
     }
@@ -404,14 +420,28 @@ impl<P: Ocp> Solver<P> {
         self.check_warm(warm)?;
         self.adapter.nlp.set_theta(theta)?;
         let a = &mut self.adapter;
-        a.start_w.copy_from_slice(warm.w);
+        a.start_w[..warm.w.len()].copy_from_slice(warm.w);
         a.start_lambda.copy_from_slice(warm.lambda);
         for ((l, u), &n) in a.start_z_l.iter_mut().zip(a.start_z_u.iter_mut()).zip(warm.nu) {
             *l = (-n).max(0.0);
             *u = n.max(0.0);
         }
+        self.start_slacks();
         self.apply_mode(Mode::Warm)?;
         self.run()
+    }
+
+    /// The slacks' part of the starting point, from its primal part and multipliers
+    /// ([`Slacks::start`]); nothing for the hard problem.
+    fn start_slacks(&mut self) {
+        let a = &mut self.adapter;
+        if a.slacks.len() == 0 {
+            return;
+        }
+        let n_w = a.nlp.n_w();
+        a.nlp.constraints(&a.start_w[..n_w], &mut self.rows);
+        a.start_z_u[n_w..].fill(0.0);
+        a.slacks.start(&a.nlp, &self.rows, &a.start_lambda, &mut a.start_w, &mut a.start_z_l);
     }
 
     fn run(&mut self) -> Result<&Solution, SolveError> {
@@ -446,11 +476,12 @@ impl<P: Ocp> Solver<P> {
         if !outcome.copied {
             // IPOPT stopped before it had a point (e.g. a rejected option): report the
             // starting point with zero multipliers, under IPOPT's status.
-            s.w.copy_from_slice(&self.adapter.start_w);
+            self.x.copy_from_slice(&self.adapter.start_w);
             s.lambda.fill(0.0);
             self.mult_x_l.fill(0.0);
             self.mult_x_u.fill(0.0);
         }
+        // The slacks' bound multipliers (after the NLP's) are IPOPT's alone.
         for ((nu, &l), &u) in s.nu.iter_mut().zip(&self.mult_x_l).zip(&self.mult_x_u) {
             *nu = u - l;
         }
@@ -461,19 +492,31 @@ impl<P: Ocp> Solver<P> {
         };
         s.iterations = self.adapter.iterations;
         let best = &self.adapter.best;
+        let n_w = s.w.len();
         if s.status.is_budget_stop() && outcome.copied && best.found {
             // The answer at the budget: the best feasible iterate, mostly the last.
-            s.w.copy_from_slice(&best.w);
+            self.x.copy_from_slice(&best.w);
             (s.violation, s.feasible_iterate) = (best.violation, Some(best.iteration));
         } else {
             s.feasible_iterate = None;
             s.violation = if outcome.copied {
-                self.adapter.rows_at(&s.w, &mut self.rows);
-                self.adapter.nlp.constraint_violation(&s.w, &self.rows)
+                self.adapter.rows_at(&self.x, &mut self.rows);
+                self.adapter.nlp.constraint_violation(&self.x[..n_w], &self.rows)
             } else {
                 f64::INFINITY
             };
         }
+        s.w.copy_from_slice(&self.x[..n_w]);
+        s.slack = if self.adapter.slacks.len() == 0 {
+            0.0
+        } else if outcome.copied {
+            // The NLP's own rows at the answer: those IPOPT saw, without the slacks.
+            self.adapter.rows_at(&self.x, &mut self.rows);
+            self.adapter.slacks.remove_from_rows(&self.x, &mut self.rows);
+            self.adapter.slacks.softened(&self.adapter.nlp, &self.rows)
+        } else {
+            f64::INFINITY
+        };
         s.cost = self.adapter.nlp.objective(&s.w);
         Ok(&self.solution)
     }
@@ -495,8 +538,12 @@ impl<P: Ocp> Solver<P> {
         self.adapter.ran_out = false;
         self.adapter.interrupted = false;
         let s = &mut self.solution;
-        let outputs =
-            Outputs { x: &mut s.w, mult_g: &mut s.lambda, mult_x_l: &mut self.mult_x_l, mult_x_u: &mut self.mult_x_u };
+        let outputs = Outputs {
+            x: &mut self.x,
+            mult_g: &mut s.lambda,
+            mult_x_l: &mut self.mult_x_l,
+            mult_x_u: &mut self.mult_x_u,
+        };
         let (app, adapter) = (&mut self.app, &mut self.adapter);
         let exclusive = self.options.linear_solver != "faer";
         let outcome = crate::kkt_ffi::with_settings(self.kkt, || app.solve(adapter, outputs, exclusive));

@@ -3,7 +3,7 @@
 use crate::frame::{Frame, PointMut};
 use crate::{
     BlockSpec, EventSpec, Layout, Mission, Ocp, PlanView, Problem, ProblemSettings, Region, Sampler, Scalar,
-    SettingSpec, Stage,
+    SettingSpec, SoftBlock, Stage,
 };
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, FRAC_PI_8, PI};
 
@@ -76,6 +76,12 @@ const A: usize = 5;
 const GOAL_X: usize = 6;
 /// A closed loop has arrived within this distance of the goal, m.
 pub const ARRIVAL_RADIUS: f64 = 0.05;
+
+/// The exact penalty of the obstacle rows in the closed loop (cost per m^2 of
+/// `r_dist^2 - d^2`): about three times the largest obstacle multiplier of the 7,196
+/// converged solves of the rover's training dataset (3,463; the 99.9th percentile 705,
+/// the median 3.3), so that softening them changes no feasible plan.
+pub const OBSTACLE_WEIGHT: f64 = 1e4;
 
 impl Rover {
     /// The rover with the given constants.
@@ -365,6 +371,12 @@ impl Mission for Rover {
 
     fn state_scale(&self) -> &[f64] {
         &[1.0, 1.0, 1.0, 0.1, 0.1, 0.05]
+    }
+
+    /// The obstacles: one that appears too close to steer around leaves the least
+    /// penetration plan; the goal stays hard.
+    fn soft_blocks(&self) -> Vec<SoftBlock> {
+        vec![SoftBlock { block: "obstacles", weight: OBSTACLE_WEIGHT }]
     }
 
     fn events(&self) -> &'static [EventSpec] {

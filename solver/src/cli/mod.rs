@@ -148,6 +148,7 @@ impl IpoptArgs {
             max_wall_time_s: self.max_solve_ms.map(|ms| ms / 1e3),
             extra: self.extra.clone(),
             keep_structure: !self.fresh_setup,
+            elastic: false,
         }
     }
 }

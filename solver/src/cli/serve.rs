@@ -2,8 +2,8 @@
 //! [`SolveServer`].
 
 use super::{Failure, IpoptArgs, Outcome};
-use crate::SolveStatus;
 use crate::serving::{Answer, Inbox, Mailboxes, OWN_LANE, Outbox, SolveServer};
+use crate::{SolveStatus, SolverOptions};
 use parking_lot::Mutex;
 use std::path::PathBuf;
 use std::sync::Arc;
@@ -89,6 +89,12 @@ pub struct Args {
     /// Solve problems that cannot be feasible too (they run to their budget and fail).
     #[arg(long)]
     no_screen: bool,
+    /// Solve the hard problem even where the problem lets a real-time solve soften some
+    /// of its constraint blocks (its mission's soft blocks: by default those rows get
+    /// slacks with an exact L1 penalty, so an instance without a feasible plan is
+    /// answered with the plan of least violation instead of a proof of infeasibility).
+    #[arg(long)]
+    hard: bool,
     #[command(flatten)]
     ipopt: IpoptArgs,
 }
@@ -221,7 +227,7 @@ impl ProblemTask for Serve<'_> {
         let mut server = SolveServer::new(
             problem,
             settings,
-            args.ipopt.options(),
+            SolverOptions { elastic: !args.hard, ..args.ipopt.options() },
             margin,
             warm_deadline,
             Mailboxes {
