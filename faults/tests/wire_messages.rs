@@ -231,6 +231,7 @@ proptest! {
                 prop_assert!(WarmUsed::from_code(h.warm).is_some());
                 prop_assert!(PointKind::from_code(h.point).is_some());
                 prop_assert!(h.violation >= 0.0, "violation {}", h.violation);
+                prop_assert!(h.slack >= 0.0, "slack {}", h.slack);
                 prop_assert!(all_finite(v.w) && all_finite(v.lambda) && all_finite(v.nu));
                 prop_assert_eq!((v.w.len(), v.lambda.len(), v.nu.len()), (d.n_w, d.n_g, d.n_w));
             }
@@ -241,6 +242,7 @@ proptest! {
                     && WarmUsed::from_code(h.warm).is_some()
                     && PointKind::from_code(h.point).is_some()
                     && h.violation >= 0.0
+                    && h.slack >= 0.0
                     && t.numbers.len() == d.trajectory_len()
                     && all_finite(&t.numbers);
                 prop_assert!(!intact, "an intact trajectory refused: {e}");
@@ -330,5 +332,19 @@ mod found {
             assert_eq!(source, WarmSource::Cold, "seq {seq}: the shift of another cycle's plan");
             m.view(&p.view(&d).unwrap(), &d).unwrap();
         }
+    }
+
+    /// The header's last word set to all ones: a NaN slack (the trajectory property's
+    /// oracle knew no slack field when the field was added, and called the refusal of an
+    /// intact trajectory a fault). Refused with the field named, in one line.
+    #[test]
+    fn a_nan_slack_is_refused_by_name() {
+        let d = dims();
+        let mut t = trajectory(&d, 7, 1);
+        assert!(TrajectoryRef::new(&t.header, &t.numbers, &d).is_ok());
+        t.header.slack = f64::from_bits(u64::MAX);
+        let e = TrajectoryRef::new(&t.header, &t.numbers, &d).unwrap_err();
+        assert_eq!(e.to_string().lines().count(), 1);
+        assert!(e.to_string().contains("slack"), "{e}");
     }
 }
