@@ -90,6 +90,13 @@ pub fn stop_requested(node: &Node<Ipc>) -> bool {
     node.wait(Duration::ZERO).is_err()
 }
 
+/// Sleeps for `period`, or until SIGINT or SIGTERM asks this process to stop (then
+/// `true`): a paced loop's wait between cycles, which a plain sleep of a long period
+/// (`--rate 0.006`, 168 s) made deaf to SIGTERM (found by `faults.sh inputs`).
+pub fn pause(node: &Node<Ipc>, period: Duration) -> bool {
+    node.wait(period).is_err()
+}
+
 fn event(node: &Node<Ipc>, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, IpcError> {
     let service: ServiceName = name.try_into().map_err(err("service name"))?;
     node.service_builder(&service)

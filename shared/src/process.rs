@@ -19,6 +19,19 @@ pub fn exit_with_parent() -> Result<(), String> {
     Ok(())
 }
 
+/// Takes this process's standard output for the caller alone: returns a new descriptor
+/// of it and points descriptor 1 at standard error. What C libraries print to their
+/// stdout (IPOPT's log at `print_level` 3 and above) then goes to stderr, and the
+/// returned file carries only what the caller writes: a dataset worker's protocol,
+/// which IPOPT's log had broken (`toast-solver dataset --print-level 5`, found by
+/// `faults.sh inputs`).
+pub fn take_stdout() -> std::io::Result<std::fs::File> {
+    std::io::Write::flush(&mut std::io::stdout())?;
+    let own = rustix::io::dup(rustix::stdio::stdout())?;
+    rustix::stdio::dup2_stdout(rustix::stdio::stderr())?;
+    Ok(std::fs::File::from(own))
+}
+
 /// This process's resident memory (the `resident` field of `/proc/self/statm`, as
 /// VmRSS counts it), kB; `None` where the kernel does not say (not Linux).
 pub fn resident_kb() -> Option<u64> {

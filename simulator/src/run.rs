@@ -268,8 +268,11 @@ pub fn run<P: Ocp + Clone>(problem: P, cfg: &Config) -> Result<usize, RunError> 
                 }
                 if let Some(rate) = cfg.rate {
                     let period = Duration::from_secs_f64(1.0 / rate);
-                    if let Some(rest) = period.checked_sub(started.elapsed()) {
-                        std::thread::sleep(rest);
+                    if let Some(rest) = period.checked_sub(started.elapsed())
+                        && ipc::pause(&node, rest)
+                    {
+                        interrupted = true;
+                        break 'rounds;
                     }
                 }
             }

@@ -166,9 +166,13 @@ impl ProblemTask for Serve<'_> {
             h.run = args.run.unwrap_or(0);
         })
         .map_err(Failure::internal)?;
+        let mut stages = Stages::new("predictor", &STAGES);
+        // An --out the system refuses is refused now, in one line, not after the run.
+        if let Some(dir) = args.out.as_deref() {
+            stages.finish_quietly(dir).map_err(Failure::output)?;
+        }
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::output)?;
         eprintln!("toast-predictor: serving {name} for {} ({settings})", starter.problem().name());
-        let mut stages = Stages::new("predictor", &STAGES);
         let (mut answered, mut refused, mut foreign, mut foreign_plans) = (0u64, 0u64, 0u64, 0u64);
         let mut saved = Instant::now();
         while !ipc::stop_requested(&node) {

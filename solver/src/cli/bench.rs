@@ -176,7 +176,7 @@ impl ProblemTask for Bench<'_> {
     fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Outcome {
         let args = self.0;
         let options = args.ipopt.options();
-        let mut solver = Solver::new(problem.clone(), options.clone()).map_err(Failure::internal)?;
+        let mut solver = Solver::new(problem.clone(), options.clone()).map_err(super::solver_failure)?;
         let bar = ProgressBar::new(args.count).with_style(
             ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} solved {msg} {elapsed} (eta {eta})")
                 .map_err(Failure::internal)?

@@ -150,8 +150,8 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
 /// Runs a worker process.
 pub fn run_worker_command<R: Registry>(args: WorkerArgs) -> Outcome {
     let stdin = std::io::stdin();
-    let stdout = std::io::stdout();
-    match run_worker::<R>(&args.dir, &mut stdin.lock(), &mut stdout.lock()) {
+    let protocol = toast_shared::process::take_stdout().map_err(Failure::internal)?;
+    match run_worker::<R>(&args.dir, &mut stdin.lock(), &mut std::io::LineWriter::new(protocol)) {
         Ok(()) => Ok(()),
         // The coordinator is gone (killed, interrupted): stop quietly.
         Err(crate::dataset::WorkerError::Coordinator(_)) => Err(Failure { code: 3, message: String::new() }),
@@ -194,6 +194,9 @@ fn generate_command<R: Registry>(a: GenerateArgs) -> Outcome {
     }
     let options = a.ipopt.options();
     options.validate().map_err(Failure::input)?;
+    R::run(&problem, &settings, super::CheckOptions(&options))
+        .map_err(super::problem_failure)?
+        .map_err(super::solver_failure)?;
     let request = DatasetRequest {
         problem: problem.clone(),
         settings,

@@ -9,10 +9,10 @@ pub mod sample;
 pub mod serve;
 pub mod solve;
 
-use crate::{SolverOptions, WarmOptions};
+use crate::{SolverError, SolverOptions, WarmOptions};
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
-use toast_planner::{ProblemError, ProblemSettings, Registry};
+use toast_planner::{Problem, ProblemError, ProblemSettings, ProblemTask, Registry};
 use toast_shared::cli::SetArgs;
 
 pub use toast_shared::exit::{Failure, Outcome};
@@ -83,6 +83,29 @@ pub fn given(set: &SetArgs) -> Result<ProblemSettings, Failure> {
 /// A problem that cannot be had is bad input.
 pub fn problem_failure(e: ProblemError) -> Failure {
     Failure::input(e)
+}
+
+/// A solver that cannot be built: bad input where the settings or the problem are (an
+/// option IPOPT rejects, `--ipopt r_dist=1`), an internal error where IPOPT itself could
+/// not be set up.
+pub fn solver_failure(e: SolverError) -> Failure {
+    match e {
+        SolverError::Create(_) => Failure::internal(e),
+        SolverError::Options(_) | SolverError::Build(_) | SolverError::Elastic(_) => Failure::input(e),
+    }
+}
+
+/// Builds a solver of the problem with `options` and drops it: what a command that
+/// solves elsewhere (the dataset's workers) checks before it starts them, so that an
+/// option IPOPT rejects is refused as bad input, once.
+pub struct CheckOptions<'a>(pub &'a SolverOptions);
+
+impl ProblemTask for CheckOptions<'_> {
+    type Output = Result<(), SolverError>;
+
+    fn run<P: Problem>(self, problem: P, _: &ProblemSettings) -> Self::Output {
+        crate::Solver::new(problem, self.0.clone()).map(|_| ())
+    }
 }
 
 /// IPOPT settings shared by the commands that solve.

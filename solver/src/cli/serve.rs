@@ -238,6 +238,10 @@ impl ProblemTask for Serve<'_> {
         )
         .map_err(Failure::input)?
         .with_screen(!args.no_screen);
+        // An --out the system refuses is refused now, in one line, not after the run.
+        if let Some(dir) = args.out.as_deref() {
+            stages.lock().finish_quietly(dir).map_err(Failure::output)?;
+        }
         ipc::announce_ready(args.ready_file.as_deref()).map_err(Failure::output)?;
         {
             let mut s = stages.lock();

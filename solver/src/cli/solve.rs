@@ -61,7 +61,7 @@ impl ProblemTask for Solve<'_> {
             // One cold solve: --mu-init is its barrier start.
             options.cold_mu_init = args.ipopt.mu_init.or(args.ipopt.cold_mu_init);
         }
-        let mut solver = Solver::new(problem, options).map_err(Failure::internal)?;
+        let mut solver = Solver::new(problem, options).map_err(super::solver_failure)?;
         for item in &self.items {
             let instance = item.path.display();
             solver.nlp().check_theta(&item.theta).map_err(|e| Failure::input(format!("{instance}: {e}")))?;
