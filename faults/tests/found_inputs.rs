@@ -118,7 +118,7 @@ fn the_serving_processes_refuse_a_refused_out_before_they_serve() {
 
 /// Seed 198589125710912 (2026-12-25): `toast-simulator run --rate 0.006` (a 168 s period)
 /// slept through SIGTERM between its cycles and needed SIGKILL. It now stops at once,
-/// its run marked incomplete.
+/// its run marked incomplete, and sleeps on through other signals.
 #[test]
 fn a_slow_paced_simulator_stops_on_sigterm() {
     let dir = tempfile::tempdir().unwrap();
@@ -139,8 +139,20 @@ fn a_slow_paced_simulator_stops_on_sigterm() {
         assert!(started.elapsed().as_secs() < 30, "no first cycle");
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
-    let kill = Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap();
-    assert!(kill.success());
+    let pid = child.id().to_string();
+    let signal = |name: &str| {
+        let kill = Command::new("kill").args([name, &pid]).status().unwrap();
+        assert!(kill.success());
+    };
+    // A stop and a continue cut the pause short too, and are no request to stop (the
+    // first version of the fix took them for one: faults.sh `stop`, fresh seed
+    // 279046217736215).
+    signal("-STOP");
+    std::thread::sleep(std::time::Duration::from_millis(100));
+    signal("-CONT");
+    std::thread::sleep(std::time::Duration::from_millis(300));
+    assert!(child.try_wait().unwrap().is_none(), "SIGSTOP and SIGCONT ended the run");
+    signal("-TERM");
     let stopped = std::time::Instant::now();
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {

@@ -94,7 +94,18 @@ pub fn stop_requested(node: &Node<Ipc>) -> bool {
 /// `true`): a paced loop's wait between cycles, which a plain sleep of a long period
 /// (`--rate 0.006`, 168 s) made deaf to SIGTERM (found by `faults.sh inputs`).
 pub fn pause(node: &Node<Ipc>, period: Duration) -> bool {
-    node.wait(period).is_err()
+    let until = std::time::Instant::now() + period;
+    loop {
+        let left = until.saturating_duration_since(std::time::Instant::now());
+        if left.is_zero() || node.wait(left).is_ok() {
+            return stop_requested(node);
+        }
+        // Any signal cuts the sleep short (SIGCONT after a SIGSTOP too): a stop only if
+        // SIGINT or SIGTERM asked for one, else sleep on (faults.sh `stop`).
+        if stop_requested(node) {
+            return true;
+        }
+    }
 }
 
 fn event(node: &Node<Ipc>, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, IpcError> {
