@@ -108,14 +108,38 @@ pub fn pause(node: &Node<Ipc>, period: Duration) -> bool {
     }
 }
 
+/// How long a service that is passing (being removed: its last user just left, or a dead
+/// process's resources are being cleaned; made and removed at once by another process) is
+/// waited for before its opening fails. A bad-input case of `faults.sh` met one: a
+/// service of the same name left by the same case of an earlier run with the same seed.
+const PASSING_SERVICE_WAIT: Duration = Duration::from_secs(2);
+
+/// Runs `open` until it gives something other than a passing service's error
+/// (`passing`), for at most [`PASSING_SERVICE_WAIT`].
+fn opened<T, E>(mut open: impl FnMut() -> Result<T, E>, passing: impl Fn(&E) -> bool) -> Result<T, E> {
+    let since = Instant::now();
+    loop {
+        match open() {
+            Err(e) if passing(&e) && since.elapsed() < PASSING_SERVICE_WAIT => {
+                std::thread::sleep(Duration::from_millis(10))
+            }
+            result => return result,
+        }
+    }
+}
+
 fn event(node: &Node<Ipc>, name: &str) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, IpcError> {
+    use iceoryx2::service::builder::event::{EventOpenError, EventOpenOrCreateError as E};
     let service: ServiceName = name.try_into().map_err(err("service name"))?;
-    node.service_builder(&service)
-        .event()
-        .max_notifiers(MAX_NOTIFIERS)
-        .max_listeners(MAX_SUBSCRIBERS)
-        .open_or_create()
-        .map_err(err("opening event service"))
+    let open = || {
+        node.service_builder(&service)
+            .event()
+            .max_notifiers(MAX_NOTIFIERS)
+            .max_listeners(MAX_SUBSCRIBERS)
+            .open_or_create()
+    };
+    let passing = |e: &E| matches!(e, E::SystemInFlux | E::EventOpenError(EventOpenError::IsMarkedForDestruction));
+    opened(open, passing).map_err(err("opening event service"))
 }
 
 type PubSub<H> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, [f64], H>;
@@ -125,18 +149,25 @@ pub trait Header: ZeroCopySend + Debug + Default + Copy + 'static {}
 impl<H: ZeroCopySend + Debug + Default + Copy + 'static> Header for H {}
 
 fn pubsub<H: Header>(node: &Node<Ipc>, name: &str) -> Result<PubSub<H>, IpcError> {
+    use iceoryx2::service::builder::publish_subscribe::{
+        PublishSubscribeOpenError, PublishSubscribeOpenOrCreateError as E,
+    };
     let service: ServiceName = name.try_into().map_err(err("service name"))?;
-    let factory = node
-        .service_builder(&service)
-        .publish_subscribe::<[f64]>()
-        .user_header::<H>()
-        .max_publishers(MAX_PUBLISHERS)
-        .max_subscribers(MAX_SUBSCRIBERS)
-        .subscriber_max_buffer_size(BUFFER)
-        .history_size(0)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(err("opening publish-subscribe service"))?;
+    let open = || {
+        node.service_builder(&service)
+            .publish_subscribe::<[f64]>()
+            .user_header::<H>()
+            .max_publishers(MAX_PUBLISHERS)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .subscriber_max_buffer_size(BUFFER)
+            .history_size(0)
+            .enable_safe_overflow(true)
+            .open_or_create()
+    };
+    let passing = |e: &E| {
+        matches!(e, E::SystemInFlux | E::PublishSubscribeOpenError(PublishSubscribeOpenError::IsMarkedForDestruction))
+    };
+    let factory = opened(open, passing).map_err(err("opening publish-subscribe service"))?;
     // Another program may have made the service first, admitting more writers: then
     // nothing keeps a second writer out, and the run ids alone keep runs apart. Said once.
     let writers = factory.static_config().max_publishers();
@@ -311,5 +342,39 @@ impl<H: Header> Receiver<H> {
             n += 1;
         }
         Ok(n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_passing_service_is_waited_for_and_nothing_else() {
+        // Passing twice, then open.
+        let mut tries = 0;
+        let r: Result<u8, &str> = opened(
+            || {
+                tries += 1;
+                if tries < 3 { Err("passing") } else { Ok(7) }
+            },
+            |e| *e == "passing",
+        );
+        assert_eq!((r, tries), (Ok(7), 3));
+        // Another error fails at once.
+        let mut tries = 0;
+        let r: Result<u8, &str> = opened(
+            || {
+                tries += 1;
+                Err("refused")
+            },
+            |e| *e == "passing",
+        );
+        assert_eq!((r, tries), (Err("refused"), 1));
+        // A service that never passes fails after the wait.
+        let since = Instant::now();
+        let r: Result<u8, &str> = opened(|| Err("passing"), |e| *e == "passing");
+        assert_eq!(r, Err("passing"));
+        assert!(since.elapsed() >= PASSING_SERVICE_WAIT);
     }
 }
