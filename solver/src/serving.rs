@@ -354,9 +354,11 @@ impl Shared {
 
 /// Whether the predictor's lane's unconverged `spare` answers rather than the own lane's
 /// unconverged `own`: it is a feasible iterate, and `own` is none or of a higher
-/// objective (the rule within one solve, `Solution::feasible_iterate`).
+/// objective (the rule within one solve, `Solution::feasible_iterate`; of the elastic
+/// problem where it is solved, so that a plan through a soft block pays for it).
 fn spare_is_better(own: &Solution, spare: &Solution) -> bool {
-    spare.feasible_iterate.is_some() && (own.feasible_iterate.is_none() || spare.cost < own.cost)
+    spare.feasible_iterate.is_some()
+        && (own.feasible_iterate.is_none() || spare.cost + spare.penalty < own.cost + own.penalty)
 }
 
 /// How a lane's solve ended.
@@ -1211,6 +1213,7 @@ mod tests {
             violation: if iterate.is_some() { 0.0 } else { 1.0 },
             feasible_iterate: iterate,
             slack: 0.0,
+            penalty: 0.0,
         };
         let (own_none, own_2) = (solution(None, 1.0), solution(Some(2), 5.0));
         assert!(spare_is_better(&own_none, &solution(Some(1), 9.0)), "a feasible iterate over none");
@@ -1218,6 +1221,9 @@ mod tests {
         assert!(spare_is_better(&own_2, &solution(Some(1), 4.0)), "the lower objective");
         assert!(!spare_is_better(&own_2, &solution(Some(1), 5.0)), "a tie is the own lane's");
         assert!(!spare_is_better(&own_2, &solution(None, 0.1)), "an infeasible point never");
+        // Elastic: a plan through a soft block pays its penalty.
+        let through = Solution { slack: 3e-4, penalty: 3.0, ..solution(Some(1), 4.0) };
+        assert!(!spare_is_better(&own_2, &through), "4 + 3 over 5");
     }
 
     #[test]

@@ -48,6 +48,10 @@ pub struct Solution {
     /// bounds, in the problem's units; `violation` counts them only beyond their slacks).
     /// Zero for the hard problem; infinite where IPOPT gave no point.
     pub slack: f64,
+    /// The elastic problem's penalty of the slacks at IPOPT's point (their weights times
+    /// their values; zero for the hard problem): `cost + penalty` is the objective the
+    /// elastic solve minimized, by which its iterates are ranked.
+    pub penalty: f64,
 }
 
 impl Solution {
@@ -55,7 +59,8 @@ impl Solution {
     pub fn copy_from(&mut self, other: &Solution) {
         (self.status, self.cost, self.iterations, self.solve_time, self.work) =
             (other.status, other.cost, other.iterations, other.solve_time, other.work);
-        (self.violation, self.feasible_iterate, self.slack) = (other.violation, other.feasible_iterate, other.slack);
+        (self.violation, self.feasible_iterate, self.slack, self.penalty) =
+            (other.violation, other.feasible_iterate, other.slack, other.penalty);
         for (to, from) in [(&mut self.w, &other.w), (&mut self.lambda, &other.lambda), (&mut self.nu, &other.nu)] {
             to.clear();
             to.extend_from_slice(from);
@@ -248,6 +253,7 @@ impl<P: Ocp> Solver<P> {
                 violation: f64::INFINITY,
                 feasible_iterate: None,
                 slack: 0.0,
+                penalty: 0.0,
             },
             x: vec![0.0; n_x],
             rows: vec![0.0; m],
@@ -517,6 +523,7 @@ impl<P: Ocp> Solver<P> {
         } else {
             f64::INFINITY
         };
+        s.penalty = self.adapter.slacks.objective(&self.x);
         s.cost = self.adapter.nlp.objective(&s.w);
         Ok(&self.solution)
     }

@@ -174,6 +174,10 @@ fn an_obstacle_on_the_goal_gives_the_least_violation_plan_instead_of_a_failure()
     let r2 = rover.params.r_dist * rover.params.r_dist;
     assert!((s.slack - r2).abs() <= 1e-6, "slack {:.3e}, the clearance {r2:.3e}", s.slack);
     assert!(s.violation <= 1e-6, "violation beyond the slacks {:.1e}", s.violation);
+    // Its penalty is at least that of its largest slack; the hard problem has none.
+    let weight = toast_planner::problems::ROVER_OBSTACLE_WEIGHT;
+    assert!(s.penalty >= 0.999 * weight * s.slack, "penalty {} for slack {}", s.penalty, s.slack);
+    assert_eq!(hard.penalty, 0.0);
     // Warm from its own answer it stays (a steady cycle of an infeasible mission).
     let again = soft.solve_warm(&theta, WarmStart::from_solution(&s)).unwrap();
     assert!(again.status.is_success() && again.iterations <= 5, "{} in {}", again.status.name(), again.iterations);

@@ -7,7 +7,7 @@ mod rover;
 
 pub use pdg::{FUEL_MARGIN_KG, Pdg, PdgParams};
 pub use rendezvous::{Rendezvous, RendezvousParams};
-pub use rover::{Rover, RoverParams};
+pub use rover::{OBSTACLE_WEIGHT as ROVER_OBSTACLE_WEIGHT, Rover, RoverParams};
 
 /// The problems the binaries of this workspace serve.
 pub type Builtin = crate::problems![Rover, Pdg, Rendezvous];
