@@ -94,9 +94,9 @@ pub fn stop_requested(node: &Node<Ipc>) -> bool {
 /// `true`): a paced loop's wait between cycles, which a plain sleep of a long period
 /// (`--rate 0.006`, 168 s) made deaf to SIGTERM (found by `faults.sh inputs`).
 pub fn pause(node: &Node<Ipc>, period: Duration) -> bool {
-    let until = std::time::Instant::now() + period;
+    let until = Instant::now() + period;
     loop {
-        let left = until.saturating_duration_since(std::time::Instant::now());
+        let left = until.saturating_duration_since(Instant::now());
         if left.is_zero() || node.wait(left).is_ok() {
             return stop_requested(node);
         }

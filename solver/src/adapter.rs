@@ -281,9 +281,8 @@ impl<P: Ocp> Callbacks for Adapter<P> {
     }
 
     fn objective(&mut self, x: &[f64]) -> Option<f64> {
-        let started = Instant::now();
-        let f = self.objective_at(x);
-        self.evaluation_time += started.elapsed();
+        let n_w = self.nlp.n_w();
+        let f = self.timed(|nlp| nlp.objective(&x[..n_w])) + self.slacks.objective(x);
         Some(f).filter(|f| f.is_finite())
     }
 

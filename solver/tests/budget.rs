@@ -5,72 +5,11 @@
 //! `k` of a long solve is the final point of the same solve stopped at `max_iter k`: the
 //! tests compute every iterate that way and hold the answer to them.
 
-use toast_planner::{
-    BlockSpec, ITERATE_TOLERANCE, Layout, Mission, Nlp, Ocp, Rover, Sampler, Scalar, SolveStatus, Stage,
-};
+mod common;
+
+use common::RoverWith;
+use toast_planner::{ITERATE_TOLERANCE, Nlp, Ocp, Rover, Sampler, SolveStatus};
 use toast_solver::{Solution, Solver, SolverOptions, WarmStart};
-
-/// The rover with another iterate tolerance: the problem's own fact, as a user's problem
-/// would set it.
-#[derive(Clone)]
-struct Tolerant(Rover, f64);
-
-impl Ocp for Tolerant {
-    fn name(&self) -> &'static str {
-        "tolerant-rover"
-    }
-    fn layout(&self) -> Layout {
-        self.0.layout()
-    }
-    fn final_time(&self) -> f64 {
-        self.0.final_time()
-    }
-    fn theta_names(&self) -> Vec<String> {
-        self.0.theta_names()
-    }
-    fn state_names(&self) -> &'static [&'static str] {
-        self.0.state_names()
-    }
-    fn control_names(&self) -> &'static [&'static str] {
-        self.0.control_names()
-    }
-    fn dynamics<D: Scalar>(&self, z: &[D], u: &[D], theta: &[f64], dz: &mut [D]) {
-        self.0.dynamics(z, u, theta, dz)
-    }
-    fn stage_cost<D: Scalar>(&self, stage: &Stage<'_, D>, theta: &[f64]) -> D {
-        self.0.stage_cost(stage, theta)
-    }
-    fn blocks(&self) -> Vec<BlockSpec> {
-        self.0.blocks()
-    }
-    fn constraint<D: Scalar>(&self, block: usize, stage: &Stage<'_, D>, theta: &[f64], out: &mut [D]) {
-        self.0.constraint(block, stage, theta, out)
-    }
-    fn state_bounds(&self, t: usize, lower: &mut [f64], upper: &mut [f64]) {
-        self.0.state_bounds(t, lower, upper)
-    }
-    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
-        self.0.control_bounds(lower, upper)
-    }
-    fn sample_theta(&self, rng: &mut Sampler) -> Vec<f64> {
-        self.0.sample_theta(rng)
-    }
-    fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
-        self.0.cold_start(theta, w)
-    }
-    fn mission(&self) -> Option<&dyn Mission> {
-        Some(self)
-    }
-}
-
-impl Mission for Tolerant {
-    fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64 {
-        self.0.goal_distance(theta, z)
-    }
-    fn iterate_tolerance(&self) -> f64 {
-        self.1
-    }
-}
 
 fn theta() -> Vec<f64> {
     Rover::default().sample_theta(&mut Sampler::for_sample(41, 2))
@@ -89,7 +28,7 @@ fn violation<P: Ocp>(problem: P, theta: &[f64], s: &Solution) -> f64 {
 /// solve stopped at that iteration (status, point, objective, violation), under a
 /// tolerance no iterate meets (so that IPOPT's final point is what each answers).
 fn cold_iterates(theta: &[f64], last: u32) -> Vec<Solution> {
-    let mut solver = Solver::new(Tolerant(Rover::default(), -1.0), SolverOptions::default()).unwrap();
+    let mut solver = Solver::new(RoverWith::tolerance(-1.0), SolverOptions::default()).unwrap();
     (0..=last)
         .map(|k| {
             solver.set_max_iter(k).unwrap();
@@ -160,7 +99,7 @@ fn a_budget_stop_answers_the_iterate_of_least_objective_within_the_problems_tole
     let picks: Vec<f64> = vec![sorted[0] / 2.0, sorted[sorted.len() / 2], ITERATE_TOLERANCE, f64::INFINITY];
     let mut seen_earlier = false;
     for tolerance in picks {
-        let problem = Tolerant(Rover::default(), tolerance);
+        let problem = RoverWith::tolerance(tolerance);
         let mut solver = Solver::new(problem.clone(), SolverOptions::default()).unwrap();
         solver.set_max_iter(last).unwrap();
         let s = solver.solve_cold(&theta).unwrap().clone();
@@ -189,7 +128,7 @@ fn a_budget_stop_answers_the_iterate_of_least_objective_within_the_problems_tole
 #[test]
 fn a_converged_solve_is_no_iterate_whatever_the_tolerance() {
     let theta = theta();
-    let mut loose = Solver::new(Tolerant(Rover::default(), f64::INFINITY), SolverOptions::default()).unwrap();
+    let mut loose = Solver::new(RoverWith::tolerance(f64::INFINITY), SolverOptions::default()).unwrap();
     let mut plain = Solver::new(Rover::default(), SolverOptions::default()).unwrap();
     let (a, b) = (loose.solve_cold(&theta).unwrap().clone(), plain.solve_cold(&theta).unwrap().clone());
     assert!(a.status.is_success() && a.feasible_iterate.is_none());

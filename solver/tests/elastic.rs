@@ -5,69 +5,11 @@
 //! ends in IPOPT's proof of infeasibility; a problem without soft blocks is solved as
 //! before, bit for bit.
 
-use toast_planner::{BlockSpec, Layout, Mission, Ocp, Pdg, Rover, Sampler, Scalar, SoftBlock, SolveStatus, Stage};
+mod common;
+
+use common::RoverWith;
+use toast_planner::{Ocp, Pdg, Rover, Sampler, SoftBlock, SolveStatus};
 use toast_solver::{Solution, Solver, SolverError, SolverOptions, WarmStart};
-
-/// The rover with other soft blocks than its own.
-#[derive(Clone)]
-struct Softened(Rover, Vec<SoftBlock>);
-
-impl Ocp for Softened {
-    fn name(&self) -> &'static str {
-        "softened-rover"
-    }
-    fn layout(&self) -> Layout {
-        self.0.layout()
-    }
-    fn final_time(&self) -> f64 {
-        self.0.final_time()
-    }
-    fn theta_names(&self) -> Vec<String> {
-        self.0.theta_names()
-    }
-    fn state_names(&self) -> &'static [&'static str] {
-        self.0.state_names()
-    }
-    fn control_names(&self) -> &'static [&'static str] {
-        self.0.control_names()
-    }
-    fn dynamics<D: Scalar>(&self, z: &[D], u: &[D], theta: &[f64], dz: &mut [D]) {
-        self.0.dynamics(z, u, theta, dz)
-    }
-    fn stage_cost<D: Scalar>(&self, stage: &Stage<'_, D>, theta: &[f64]) -> D {
-        self.0.stage_cost(stage, theta)
-    }
-    fn blocks(&self) -> Vec<BlockSpec> {
-        self.0.blocks()
-    }
-    fn constraint<D: Scalar>(&self, block: usize, stage: &Stage<'_, D>, theta: &[f64], out: &mut [D]) {
-        self.0.constraint(block, stage, theta, out)
-    }
-    fn state_bounds(&self, t: usize, lower: &mut [f64], upper: &mut [f64]) {
-        self.0.state_bounds(t, lower, upper)
-    }
-    fn control_bounds(&self, lower: &mut [f64], upper: &mut [f64]) {
-        self.0.control_bounds(lower, upper)
-    }
-    fn sample_theta(&self, rng: &mut Sampler) -> Vec<f64> {
-        self.0.sample_theta(rng)
-    }
-    fn cold_start(&self, theta: &[f64], w: &mut [f64]) {
-        self.0.cold_start(theta, w)
-    }
-    fn mission(&self) -> Option<&dyn Mission> {
-        Some(self)
-    }
-}
-
-impl Mission for Softened {
-    fn goal_distance(&self, theta: &[f64], z: &[f64]) -> f64 {
-        self.0.goal_distance(theta, z)
-    }
-    fn soft_blocks(&self) -> Vec<SoftBlock> {
-        self.1.clone()
-    }
-}
 
 fn elastic() -> SolverOptions {
     SolverOptions { elastic: true, ..SolverOptions::default() }
@@ -122,7 +64,7 @@ fn where_the_hard_problem_is_feasible_the_elastic_plan_is_the_hard_one() {
 /// feasible optimum.
 #[test]
 fn a_penalty_below_the_multipliers_moves_the_plan() {
-    let cheap = Softened(Rover::default(), vec![SoftBlock { block: "obstacles", weight: 1e-2 }]);
+    let cheap = RoverWith::soft(vec![SoftBlock { block: "obstacles", weight: 1e-2 }]);
     assert!(keeps_the_hard_plans(cheap.clone()).is_err());
     let mut hard = Solver::new(Rover::default(), SolverOptions::default()).unwrap();
     let mut soft = Solver::new(cheap, elastic()).unwrap();
@@ -201,7 +143,7 @@ fn a_problem_without_soft_blocks_is_solved_as_before() {
 
 #[test]
 fn soft_blocks_that_do_not_fit_are_refused() {
-    let unknown = Softened(Rover::default(), vec![SoftBlock { block: "walls", weight: 1.0 }]);
+    let unknown = RoverWith::soft(vec![SoftBlock { block: "walls", weight: 1.0 }]);
     let e = Solver::new(unknown, elastic()).err().expect("refused");
     assert!(matches!(e, SolverError::Elastic(_)));
     assert!(
@@ -209,11 +151,11 @@ fn soft_blocks_that_do_not_fit_are_refused() {
         "{e}"
     );
     for weight in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        let bad = Softened(Rover::default(), vec![SoftBlock { block: "obstacles", weight }]);
+        let bad = RoverWith::soft(vec![SoftBlock { block: "obstacles", weight }]);
         let e = Solver::new(bad, elastic()).err().expect("refused");
         assert!(e.to_string().contains("must be finite and > 0"), "{e}");
     }
     // Hard, the soft blocks are not looked at.
-    let unknown = Softened(Rover::default(), vec![SoftBlock { block: "walls", weight: 1.0 }]);
+    let unknown = RoverWith::soft(vec![SoftBlock { block: "walls", weight: 1.0 }]);
     assert!(Solver::new(unknown, SolverOptions::default()).is_ok());
 }
