@@ -106,6 +106,8 @@ pub fn untrained_model<P: Ocp + Clone>(
             clipped_batches: None,
             history: vec![],
             resumed_after: vec![],
+            wta_relax: None,
+            instances: None,
             samples_per_second: 0.0,
             threads: 1,
         },

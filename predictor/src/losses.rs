@@ -269,3 +269,54 @@ pub fn batch_loss<'a, P: Ocp + 'a>(
     }
     total / b as f64
 }
+
+/// [`batch_loss`] for a network of `plans` plans (output heads) trained winner takes
+/// all: `preds` holds `plans` rows per sample (the sample's plans in order). Each
+/// sample's loss is that of its best plan, weighed `1 - relax`, plus `relax` shared
+/// equally by the others (the relaxed winner-takes-all of Rupprecht et al. 2017, which
+/// keeps a plan that never wins from dying); `relax` 0 is the plain minimum over the
+/// plans, which validation uses. Each plan thus learns the optima it is nearest to:
+/// where an instance has several (trained as several samples of one theta), or nearby
+/// instances differ in which one IPOPT found, the plans divide them instead of
+/// averaging between them. With one plan, [`batch_loss`].
+#[allow(clippy::too_many_arguments)] // batch_loss's inputs and the two of the plans
+pub fn batch_loss_plans<'a, P: Ocp + 'a>(
+    ws: &mut LossWorkspace<P>,
+    settings: &LossSettings,
+    norm: &Normalization,
+    map: &OutputMap,
+    samples: impl ExactSizeIterator<Item = (&'a [f64], &'a Target)>,
+    preds: &[f64],
+    plans: usize,
+    relax: f64,
+    grads: Option<&mut [f64]>,
+) -> f64 {
+    if plans <= 1 {
+        return batch_loss(ws, settings, norm, map, samples, preds, grads);
+    }
+    let n = map.n_pred();
+    let b = samples.len();
+    let mut local = vec![0.0; if grads.is_some() { 0 } else { b * plans * n }];
+    let grads = match grads {
+        Some(g) => g,
+        None => &mut local,
+    };
+    let mut values = vec![0.0; plans];
+    let mut total = 0.0;
+    for ((theta, target), (p, g)) in samples.zip(preds.chunks(plans * n).zip(grads.chunks_mut(plans * n))) {
+        for (k, (pk, gk)) in p.chunks(n).zip(g.chunks_mut(n)).enumerate() {
+            values[k] = ws.loss(settings, norm, map, theta, pk, target, gk);
+        }
+        // The first of least loss; a NaN loss never wins (and, all NaN, the first).
+        let winner = (1..plans).fold(0, |w, k| if values[k] < values[w] || values[w].is_nan() { k } else { w });
+        let other = relax / (plans - 1) as f64;
+        for (k, gk) in g.chunks_mut(n).enumerate() {
+            let weight = if k == winner { 1.0 - relax } else { other };
+            total += weight * values[k];
+            for x in gk.iter_mut() {
+                *x *= weight / b as f64;
+            }
+        }
+    }
+    total / b as f64
+}

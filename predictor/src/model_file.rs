@@ -3,7 +3,7 @@
 //! output map, dataset fingerprint, training history).
 
 use crate::losses::LossSettings;
-use crate::net::{Arch, MAX_HIDDEN, MAX_LAYERS, NetShape};
+use crate::net::{Arch, MAX_HIDDEN, MAX_LAYERS, MAX_PLANS, NetShape};
 use crate::normalize::Normalization;
 use crate::outputs::OutputMap;
 use serde::{Deserialize, Serialize};
@@ -93,6 +93,14 @@ pub struct TrainingRecord {
     /// (`train --resume`); empty for a run that was not interrupted.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub resumed_after: Vec<usize>,
+    /// A network of several plans: the relaxed winner-takes-all share of the plans that
+    /// lose ([`crate::losses::batch_loss_plans`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wta_relax: Option<f64>,
+    /// A network of several plans: the instances (distinct theta) of the training and
+    /// validation splits, which hold every distinct optimum of their theta.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub instances: Option<(usize, usize)>,
     /// Training throughput, samples per second (forward, loss, backward, update).
     pub samples_per_second: f64,
     /// Threads the loss computation used.
@@ -309,6 +317,12 @@ impl ModelFile {
             return Err(format!("output_map.slot[{k}] = {} is past the {n_outputs} network outputs", map.slot[k]));
         }
         let n = &self.net;
+        if !(1..=MAX_PLANS).contains(&n.plans) || (n.arch == Arch::Lstm && n.plans != 1) {
+            return Err(format!("net: {} plans is not a network's (1..={MAX_PLANS}; an lstm has 1)", n.plans));
+        }
+        if n_outputs.checked_mul(n.plans).is_none() {
+            return Err(format!("net: {} plans of {n_outputs} outputs overflow", n.plans));
+        }
         match (n.arch, &self.onnx) {
             (Arch::Onnx, None) => return Err("net.arch is onnx but the model names no `onnx` file".into()),
             (Arch::Onnx, Some(_)) => {}

@@ -52,6 +52,11 @@ pub struct TrainOptions {
     pub layers: usize,
     /// Attention heads.
     pub heads: usize,
+    /// Plans (output heads, [`NetShape::plans`]): more than 1 trains them winner takes
+    /// all over every distinct optimum of each instance, split by instance.
+    pub plans: usize,
+    /// The relaxed winner-takes-all share of the losing plans.
+    pub wta_relax: f64,
     /// Share of the training split held out for validation.
     pub val_fraction: f64,
     /// Threads, each taking a share of every batch (network, loss, backward pass).
@@ -127,8 +132,11 @@ struct Sample {
 }
 
 /// Mean loss of `batch` and, unless `grads` is `None`, the gradient of the mean with
-/// respect to the predictions ([`crate::losses::batch_loss`]). Runs on the caller's
-/// thread: the batch's shares are already spread over the workers ([`in_shares`]).
+/// respect to the predictions, of a network of `plans.0` plans trained with the relaxed
+/// winner-takes-all share `plans.1` ([`crate::losses::batch_loss_plans`]). Runs on the
+/// caller's thread: the batch's shares are already spread over the workers
+/// ([`in_shares`]).
+#[allow(clippy::too_many_arguments)] // the loss's inputs
 fn batch_loss<P: Ocp + Clone>(
     ws: &mut LossWorkspace<P>,
     settings: &LossSettings,
@@ -136,10 +144,55 @@ fn batch_loss<P: Ocp + Clone>(
     map: &OutputMap,
     samples: &[&Sample],
     preds: &[f64],
+    (plans, relax): (usize, f64),
     grads: Option<&mut [f64]>,
 ) -> f64 {
     let samples = samples.iter().map(|s| (s.theta.as_slice(), &s.target));
-    crate::losses::batch_loss(ws, settings, norm, map, samples, preds, grads)
+    crate::losses::batch_loss_plans(ws, settings, norm, map, samples, preds, plans, relax, grads)
+}
+
+/// The training and validation records of a network of several plans, split by
+/// instance: the records of one theta (the same instance in `--data` and the
+/// `--extra-data` sets, e.g. its cold-start label and its relabeling passes) stay in
+/// one split, an optimum found twice is kept once (states and controls within 1e-6 of
+/// each other, relative), and `--max-samples` caps the instances. Returns the two
+/// splits and their instance counts.
+#[allow(clippy::type_complexity)] // two index lists and two counts
+fn split_by_instance(
+    sets: &[(&Dataset, &Path)],
+    records: Vec<(usize, usize)>,
+    o: &TrainOptions,
+) -> Result<(Vec<(usize, usize)>, Vec<(usize, usize)>, (usize, usize)), TrainError> {
+    let theta_key = |&(s, k): &(usize, usize)| -> Vec<u64> {
+        sets[s].0.records.theta_of(k).iter().map(|x| x.to_bits()).collect()
+    };
+    let mut groups: Vec<Vec<(usize, usize)>> = Vec::new();
+    let mut of_theta: HashMap<Vec<u64>, usize> = HashMap::new();
+    for r in records {
+        let w = sets[r.0].0.records.w_of(r.1);
+        let g = *of_theta.entry(theta_key(&r)).or_insert_with(|| {
+            groups.push(Vec::new());
+            groups.len() - 1
+        });
+        let same = |&(s, k): &(usize, usize)| {
+            let v = sets[s].0.records.w_of(k);
+            v.iter().zip(w).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs())))
+        };
+        if !groups[g].iter().any(same) {
+            groups[g].push(r);
+        }
+    }
+    Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut groups);
+    if let Some(m) = o.max_samples {
+        groups.truncate(m);
+    }
+    let n_val = ((groups.len() as f64 * o.val_fraction).round() as usize).max(1);
+    if groups.len() < n_val + 1 {
+        return Err(TrainError::Data(format!("only {} solved training instances", groups.len())));
+    }
+    let val = groups.split_off(groups.len() - n_val);
+    let counts = (groups.len(), val.len());
+    Ok((groups.into_iter().flatten().collect(), val.into_iter().flatten().collect(), counts))
 }
 
 /// `f` on each worker's share of `batch`, with that worker's loss workspace, on `pool`;
@@ -184,7 +237,7 @@ fn run_settings(o: &TrainOptions, sets: &[(&Dataset, &Path)]) -> serde_json::Val
         .iter()
         .map(|(d, _)| serde_json::json!({ "fingerprint": fingerprint(&d.meta), "relabeled": d.meta.relabeled }))
         .collect();
-    serde_json::json!({
+    let mut settings = serde_json::json!({
         "--arch": o.arch,
         "--loss": o.loss.kind,
         "--beta-l": o.loss.beta_l,
@@ -210,7 +263,13 @@ fn run_settings(o: &TrainOptions, sets: &[(&Dataset, &Path)]) -> serde_json::Val
         "--clip-grad": o.clip_grad,
         "validation share": o.val_fraction,
         "--data and --extra-data": data,
-    })
+    });
+    // Added only for several plans, so that the checkpoints of one-plan runs continue.
+    if o.plans > 1 {
+        settings["--plans"] = o.plans.into();
+        settings["--wta-relax"] = o.wta_relax.into();
+    }
+    settings
 }
 
 /// The best epoch so far: its validation loss, its number and its weights.
@@ -392,19 +451,25 @@ pub fn train<P: Ocp + Clone>(
         train_idx.retain(within);
     }
     // A seeded shuffle, then the validation hold-out, then the cap.
-    Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut train_idx);
-    if let Some(m) = o.max_samples {
-        train_idx.truncate(m);
-    }
-    let n_val = ((train_idx.len() as f64 * o.val_fraction).round() as usize).max(1);
-    if train_idx.len() < n_val + 1 {
-        return Err(TrainError::Data(format!(
-            "{} has only {} solved training samples",
-            dataset_dir.display(),
-            train_idx.len()
-        )));
-    }
-    let val_idx = train_idx.split_off(train_idx.len() - n_val);
+    let (train_idx, val_idx, instances) = if o.plans > 1 {
+        let (t, v, counts) = split_by_instance(&sets, train_idx, o)?;
+        (t, v, Some(counts))
+    } else {
+        Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut train_idx);
+        if let Some(m) = o.max_samples {
+            train_idx.truncate(m);
+        }
+        let n_val = ((train_idx.len() as f64 * o.val_fraction).round() as usize).max(1);
+        if train_idx.len() < n_val + 1 {
+            return Err(TrainError::Data(format!(
+                "{} has only {} solved training samples",
+                dataset_dir.display(),
+                train_idx.len()
+            )));
+        }
+        let val_idx = train_idx.split_off(train_idx.len() - n_val);
+        (train_idx, val_idx, None)
+    };
     // Every sample in the frame the network will see (the world frame unless `frame`).
     let moved = |&(s, k): &(usize, usize)| -> Point {
         let r = &sets[s].0.records;
@@ -464,7 +529,9 @@ pub fn train<P: Ocp + Clone>(
         hidden: o.hidden,
         layers: o.layers,
         heads: o.heads,
+        plans: o.plans.max(1),
     };
+    let plans = shape.plans;
     let mut params = Params::new(&dev, o.seed);
     let net = Network::new(shape, &mut params)?;
     let mut opt = Adam::new(params.vars(), AdamSettings::with_lr(o.lr))?;
@@ -481,7 +548,9 @@ pub fn train<P: Ocp + Clone>(
     let predict = |batch: &[&Sample]| -> candle_core::Result<Tensor> {
         let x: Vec<f32> = batch.iter().flat_map(|s| s.theta_norm.iter().copied()).collect();
         let x = Tensor::from_vec(x, (batch.len(), layout.n_theta), &dev)?;
-        let p = net.forward(&x)?.index_select(&slots, 1)?.broadcast_mul(&pscale)?.broadcast_add(&pmin)?;
+        // [B, plans * outputs] -> [B * plans, outputs]: one row per plan of each sample.
+        let y = net.forward(&x)?.reshape((batch.len() * plans, map.n_outputs()))?;
+        let p = y.index_select(&slots, 1)?.broadcast_mul(&pscale)?.broadcast_add(&pmin)?;
         if !o.dual_feasible {
             return Ok(p);
         }
@@ -495,7 +564,7 @@ pub fn train<P: Ocp + Clone>(
             let refs: Vec<&Sample> = chunk.iter().collect();
             let parts = in_shares(&pool, &refs, workspaces, |part, ws| -> candle_core::Result<f64> {
                 let p = to_f64(&predict(part)?.detach())?;
-                Ok(part.len() as f64 * batch_loss(ws, &settings, &norm, &map, part, &p, None))
+                Ok(part.len() as f64 * batch_loss(ws, &settings, &norm, &map, part, &p, (plans, 0.0), None))
             });
             for part in parts {
                 total += part?;
@@ -553,7 +622,7 @@ pub fn train<P: Ocp + Clone>(
                     let pred = predict(part)?;
                     let p = to_f64(&pred)?;
                     let mut g = vec![0.0; p.len()];
-                    let part_loss = batch_loss(ws, loss, &norm, &map, part, &p, Some(&mut g));
+                    let part_loss = batch_loss(ws, loss, &norm, &map, part, &p, (plans, o.wta_relax), Some(&mut g));
                     // The part's mean, weighed by its share of the batch.
                     let share = share_of(part);
                     let g: Vec<f32> = g.iter().map(|&x| (x * share) as f32).collect();
@@ -646,6 +715,8 @@ pub fn train<P: Ocp + Clone>(
             clipped_batches: clip.as_ref().map(GradClip::clipped),
             history,
             resumed_after,
+            wta_relax: (plans > 1).then_some(o.wta_relax),
+            instances,
             samples_per_second: seen as f64 / elapsed.max(1e-9),
             threads,
         },

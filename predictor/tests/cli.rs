@@ -383,3 +383,38 @@ fn training_flags_out_of_range_are_refused_in_one_line() {
         refused(&run(&a), &[flag, value]);
     }
 }
+
+#[test]
+fn several_plans_train_by_instance_keep_an_optimum_once_and_predict() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("rover");
+    synthetic_dataset(Rover::default(), &data, 40);
+    let solved = toast_planner::dataset::Dataset::open(&data).unwrap().solved_split().0.len();
+    for arch in ["ff", "transformer"] {
+        let out = tmp.path().join(format!("{arch}-plans"));
+        // The dataset again as --extra-data: the same theta with the same optimum, kept once.
+        let mut args = vec!["train", "--data", data.to_str().unwrap(), "--extra-data", data.to_str().unwrap()];
+        args.extend(["--arch", arch, "--loss", "lagrangian-mse", "--epochs", "2", "--batch", "8", "--hidden", "8"]);
+        args.extend(["--layers", "1", "--heads", "2", "--plans", "3", "--out", out.to_str().unwrap()]);
+        ok(&run(&args));
+        let m: Value = serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap()).unwrap();
+        let t = &m["training"];
+        assert_eq!(m["net"]["plans"], 3);
+        let (train, val) = (t["train_samples"].as_u64().unwrap(), t["val_samples"].as_u64().unwrap());
+        assert_eq!((train + val) as usize, solved, "{arch}: every optimum once");
+        assert_eq!(t["instances"], serde_json::json!([train, val]));
+        assert_eq!(t["wta_relax"], 0.05);
+        let inst = tmp.path().join("inst.json");
+        let theta = Rover::default().sample_theta(&mut Sampler::for_sample(9, 0));
+        std::fs::write(&inst, format!(r#"{{"problem": "rover", "theta": {theta:?}}}"#)).unwrap();
+        let p = run(&["predict", "--model", out.to_str().unwrap(), "--instance", inst.to_str().unwrap()]);
+        ok(&p);
+    }
+    // One plan records neither; an lstm of several plans is refused in one line.
+    let one = tmp.path().join("one");
+    ok(&train(&data, &one, "ff", "mse", "1"));
+    let m: Value = serde_json::from_str(&std::fs::read_to_string(one.with_extension("json")).unwrap()).unwrap();
+    assert!(m["net"].get("plans").is_none() && m["training"].get("instances").is_none());
+    let args = ["train", "--data", data.to_str().unwrap(), "--arch", "lstm", "--loss", "mse", "--plans", "2", "--out", "x"];
+    refused(&run(&args), &["--plans above 1"]);
+}

@@ -120,3 +120,42 @@ fn a_lagrangian_unit_s_weighs_the_term_as_beta_over_s_squared() {
     let mse = LossSettings { kind: LossKind::Mse, beta_l: 0.0, beta_grad: 0.0, l_unit: 1.0 };
     assert!(ws.loss(&mse, &norm, &map, &theta, &pred, &target, &mut g2) < v1);
 }
+
+/// Several plans, winner takes all: each sample's loss is its best plan's (weighed
+/// `1 - relax`, the others sharing `relax`), and so are the gradients, plan by plan.
+#[test]
+fn several_plans_take_the_best_plans_loss_and_share_the_relaxed_rest() {
+    use toast_predictor::losses::{batch_loss, batch_loss_plans};
+    let (mut ws, map, norm, theta, target, pred) = case(Rover::default(), 43);
+    let settings = LossSettings { kind: LossKind::LagrangianMse, beta_l: 0.1, beta_grad: 0.01, l_unit: 1.0 };
+    let n = map.n_pred();
+    // Three plans: the prediction moved away from the optimum by 3x, 1x and 2x.
+    let target_pred = target.pred.clone();
+    let moved = |f: f64| -> Vec<f64> { pred.iter().zip(&target_pred).map(|(p, t)| t + f * (p - t)).collect() };
+    let plans: Vec<Vec<f64>> = [3.0, 1.0, 2.0].into_iter().map(moved).collect();
+    let one = |p: &[f64], ws: &mut LossWorkspace<Rover>| {
+        let mut g = vec![0.0; n];
+        let v = batch_loss(ws, &settings, &norm, &map, std::iter::once((&theta[..], &target)), p, Some(&mut g));
+        (v, g)
+    };
+    let each: Vec<(f64, Vec<f64>)> = plans.iter().map(|p| one(p, &mut ws)).collect();
+    assert!(each[1].0 < each[2].0 && each[2].0 < each[0].0, "plan 1 is the nearest: {:?}", [each[0].0, each[1].0]);
+    let all: Vec<f64> = plans.concat();
+    for relax in [0.0, 0.1] {
+        let mut g = vec![0.0; 3 * n];
+        let samples = std::iter::once((&theta[..], &target));
+        let v = batch_loss_plans(&mut ws, &settings, &norm, &map, samples, &all, 3, relax, Some(&mut g));
+        let weight = |k: usize| if k == 1 { 1.0 - relax } else { relax / 2.0 };
+        let expected: f64 = (0..3).map(|k| weight(k) * each[k].0).sum();
+        assert!((v - expected).abs() <= 1e-12 * expected, "relax {relax}: {v} vs {expected}");
+        for k in 0..3 {
+            for (a, b) in g[k * n..(k + 1) * n].iter().zip(&each[k].1) {
+                assert!((a - weight(k) * b).abs() <= 1e-12 * b.abs().max(1e-300), "relax {relax}, plan {k}");
+            }
+        }
+    }
+    // Validation (relax 0) without gradients: the best plan's loss.
+    let samples = std::iter::once((&theta[..], &target));
+    let v = batch_loss_plans(&mut ws, &settings, &norm, &map, samples, &all, 3, 0.0, None);
+    assert_eq!(v, each[1].0);
+}

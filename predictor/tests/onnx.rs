@@ -103,7 +103,7 @@ fn every_shipped_model_exports_and_predicts_as_the_builtin_engine() {
         let onnx_model = ModelFile::read(&model_paths(&exported).0).unwrap();
         let file = onnx_model.onnx_path(&model_paths(&exported).0).unwrap();
         let mut onnx = Engine::onnx(&file, &onnx_model.net).unwrap();
-        let n = model.net.steps * model.net.width;
+        let n = model.net.outputs();
         let (mut x, mut y) = (vec![0.0f32; n], vec![0.0f32; n]);
         let mut engines = 0.0f32;
         for case in 0..5 {

@@ -178,6 +178,8 @@ impl<R: Registry, P: Problem> Runner for LabRunner<R, P> {
                 hidden: spec.hidden,
                 layers: spec.layers,
                 heads: fixed::HEADS,
+                plans: 1,
+                wta_relax: 0.0,
                 val_fraction: 0.1,
                 threads: self.setup.threads,
                 frame: true,

@@ -4,7 +4,7 @@ use super::{Failure, Outcome};
 use crate::checkpoint::{CheckpointError, checkpoint_dir, epochs_done};
 use crate::losses::{LossKind, LossSettings};
 use crate::model_file::model_paths;
-use crate::net::{Arch, MAX_HIDDEN, MAX_LAYERS};
+use crate::net::{Arch, MAX_HIDDEN, MAX_LAYERS, MAX_PLANS};
 use crate::train::{TrainOptions, train};
 use clap::builder::RangedU64ValueParser;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -97,6 +97,19 @@ pub struct Args {
     /// Attention heads (transformer).
     #[arg(long, default_value_t = 4)]
     heads: usize,
+    /// Plans: output heads, each a whole warm start, trained winner takes all (each
+    /// sample's loss is its best plan's) so that they can take an instance's different
+    /// optima instead of averaging between them; the predictor then sends the plan of
+    /// least merit. With more than 1, the records of one theta in --data and
+    /// --extra-data (e.g. a dataset and its relabeling passes) are each distinct optimum
+    /// of one instance and stay in one split. Feedforward and transformer; 1 to 16.
+    #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_PLANS as u64))]
+    plans: usize,
+    /// With --plans above 1: the share of each sample's loss given to its losing plans
+    /// (the relaxed winner-takes-all; 0 trains only the best plan, which can leave a
+    /// plan that never wins untrained). 0 to 0.5.
+    #[arg(long, default_value_t = 0.05)]
+    wta_relax: f64,
     /// Threads, each taking a share of every batch through the network, the loss and the
     /// backward pass (default: the cores this process may use). Candle's own operations
     /// inside a share run on one thread unless `RAYON_NUM_THREADS` or `CANDLE_NUM_THREADS`
@@ -207,6 +220,8 @@ impl ProblemTask for Run<'_> {
             hidden: a.hidden,
             layers: a.layers,
             heads: a.heads,
+            plans: a.plans,
+            wta_relax: a.wta_relax,
             val_fraction: 0.1,
             threads: a.threads.unwrap_or(cores),
             frame: !a.world_frame,
@@ -315,6 +330,12 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     }
     if args.clip_grad.is_some_and(|f| !(f.is_finite() && f >= 1.0)) {
         return Err(Failure::input("--clip-grad must be a finite factor of at least 1"));
+    }
+    if !(0.0..=0.5).contains(&args.wta_relax) {
+        return Err(Failure::input("--wta-relax must be between 0 and 0.5"));
+    }
+    if args.plans > 1 && args.arch == Arch::Lstm {
+        return Err(Failure::input("--plans above 1 is built for --arch ff and transformer, not lstm"));
     }
     if args.arch == Arch::Transformer && (args.heads == 0 || !args.hidden.is_multiple_of(args.heads)) {
         return Err(Failure::input(format!("--hidden {} is not a multiple of --heads {}", args.hidden, args.heads)));

@@ -15,7 +15,7 @@ pub fn write(g: &mut Graph, s: &NetShape, w: &Weights) -> Result<(), ModelError>
         x = g.node("Relu", &[&y], vec![]);
         inputs = s.hidden;
     }
-    let head = g.gemm(w, "ff.head", &x, inputs, s.steps * s.width)?;
+    let head = g.gemm(w, "ff.head", &x, inputs, s.outputs())?;
     g.node_into("Identity", &[&head], vec![], OUTPUT);
     Ok(())
 }

@@ -3,7 +3,8 @@
 //! [`Arch::Onnx`] model (docs/onnx.md).
 //!
 //! The graph takes `theta` `[batch, inputs]` (normalized theta, f32) and gives `outputs`
-//! `[batch, steps * width]`, step-major: exactly the built-in engines' contract, so
+//! `[batch, plans * steps * width]`, plan-major, each plan step-major: exactly the
+//! built-in engines' contract, so
 //! that the exported model predicts what the original does.
 
 mod ff;
@@ -61,7 +62,7 @@ pub fn graph(model: &ModelFile, weights: &Weights) -> Result<ModelProto, ModelEr
         Arch::Transformer => transformer::write(&mut g, s, weights)?,
         Arch::Onnx => return Err(weights.refuse("an onnx model has no safetensors weights to export")),
     }
-    Ok(g.finish(&model.name, s.inputs, s.steps * s.width))
+    Ok(g.finish(&model.name, s.inputs, s.outputs()))
 }
 
 /// The description of the exported network `onnx`: the model's own, but for its

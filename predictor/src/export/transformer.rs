@@ -52,8 +52,13 @@ pub fn write(g: &mut Graph, s: &NetShape, w: &Weights) -> Result<(), ModelError>
         let sum = g.node("Add", &[&x, &f2], vec![]);
         x = norm(g, w, &n("norm2"), &sum, d)?;
     }
-    let head = g.linear(w, "transformer.head", &x, d, s.width)?; // [B, T, width]
-    let flat = g.ints("shape", &[0, (t * s.width) as i64]);
+    let k = s.plans;
+    let head = g.linear(w, "transformer.head", &x, d, k * s.width)?; // [B, T, plans * width]
+    // Plan-major, as the engines give it: [B, T, K, W] -> [B, K, T, W] -> [B, K * T * W].
+    let split = g.ints("shape", &[0, t as i64, k as i64, s.width as i64]);
+    let head = g.node("Reshape", &[&head, &split], vec![]);
+    let head = g.node("Transpose", &[&head], vec![Attr::Ints("perm", vec![0, 2, 1, 3])]);
+    let flat = g.ints("shape", &[0, (k * t * s.width) as i64]);
     g.node_into("Reshape", &[&head, &flat], vec![], OUTPUT);
     Ok(())
 }

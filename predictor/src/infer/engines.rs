@@ -59,13 +59,13 @@ impl Ff {
             layers.push(Lin::load(w, &format!("ff.l{k}"), inputs, s.hidden)?);
             inputs = s.hidden;
         }
-        let head = Lin::load(w, "ff.head", inputs, s.steps * s.width)?;
+        let head = Lin::load(w, "ff.head", inputs, s.outputs())?;
         Ok(Self {
             layers,
             head,
             a: DVector::zeros(s.hidden.max(s.inputs)),
             b: DVector::zeros(s.hidden),
-            out: DVector::zeros(s.steps * s.width),
+            out: DVector::zeros(s.outputs()),
         })
     }
 
@@ -205,7 +205,9 @@ struct Transformer {
     f1: DMatrix<f32>,
     e: DVector<f32>,
     input: DVector<f32>,
+    /// The head's outputs, `[plans * width, T]`: plan `k`'s rows `k * width ..`.
     out: DMatrix<f32>,
+    width: usize,
 }
 
 /// In-place layer norm of every column of `x` (eps 1e-5).
@@ -249,7 +251,7 @@ impl Transformer {
             embed: Lin::load(w, "transformer.embed", s.inputs, d)?,
             position: DMatrix::from_column_slice(d, t, &pe),
             layers,
-            head: Lin::load(w, "transformer.head", d, s.width)?,
+            head: Lin::load(w, "transformer.head", d, s.plans * s.width)?,
             heads: s.heads,
             x: DMatrix::zeros(d, t),
             q: DMatrix::zeros(d, t),
@@ -261,7 +263,8 @@ impl Transformer {
             f1: DMatrix::zeros(4 * d, t),
             e: DVector::zeros(d),
             input: DVector::zeros(s.inputs),
-            out: DMatrix::zeros(s.width, t),
+            out: DMatrix::zeros(s.plans * s.width, t),
+            width: s.width,
         })
     }
 
@@ -302,7 +305,13 @@ impl Transformer {
             layer_norm(&mut self.x, &layer.norm2.0, &layer.norm2.1);
         }
         self.head.apply(&self.x, &mut self.out);
-        out.copy_from_slice(self.out.as_slice());
+        // Plan-major: plan k's step t is rows k * width.. of column t.
+        let (w, steps) = (self.width, self.out.ncols());
+        for (k, block) in out.chunks_mut(steps * w).enumerate() {
+            for (t, step) in block.chunks_mut(w).enumerate() {
+                step.copy_from_slice(&self.out.column(t).as_slice()[k * w..(k + 1) * w]);
+            }
+        }
     }
 }
 
@@ -323,6 +332,7 @@ impl Engine {
     pub fn load(shape: &NetShape, weights: &Weights) -> Result<Self, ModelError> {
         Ok(Engine(match shape.arch {
             Arch::Ff => Kind::Ff(Box::new(Ff::load(shape, weights)?)),
+            Arch::Lstm if shape.plans != 1 => return Err(weights.refuse("an lstm has one plan")),
             Arch::Lstm => Kind::Lstm(Box::new(Lstm::load(shape, weights)?)),
             Arch::Transformer => Kind::Transformer(Box::new(Transformer::load(shape, weights)?)),
             Arch::Onnx => {
@@ -337,7 +347,8 @@ impl Engine {
         Ok(Engine(Kind::Onnx(Box::new(OnnxNet::load(path, shape)?))))
     }
 
-    /// Normalized theta (`inputs` numbers) to the `steps * width` outputs (step-major).
+    /// Normalized theta (`inputs` numbers) to the `plans * steps * width` outputs
+    /// ([`NetShape::outputs`]: plan-major, each plan step-major).
     pub fn forward(&mut self, x: &[f32], out: &mut [f32]) {
         match &mut self.0 {
             Kind::Ff(e) => e.forward(x, out),

@@ -13,7 +13,7 @@ use crate::model_file::{ModelError, ModelFile, model_paths};
 use crate::outputs::OutputMap;
 use std::path::Path;
 use toast_planner::frame::{Frame, PointMut};
-use toast_planner::{Nlp, Ocp, RepairWork, Scratch, ThetaError};
+use toast_planner::{MeritWork, Nlp, Ocp, RepairWork, Scratch, ThetaError};
 
 /// Overrides of a model's own warm-start conditioning (each `None`: keep the model's
 /// setting from its JSON).
@@ -54,6 +54,14 @@ pub struct Predictor<P: Ocp> {
     pub lambda: Vec<f64>,
     /// The last prediction's bound multipliers.
     pub nu: Vec<f64>,
+    /// Which of the network's plans the last prediction is (0 with one plan): the one of
+    /// least merit at theta.
+    pub plan: usize,
+    /// A network of several plans: the merit of each at the last theta.
+    pub plan_merits: Vec<f64>,
+    merit_work: MeritWork,
+    /// The best plan so far while the plans are compared.
+    best: (Vec<f64>, Vec<f64>, Vec<f64>),
 }
 
 impl<P: Ocp> Predictor<P> {
@@ -96,6 +104,8 @@ impl<P: Ocp> Predictor<P> {
         let signs =
             if model.dual_feasible { model.output_map.dual_signs(&nlp) } else { vec![0.0; model.output_map.n_pred()] };
         let (n_w, n_g) = (nlp.n_w(), nlp.n_g());
+        let several = model.net.plans > 1;
+        let best = if several { (vec![0.0; n_w], vec![0.0; n_g], vec![0.0; n_w]) } else { Default::default() };
         Ok(Self {
             theta_norm: vec![0.0; model.layout.n_theta],
             theta_frame: vec![0.0; model.layout.n_theta],
@@ -105,18 +115,28 @@ impl<P: Ocp> Predictor<P> {
             repair_work: RepairWork::new(&nlp),
             controls: vec![0.0; model.output_map.n_controls()],
             scratch: nlp.scratch(),
-            out: vec![0.0; model.output_map.n_outputs()],
+            out: vec![0.0; model.net.outputs()],
             pred: vec![0.0; model.output_map.n_pred()],
             w: vec![0.0; n_w],
             lambda: vec![0.0; n_g],
             nu: vec![0.0; n_w],
+            plan: 0,
+            plan_merits: vec![f64::NAN; if several { model.net.plans } else { 0 }],
+            merit_work: nlp.merit_work(),
+            best,
             engine,
             nlp,
             model,
         })
     }
 
-    /// The network's raw outputs for `theta` (no rollout), for tests and benchmarks.
+    /// The network's plans (output heads).
+    pub fn plans(&self) -> usize {
+        self.model.net.plans
+    }
+
+    /// The network's raw outputs for `theta` (no rollout), for tests and benchmarks:
+    /// every plan's, plan-major.
     pub fn network_outputs(&mut self, theta: &[f64]) -> &[f32] {
         self.frame_theta(theta);
         self.model.normalization.theta(&self.theta_frame, &mut self.theta_norm);
@@ -137,17 +157,50 @@ impl<P: Ocp> Predictor<P> {
     }
 
     /// Predicts a warm start for `theta` into [`w`](Predictor::w),
-    /// [`lambda`](Predictor::lambda), [`nu`](Predictor::nu), in the world frame. No
-    /// allocation.
+    /// [`lambda`](Predictor::lambda), [`nu`](Predictor::nu), in the world frame. A
+    /// network of several plans gives the one of least merit at `theta` (NaN merit last;
+    /// the first of equals), and says which in [`plan`](Predictor::plan). No allocation.
     pub fn predict(&mut self, theta: &[f64]) -> Result<(), ThetaError> {
         self.nlp.check_theta(theta)?;
         let frame = self.frame_theta(theta);
         self.nlp.set_theta(&self.theta_frame)?;
         self.model.normalization.theta(&self.theta_frame, &mut self.theta_norm);
         self.engine.forward(&self.theta_norm, &mut self.out);
+        let plans = self.model.net.plans;
+        self.plan = 0;
+        if plans == 1 {
+            self.point_of_plan(0);
+        } else {
+            let mut least = f64::INFINITY;
+            for k in 0..plans {
+                self.point_of_plan(k);
+                let m = self.nlp.merit(&self.w, &self.lambda, &self.nu, &mut self.scratch, &mut self.merit_work).value();
+                self.plan_merits[k] = m;
+                if k == 0 || m < least {
+                    (self.plan, least) = (k, if m.is_nan() { f64::INFINITY } else { m });
+                    std::mem::swap(&mut self.w, &mut self.best.0);
+                    std::mem::swap(&mut self.lambda, &mut self.best.1);
+                    std::mem::swap(&mut self.nu, &mut self.best.2);
+                }
+            }
+            std::mem::swap(&mut self.w, &mut self.best.0);
+            std::mem::swap(&mut self.lambda, &mut self.best.1);
+            std::mem::swap(&mut self.nu, &mut self.best.2);
+        }
+        if self.model.frame {
+            let point = PointMut { w: &mut self.w, lambda: &mut self.lambda, nu: &mut self.nu };
+            self.nlp.problem().move_point(&frame, point, false);
+        }
+        Ok(())
+    }
+
+    /// Plan `k` of the network's last outputs as a point in the network's frame
+    /// (the NLP set at its theta), into `w`, `lambda`, `nu`.
+    fn point_of_plan(&mut self, k: usize) {
         let norm = &self.model.normalization;
-        for (k, p) in self.pred.iter_mut().enumerate() {
-            *p = norm.prediction(k, self.out[self.model.output_map.slot[k]]);
+        let out = &self.out[k * self.model.net.plan_outputs()..];
+        for (j, p) in self.pred.iter_mut().enumerate() {
+            *p = norm.prediction(j, out[self.model.output_map.slot[j]]);
         }
         OutputMap::project_signs(&mut self.pred, &self.signs);
         let (u, lambda, nu) = self.model.output_map.split(&self.pred);
@@ -161,10 +214,5 @@ impl<P: Ocp> Predictor<P> {
         if self.floor_duals {
             self.nlp.floor_active_duals(&self.w, &mut self.lambda, &mut self.nu, &mut self.scratch);
         }
-        if self.model.frame {
-            let point = PointMut { w: &mut self.w, lambda: &mut self.lambda, nu: &mut self.nu };
-            self.nlp.problem().move_point(&frame, point, false);
-        }
-        Ok(())
     }
 }

@@ -2,8 +2,8 @@
 //! download): the engine behind [`crate::net::Arch::Onnx`] models (docs/onnx.md).
 //!
 //! The contract is the built-in engines': one input, f32 `[batch, inputs]` (batch 1 or
-//! symbolic) of normalized theta; one output, f32, `steps * width` numbers per instance,
-//! step-major. The graph is typed with batch 1, optimized and planned once at load, and
+//! symbolic) of normalized theta; one output, f32, `plans * steps * width` numbers per
+//! instance, plan-major, each plan step-major (`plans` is 1 unless the model says more). The graph is typed with batch 1, optimized and planned once at load, and
 //! run once on zeros there, so that whatever does not fit (an operator or opset tract
 //! lacks, a shape, a type) is refused at load in one line. tract allocates its tensors
 //! per run (the built-in engines allocate nothing after load).
@@ -38,7 +38,7 @@ fn one_line(e: &TractError) -> String {
 
 impl OnnxNet {
     /// Reads, types (input `[1, inputs]` f32), optimizes and plans `path`, then checks
-    /// that one run on zeros gives `steps * width` f32 numbers.
+    /// that one run on zeros gives `plans * steps * width` f32 numbers.
     pub fn load(path: &Path, shape: &NetShape) -> Result<Self, ModelError> {
         let bad = |message: String| ModelError::Onnx { path: path.into(), message };
         if !path.is_file() {
@@ -51,7 +51,7 @@ impl OnnxNet {
             .map_err(|_| bad("tract failed on it (a panic inside tract)".into()))?
             .map_err(bad)?;
         let net = Self { plan: planned, inputs: shape.inputs };
-        let mut out = vec![0.0; shape.steps * shape.width];
+        let mut out = vec![0.0; shape.outputs()];
         net.run(&vec![0.0; shape.inputs], &mut out).map_err(bad)?;
         Ok(net)
     }
@@ -80,7 +80,7 @@ impl OnnxNet {
         let y = view.as_slice::<f32>().map_err(wrong_type)?;
         if y.len() != out.len() {
             return Err(format!(
-                "its output has {} numbers (shape {:?}), the model's steps x width is {}",
+                "its output has {} numbers (shape {:?}), the model's plans x steps x width is {}",
                 y.len(),
                 outputs[0].shape(),
                 out.len()

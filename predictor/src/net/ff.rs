@@ -1,4 +1,5 @@
-//! Feedforward network: `layers` hidden layers with ReLU, then a linear head.
+//! Feedforward network: `layers` hidden layers with ReLU, then a linear head (one block
+//! of outputs per plan).
 
 use super::NetShape;
 use super::params::{Linear, Params};
@@ -19,11 +20,11 @@ impl Ff {
             hidden.push(Linear::new(params, &format!("ff.l{k}"), inputs, shape.hidden)?);
             inputs = shape.hidden;
         }
-        let head = Linear::new(params, "ff.head", inputs, shape.steps * shape.width)?;
+        let head = Linear::new(params, "ff.head", inputs, shape.outputs())?;
         Ok(Self { hidden, head })
     }
 
-    /// `[batch, inputs]` to `[batch, steps * width]`.
+    /// `[batch, inputs]` to `[batch, plans * steps * width]`.
     pub fn forward(&self, theta: &Tensor) -> Result<Tensor> {
         let mut x = theta.clone();
         for layer in &self.hidden {

@@ -91,6 +91,8 @@ impl FromStr for Arch {
 pub const MAX_HIDDEN: usize = 4096;
 /// The most layers a network may have.
 pub const MAX_LAYERS: usize = 64;
+/// The most plans (output heads) a network may have.
+pub const MAX_PLANS: usize = 16;
 
 /// Sizes of a network. An ONNX network gives only `arch`, `inputs`, `steps` and `width`
 /// (the others default to 0 and are not read).
@@ -113,12 +115,37 @@ pub struct NetShape {
     /// Attention heads (transformer only).
     #[serde(default)]
     pub heads: usize,
+    /// Plans: output heads, each a whole prediction (MISO's K heads, trained
+    /// winner-takes-all, so that each can take one of an instance's optima). 1 by
+    /// default; the feedforward and the transformer train more.
+    #[serde(default = "one_plan", skip_serializing_if = "is_one_plan")]
+    pub plans: usize,
+}
+
+fn one_plan() -> usize {
+    1
+}
+
+fn is_one_plan(plans: &usize) -> bool {
+    *plans == 1
 }
 
 impl NetShape {
     /// The paper's sizes: 3 layers of 128, 4 heads.
     pub fn paper(arch: Arch, inputs: usize, steps: usize, width: usize) -> Self {
-        Self { arch, inputs, steps, width, hidden: 128, layers: 3, heads: 4 }
+        Self { arch, inputs, steps, width, hidden: 128, layers: 3, heads: 4, plans: 1 }
+    }
+
+    /// Outputs of one plan: `steps * width`, step-major.
+    pub fn plan_outputs(&self) -> usize {
+        self.steps * self.width
+    }
+
+    /// All outputs: [`plans`](Self::plans) blocks of [`plan_outputs`](Self::plan_outputs),
+    /// plan-major. The sizes must have passed [`crate::model_file::ModelFile::check`] (or
+    /// come from a layout), which refuses products that overflow.
+    pub fn outputs(&self) -> usize {
+        self.plans * self.plan_outputs()
     }
 }
 
@@ -135,7 +162,8 @@ pub fn positional_encoding(steps: usize, d: usize) -> Vec<f32> {
     pe
 }
 
-/// A network: normalized theta `[batch, inputs]` to outputs `[batch, steps * width]`.
+/// A network: normalized theta `[batch, inputs]` to outputs `[batch, plans * steps *
+/// width]` (plan-major, each plan step-major).
 #[cfg(feature = "train")]
 pub enum Network {
     /// Feedforward.
@@ -152,6 +180,9 @@ impl Network {
     pub fn new(shape: NetShape, params: &mut Params) -> Result<Self> {
         Ok(match shape.arch {
             Arch::Ff => Network::Ff(ff::Ff::new(shape, params)?),
+            Arch::Lstm if shape.plans != 1 => {
+                return Err(candle_core::Error::Msg("several plans are built for the ff and the transformer, not the lstm".into()));
+            }
             Arch::Lstm => Network::Lstm(lstm::Lstm::new(shape, params)?),
             Arch::Transformer => Network::Transformer(transformer::Transformer::new(shape, params)?),
             Arch::Onnx => return Err(candle_core::Error::Msg("an ONNX network is not trained here".into())),
@@ -177,15 +208,17 @@ mod tests {
     fn every_parameter_receives_a_gradient() {
         let dev = Device::Cpu;
         for arch in Arch::ALL {
-            let shape = NetShape { arch, inputs: 5, steps: 4, width: 3, hidden: 8, layers: 2, heads: 2 };
+            let plans = if arch == Arch::Lstm { 1 } else { 2 };
+            let shape = NetShape { arch, inputs: 5, steps: 4, width: 3, hidden: 8, layers: 2, heads: 2, plans };
             let mut params = Params::new(&dev, 7);
             let net = Network::new(shape, &mut params).unwrap();
             let theta = Tensor::from_vec((0..10).map(|i| i as f32 / 10.0).collect::<Vec<_>>(), (2, 5), &dev).unwrap();
             let out = net.forward(&theta).unwrap();
-            assert_eq!(out.dims(), &[2, 12]);
+            let n = 12 * plans;
+            assert_eq!(out.dims(), &[2, n]);
             // A loss that depends on every output, with weights that differ per output.
-            let w =
-                Tensor::from_vec((0..24).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<_>>(), (2, 12), &dev).unwrap();
+            let w = Tensor::from_vec((0..2 * n).map(|i| (i as f32 * 0.37).sin()).collect::<Vec<_>>(), (2, n), &dev)
+                .unwrap();
             let loss = (out * w).unwrap().sqr().unwrap().sum_all().unwrap();
             let grads = loss.backward().unwrap();
             for (name, var) in params.named() {
@@ -199,7 +232,7 @@ mod tests {
     #[test]
     fn initialization_is_seeded() {
         let dev = Device::Cpu;
-        let shape = NetShape { arch: Arch::Lstm, inputs: 3, steps: 2, width: 2, hidden: 4, layers: 1, heads: 1 };
+        let shape = NetShape { arch: Arch::Lstm, inputs: 3, steps: 2, width: 2, hidden: 4, layers: 1, heads: 1, plans: 1 };
         let (mut a, mut b, mut c) = (Params::new(&dev, 1), Params::new(&dev, 1), Params::new(&dev, 2));
         Network::new(shape, &mut a).unwrap();
         Network::new(shape, &mut b).unwrap();

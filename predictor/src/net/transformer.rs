@@ -1,6 +1,6 @@
 //! Transformer encoder: one token per control step (the embedded theta plus a
 //! sinusoidal positional encoding), post-norm layers as PyTorch's default, a linear
-//! head per token.
+//! head per token (`plans * width` outputs: every plan's numbers of that step).
 
 use super::params::{Linear, Params};
 use super::{NetShape, positional_encoding};
@@ -47,6 +47,7 @@ pub struct Transformer {
     d: usize,
     heads: usize,
     width: usize,
+    plans: usize,
 }
 
 impl Transformer {
@@ -69,11 +70,12 @@ impl Transformer {
                 norm2: Norm::new(params, &n("norm2"), d)?,
             });
         }
-        let head = Linear::new(params, "transformer.head", d, shape.width)?;
-        Ok(Self { embed, position, layers, head, steps: shape.steps, d, heads: shape.heads, width: shape.width })
+        let head = Linear::new(params, "transformer.head", d, shape.plans * shape.width)?;
+        let (steps, heads, width, plans) = (shape.steps, shape.heads, shape.width, shape.plans);
+        Ok(Self { embed, position, layers, head, steps, d, heads, width, plans })
     }
 
-    /// `[batch, inputs]` to `[batch, steps * width]`.
+    /// `[batch, inputs]` to `[batch, plans * steps * width]` (plan-major).
     pub fn forward(&self, theta: &Tensor) -> Result<Tensor> {
         let batch = theta.dim(0)?;
         let (t, d, nh) = (self.steps, self.d, self.heads);
@@ -92,6 +94,9 @@ impl Transformer {
             let ff = layer.ff2.forward(&layer.ff1.forward(&x)?.relu()?)?;
             x = layer.norm2.forward(&(x + ff)?)?;
         }
-        self.head.forward(&x)?.reshape((batch, self.steps * self.width))
+        let (k, w) = (self.plans, self.width);
+        // [B, T, K * W] -> [B, K, T, W]: each plan's block step-major, as one plan's is.
+        let y = self.head.forward(&x)?.reshape((batch, t, k, w))?.transpose(1, 2)?.contiguous()?;
+        y.reshape((batch, k * t * w))
     }
 }
