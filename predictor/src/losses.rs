@@ -308,10 +308,16 @@ pub fn batch_loss_plans<'a, P: Ocp + 'a>(
             values[k] = ws.loss(settings, norm, map, theta, pk, target, gk);
         }
         // The first of least loss; a NaN loss never wins (and, all NaN, the first).
-        let winner = (1..plans).fold(0, |w, k| if values[k] < values[w] || values[w].is_nan() { k } else { w });
+        let winner = (1..plans)
+            .fold(0, |w, k| if !values[k].is_nan() && (values[w].is_nan() || values[k] < values[w]) { k } else { w });
         let other = relax / (plans - 1) as f64;
         for (k, gk) in g.chunks_mut(n).enumerate() {
             let weight = if k == winner { 1.0 - relax } else { other };
+            // A loser left out (relax 0) or diverged adds nothing: 0 * inf would be NaN.
+            if k != winner && (weight == 0.0 || !values[k].is_finite()) {
+                gk.fill(0.0);
+                continue;
+            }
             total += weight * values[k];
             for x in gk.iter_mut() {
                 *x *= weight / b as f64;

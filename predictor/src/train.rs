@@ -21,6 +21,8 @@ use toast_planner::dataset::{Dataset, LayoutInfo};
 use toast_planner::frame::PointMut;
 use toast_planner::{Nlp, Ocp, Sampler};
 
+mod instances;
+
 /// What to train.
 #[derive(Debug, Clone)]
 pub struct TrainOptions {
@@ -149,50 +151,6 @@ fn batch_loss<P: Ocp + Clone>(
 ) -> f64 {
     let samples = samples.iter().map(|s| (s.theta.as_slice(), &s.target));
     crate::losses::batch_loss_plans(ws, settings, norm, map, samples, preds, plans, relax, grads)
-}
-
-/// The training and validation records of a network of several plans, split by
-/// instance: the records of one theta (the same instance in `--data` and the
-/// `--extra-data` sets, e.g. its cold-start label and its relabeling passes) stay in
-/// one split, an optimum found twice is kept once (states and controls within 1e-6 of
-/// each other, relative), and `--max-samples` caps the instances. Returns the two
-/// splits and their instance counts.
-#[allow(clippy::type_complexity)] // two index lists and two counts
-fn split_by_instance(
-    sets: &[(&Dataset, &Path)],
-    records: Vec<(usize, usize)>,
-    o: &TrainOptions,
-) -> Result<(Vec<(usize, usize)>, Vec<(usize, usize)>, (usize, usize)), TrainError> {
-    let theta_key = |&(s, k): &(usize, usize)| -> Vec<u64> {
-        sets[s].0.records.theta_of(k).iter().map(|x| x.to_bits()).collect()
-    };
-    let mut groups: Vec<Vec<(usize, usize)>> = Vec::new();
-    let mut of_theta: HashMap<Vec<u64>, usize> = HashMap::new();
-    for r in records {
-        let w = sets[r.0].0.records.w_of(r.1);
-        let g = *of_theta.entry(theta_key(&r)).or_insert_with(|| {
-            groups.push(Vec::new());
-            groups.len() - 1
-        });
-        let same = |&(s, k): &(usize, usize)| {
-            let v = sets[s].0.records.w_of(k);
-            v.iter().zip(w).all(|(a, b)| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs())))
-        };
-        if !groups[g].iter().any(same) {
-            groups[g].push(r);
-        }
-    }
-    Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut groups);
-    if let Some(m) = o.max_samples {
-        groups.truncate(m);
-    }
-    let n_val = ((groups.len() as f64 * o.val_fraction).round() as usize).max(1);
-    if groups.len() < n_val + 1 {
-        return Err(TrainError::Data(format!("only {} solved training instances", groups.len())));
-    }
-    let val = groups.split_off(groups.len() - n_val);
-    let counts = (groups.len(), val.len());
-    Ok((groups.into_iter().flatten().collect(), val.into_iter().flatten().collect(), counts))
 }
 
 /// `f` on each worker's share of `batch`, with that worker's loss workspace, on `pool`;
@@ -452,7 +410,7 @@ pub fn train<P: Ocp + Clone>(
     }
     // A seeded shuffle, then the validation hold-out, then the cap.
     let (train_idx, val_idx, instances) = if o.plans > 1 {
-        let (t, v, counts) = split_by_instance(&sets, train_idx, o)?;
+        let (t, v, counts) = instances::split_by_instance(&sets, train_idx, o)?;
         (t, v, Some(counts))
     } else {
         Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut train_idx);

@@ -415,6 +415,7 @@ fn several_plans_train_by_instance_keep_an_optimum_once_and_predict() {
     ok(&train(&data, &one, "ff", "mse", "1"));
     let m: Value = serde_json::from_str(&std::fs::read_to_string(one.with_extension("json")).unwrap()).unwrap();
     assert!(m["net"].get("plans").is_none() && m["training"].get("instances").is_none());
-    let args = ["train", "--data", data.to_str().unwrap(), "--arch", "lstm", "--loss", "mse", "--plans", "2", "--out", "x"];
+    let args =
+        ["train", "--data", data.to_str().unwrap(), "--arch", "lstm", "--loss", "mse", "--plans", "2", "--out", "x"];
     refused(&run(&args), &["--plans above 1"]);
 }

@@ -159,3 +159,31 @@ fn several_plans_take_the_best_plans_loss_and_share_the_relaxed_rest() {
     let v = batch_loss_plans(&mut ws, &settings, &norm, &map, samples, &all, 3, 0.0, None);
     assert_eq!(v, each[1].0);
 }
+
+/// A diverged plan (NaN outputs) never wins and adds nothing: the loss and every gradient
+/// stay finite, the loss the other plans' alone, the diverged plan's gradient zero.
+#[test]
+fn a_diverged_plan_adds_nothing_to_the_several_plans_loss() {
+    use toast_predictor::losses::{batch_loss, batch_loss_plans};
+    let (mut ws, map, norm, theta, target, pred) = case(Rover::default(), 44);
+    let settings = LossSettings { kind: LossKind::LagrangianMse, beta_l: 0.1, beta_grad: 0.01, l_unit: 1.0 };
+    let n = map.n_pred();
+    let mut g1 = vec![0.0; n];
+    let alone =
+        batch_loss(&mut ws, &settings, &norm, &map, std::iter::once((&theta[..], &target)), &pred, Some(&mut g1));
+    assert!(alone.is_finite());
+    let diverged = vec![f64::NAN; n];
+    for (all, good) in [([diverged.clone(), pred.clone()].concat(), 1), ([pred.clone(), diverged].concat(), 0)] {
+        for relax in [0.0, 0.2] {
+            let mut g = vec![0.0; 2 * n];
+            let samples = std::iter::once((&theta[..], &target));
+            let v = batch_loss_plans(&mut ws, &settings, &norm, &map, samples, &all, 2, relax, Some(&mut g));
+            assert!(
+                (v - (1.0 - relax) * alone).abs() <= 1e-12 * alone,
+                "plan {good} good, relax {relax}: {v} vs {alone}"
+            );
+            assert!(g.iter().all(|x| x.is_finite()), "plan {good} good, relax {relax}: a gradient is not finite");
+            assert!(g[(1 - good) * n..(2 - good) * n].iter().all(|&x| x == 0.0), "the diverged plan has a gradient");
+        }
+    }
+}

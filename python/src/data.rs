@@ -344,7 +344,8 @@ impl PyPredictor {
         let (w, l, n) = self.lock()?.predict(&t).map_err(refuse)?;
         Ok((out1(py, w), out1(py, l), out1(py, n)))
     }
-    /// The network's raw outputs for theta (`steps * width` float32, no rollout).
+    /// The network's raw outputs for theta (`plans * steps * width` float32, plan-major, no
+    /// rollout).
     fn network_outputs<'py>(&self, py: Python<'py>, theta: In<'py>) -> PyResult<Bound<'py, PyArray1<f32>>> {
         let t = vector(&theta, self.name, "theta", self.n_theta)?;
         check_len(self.name, "theta", t.len(), self.n_theta).map_err(refuse)?;

@@ -56,7 +56,7 @@ class ToastLoss(_torch.nn.Module):
 
 
 def prediction_from_outputs(y, problem, normalization, dual_feasible: bool = True):
-    """The raw prediction vectors from a network's outputs ``y`` (``[batch, steps * width]``),
+    """The raw prediction vectors from a network's outputs ``y`` (``[batch, steps * width]``, one plan),
     as the trainer maps them: ``pred_mean + pred_scale * y[:, slot] / 2``, then, when
     ``dual_feasible``, ``free * p + s * relu(s * p)`` with ``s`` the problem's dual signs."""
     slot = _torch.as_tensor(problem.slot.astype(np.int64), device=y.device)

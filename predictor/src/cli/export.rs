@@ -7,7 +7,7 @@ use std::path::PathBuf;
 /// 17), and beside it (FILE with the extension .json) the model JSON that serves it as
 /// an onnx model: `toast-predictor serve --model FILE-without-extension` predicts what
 /// MODEL does. The graph maps `theta` [batch, inputs] (normalized theta) to `outputs`
-/// [batch, steps * width] (docs/onnx.md).
+/// [batch, plans * steps * width], plan-major (docs/onnx.md).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Model stem: reads MODEL.json and MODEL.safetensors.

@@ -59,7 +59,8 @@ pub struct Args {
     /// Output stem: writes OUT.safetensors and OUT.json (e.g. models/rover-lstm-mse).
     #[arg(long)]
     out: PathBuf,
-    /// Use at most this many training samples (quick runs).
+    /// Use at most this many training samples (with --plans above 1: instances, each
+    /// with all its optima), validation included.
     #[arg(long)]
     max_samples: Option<usize>,
     /// Leave out training records with a multiplier (lambda or nu) larger than M in
@@ -101,13 +102,15 @@ pub struct Args {
     /// sample's loss is its best plan's) so that they can take an instance's different
     /// optima instead of averaging between them; the predictor then sends the plan of
     /// least merit. With more than 1, the records of one theta in --data and
-    /// --extra-data (e.g. a dataset and its relabeling passes) are each distinct optimum
-    /// of one instance and stay in one split. Feedforward and transformer; 1 to 16.
+    /// --extra-data (a dataset and its relabeling passes) are that instance's optima, an
+    /// optimum found twice kept once, and stay in one split. Feedforward and
+    /// transformer; 1 to 16.
     #[arg(long, default_value_t = 1, value_parser = RangedU64ValueParser::<usize>::new().range(1..=MAX_PLANS as u64))]
     plans: usize,
     /// With --plans above 1: the share of each sample's loss given to its losing plans
     /// (the relaxed winner-takes-all; 0 trains only the best plan, which can leave a
-    /// plan that never wins untrained). 0 to 0.5.
+    /// plan that never wins untrained). At least 0 and below 0.5, so the winner weighs
+    /// more than any loser.
     #[arg(long, default_value_t = 0.05)]
     wta_relax: f64,
     /// Threads, each taking a share of every batch through the network, the loss and the
@@ -331,8 +334,8 @@ pub fn run<R: Registry>(args: Args) -> Outcome {
     if args.clip_grad.is_some_and(|f| !(f.is_finite() && f >= 1.0)) {
         return Err(Failure::input("--clip-grad must be a finite factor of at least 1"));
     }
-    if !(0.0..=0.5).contains(&args.wta_relax) {
-        return Err(Failure::input("--wta-relax must be between 0 and 0.5"));
+    if !(0.0..0.5).contains(&args.wta_relax) {
+        return Err(Failure::input("--wta-relax must be at least 0 and below 0.5"));
     }
     if args.plans > 1 && args.arch == Arch::Lstm {
         return Err(Failure::input("--plans above 1 is built for --arch ff and transformer, not lstm"));

@@ -19,7 +19,7 @@ pub const OPSET: i64 = 17;
 const IR_VERSION: i64 = 8;
 /// The exported graph's input, `[batch, inputs]` normalized theta.
 pub const INPUT: &str = "theta";
-/// The exported graph's output, `[batch, steps * width]`.
+/// The exported graph's output, `[batch, plans * steps * width]`, plan-major.
 pub const OUTPUT: &str = "outputs";
 
 /// A graph being written: its nodes and initializers, each value named once.

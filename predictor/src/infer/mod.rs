@@ -174,7 +174,8 @@ impl<P: Ocp> Predictor<P> {
             let mut least = f64::INFINITY;
             for k in 0..plans {
                 self.point_of_plan(k);
-                let m = self.nlp.merit(&self.w, &self.lambda, &self.nu, &mut self.scratch, &mut self.merit_work).value();
+                let m =
+                    self.nlp.merit(&self.w, &self.lambda, &self.nu, &mut self.scratch, &mut self.merit_work).value();
                 self.plan_merits[k] = m;
                 if k == 0 || m < least {
                     (self.plan, least) = (k, if m.is_nan() { f64::INFINITY } else { m });

@@ -120,7 +120,8 @@ mod tests {
     }
 
     fn network_of(inputs: usize, steps: usize, layers: usize, hidden: usize) -> (Lstm, Params) {
-        let shape = NetShape { arch: super::super::Arch::Lstm, inputs, steps, width: 3, hidden, layers, heads: 1, plans: 1 };
+        let shape =
+            NetShape { arch: super::super::Arch::Lstm, inputs, steps, width: 3, hidden, layers, heads: 1, plans: 1 };
         let mut params = Params::new(&Device::Cpu, 11);
         let net = Lstm::new(shape, &mut params).unwrap();
         (net, params)

@@ -94,8 +94,8 @@ pub const MAX_LAYERS: usize = 64;
 /// The most plans (output heads) a network may have.
 pub const MAX_PLANS: usize = 16;
 
-/// Sizes of a network. An ONNX network gives only `arch`, `inputs`, `steps` and `width`
-/// (the others default to 0 and are not read).
+/// Sizes of a network. An ONNX network gives only `arch`, `inputs`, `steps`, `width` and
+/// `plans` (the others default to 0 and are not read; `plans` to 1).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct NetShape {
     /// The architecture.
@@ -181,7 +181,9 @@ impl Network {
         Ok(match shape.arch {
             Arch::Ff => Network::Ff(ff::Ff::new(shape, params)?),
             Arch::Lstm if shape.plans != 1 => {
-                return Err(candle_core::Error::Msg("several plans are built for the ff and the transformer, not the lstm".into()));
+                return Err(candle_core::Error::Msg(
+                    "several plans are built for the ff and the transformer, not the lstm".into(),
+                ));
             }
             Arch::Lstm => Network::Lstm(lstm::Lstm::new(shape, params)?),
             Arch::Transformer => Network::Transformer(transformer::Transformer::new(shape, params)?),
@@ -232,7 +234,8 @@ mod tests {
     #[test]
     fn initialization_is_seeded() {
         let dev = Device::Cpu;
-        let shape = NetShape { arch: Arch::Lstm, inputs: 3, steps: 2, width: 2, hidden: 4, layers: 1, heads: 1, plans: 1 };
+        let shape =
+            NetShape { arch: Arch::Lstm, inputs: 3, steps: 2, width: 2, hidden: 4, layers: 1, heads: 1, plans: 1 };
         let (mut a, mut b, mut c) = (Params::new(&dev, 1), Params::new(&dev, 1), Params::new(&dev, 2));
         Network::new(shape, &mut a).unwrap();
         Network::new(shape, &mut b).unwrap();
