@@ -130,6 +130,16 @@ for loss in primal-mse lagrangian-mse; do
   train "rover-ff-$loss" "$ROVER_DATA" ff "$loss" "$FF_EPOCHS" --lr-final 1e-4 --floor-duals --repair 0 \
     $(loss_flags rover "$loss" "$FF_EPOCHS")
 done
+# Two plans, trained winner takes all over every optimum the cold start and the relabel
+# passes found for an instance (docs/several-plans.md).
+plans_data=()
+if [ "$RELABEL" -gt 0 ]; then
+  plans_data=(--extra-data "$DATA/rover")
+  for pass in $(seq 1 $((RELABEL - 1))); do plans_data+=(--extra-data "$DATA/rover-relabel-$pass"); done
+fi
+# shellcheck disable=SC2046
+train rover-ff-lagrangian-mse-k2 "$ROVER_DATA" ff lagrangian-mse "$FF_EPOCHS" --lr-final 1e-4 --floor-duals --plans 2 \
+  "${plans_data[@]}" $(loss_flags rover lagrangian-mse "$FF_EPOCHS")
 for loss in lagrangian-mse mse primal-mse lagrangian lagrangian-grad; do
   # shellcheck disable=SC2046
   train "rover-lstm-$loss" "$ROVER_DATA" lstm "$loss" "$LSTM_EPOCHS" --lr-final 1e-4 --floor-duals --repair 0 "${lstm_cap[@]}" \
