@@ -153,6 +153,21 @@ fn batch_loss<P: Ocp + Clone>(
     crate::losses::batch_loss_plans(ws, settings, norm, map, samples, preds, plans, relax, grads)
 }
 
+/// The seeded shuffle of `items`, the `--max-samples` cap and the validation hold-out:
+/// the training and validation shares. `what` names the items where too few are left.
+fn hold_out<T>(mut items: Vec<T>, o: &TrainOptions, dir: &Path, what: &str) -> Result<(Vec<T>, Vec<T>), TrainError> {
+    Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut items);
+    if let Some(m) = o.max_samples {
+        items.truncate(m);
+    }
+    let n_val = ((items.len() as f64 * o.val_fraction).round() as usize).max(1);
+    if items.len() < n_val + 1 {
+        return Err(TrainError::Data(format!("{} has only {} solved training {what}", dir.display(), items.len())));
+    }
+    let val = items.split_off(items.len() - n_val);
+    Ok((items, val))
+}
+
 /// `f` on each worker's share of `batch`, with that worker's loss workspace, on `pool`;
 /// the results in the order of the shares.
 fn in_shares<P, T, F>(pool: &rayon::ThreadPool, batch: &[&Sample], workspaces: &mut [LossWorkspace<P>], f: F) -> Vec<T>
@@ -408,25 +423,15 @@ pub fn train<P: Ocp + Clone>(
         };
         train_idx.retain(within);
     }
-    // A seeded shuffle, then the validation hold-out, then the cap.
+    // The seeded shuffle, the cap, the validation hold-out: of records, or with several
+    // plans of whole instances, each with all its optima.
     let (train_idx, val_idx, instances) = if o.plans > 1 {
-        let (t, v, counts) = instances::split_by_instance(&sets, train_idx, o)?;
-        (t, v, Some(counts))
+        let (t, v) = hold_out(instances::group_by_instance(&sets, train_idx), o, dataset_dir, "instances")?;
+        let counts = (t.len(), v.len());
+        (t.concat(), v.concat(), Some(counts))
     } else {
-        Sampler::for_sample(o.seed, 0x7A11).shuffle(&mut train_idx);
-        if let Some(m) = o.max_samples {
-            train_idx.truncate(m);
-        }
-        let n_val = ((train_idx.len() as f64 * o.val_fraction).round() as usize).max(1);
-        if train_idx.len() < n_val + 1 {
-            return Err(TrainError::Data(format!(
-                "{} has only {} solved training samples",
-                dataset_dir.display(),
-                train_idx.len()
-            )));
-        }
-        let val_idx = train_idx.split_off(train_idx.len() - n_val);
-        (train_idx, val_idx, None)
+        let (t, v) = hold_out(train_idx, o, dataset_dir, "samples")?;
+        (t, v, None)
     };
     // Every sample in the frame the network will see (the world frame unless `frame`).
     let moved = |&(s, k): &(usize, usize)| -> Point {

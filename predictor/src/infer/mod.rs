@@ -177,8 +177,9 @@ impl<P: Ocp> Predictor<P> {
                 let m =
                     self.nlp.merit(&self.w, &self.lambda, &self.nu, &mut self.scratch, &mut self.merit_work).value();
                 self.plan_merits[k] = m;
+                // `value()` is never NaN: a plan with a NaN anywhere has an infinite merit.
                 if k == 0 || m < least {
-                    (self.plan, least) = (k, if m.is_nan() { f64::INFINITY } else { m });
+                    (self.plan, least) = (k, m);
                     std::mem::swap(&mut self.w, &mut self.best.0);
                     std::mem::swap(&mut self.lambda, &mut self.best.1);
                     std::mem::swap(&mut self.nu, &mut self.best.2);
